@@ -1,0 +1,63 @@
+"""The `mmdirector` command: `mmdirector COMMAND key=value ...`.
+
+Every command takes its options as key=value pairs (nested options with dots), parsed into the
+command's typed options dataclass; `mmdirector COMMAND --help` lists them with their defaults.
+Commands are imported lazily so that `mmdirector --help` does not import torch.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+
+from mmdirector.config import ConfigError, describe, override, parse_args
+
+# name -> (module, options dataclass, function, one-line help)
+COMMANDS = {
+    "render": ("mmdirector.sim.pictures", "RenderOptions", "render_command",
+               "render every environment (overview, camera RGB and depth, reachability map) to PNG/GIF"),
+}
+
+
+def _load(name):
+    module, opts, fn, _ = COMMANDS[name]
+    mod = importlib.import_module(module)
+    return getattr(mod, opts), getattr(mod, fn)
+
+
+def usage() -> str:
+    lines = ["usage: mmdirector COMMAND [key=value ...]", "", "commands:"]
+    lines += [f"  {n:<12} {h}" for n, (_, _, _, h) in COMMANDS.items()]
+    lines += ["", "Every option is written key=value (nested: a.b=value). "
+              "`mmdirector COMMAND --help` lists a command's options."]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(usage())
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name not in COMMANDS:
+        print(f"mmdirector: unknown command {name!r}\n\n{usage()}", file=sys.stderr)
+        return 2
+    opts_cls, fn = _load(name)
+    if any(a in ("-h", "--help") for a in rest):
+        print(f"usage: mmdirector {name} [key=value ...]\n\n{COMMANDS[name][3]}\n\noptions:")
+        print("\n".join(describe(opts_cls)))
+        return 0
+    try:
+        opts = override(opts_cls(), parse_args(rest))
+    except ConfigError as e:
+        print(f"mmdirector {name}: {e}", file=sys.stderr)
+        return 2
+    try:
+        result = fn(opts)
+    except ConfigError as e:
+        print(f"mmdirector {name}: {e}", file=sys.stderr)
+        return 2
+    return int(result or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

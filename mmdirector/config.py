@@ -1,0 +1,206 @@
+"""Typed configuration with key=value overrides, the one command-line syntax of every command.
+
+Every command's options are a (possibly nested) frozen dataclass. On the command line each option
+is written `key=value`; nested options use dots (`wm.deter=256`). Values are parsed by the field's
+declared type (int, float, bool, str, tuple of those, Optional[...]); an unknown key or a value of
+the wrong type is an error that names it. Configs round-trip through JSON (`to_dict`/`from_dict`),
+which is how a run folder records what it ran with.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import typing
+
+
+class ConfigError(ValueError):
+    """A bad key or value in a configuration or on the command line."""
+
+
+def parse_args(args) -> dict:
+    """['a=1', 'b.c=x'] -> {'a': '1', 'b.c': 'x'}; anything else is an error naming it."""
+    out = {}
+    for a in args:
+        if "=" not in a or a.startswith("="):
+            raise ConfigError(f"expected key=value, got {a!r} (every option is written key=value; "
+                              f"see --help)")
+        k, v = a.split("=", 1)
+        if k in out:
+            raise ConfigError(f"option {k!r} given twice")
+        out[k] = v
+    return out
+
+
+def _hints(cls):
+    return typing.get_type_hints(cls)
+
+
+def _convert(value, tp, key):
+    """Convert a string (from the command line) or a JSON value to type tp."""
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if origin is typing.Union:
+        non_none = [a for a in args if a is not type(None)]
+        if value is None or (isinstance(value, str) and value.lower() in ("none", "null")):
+            if type(None) in args:
+                return None
+        return _convert(value, non_none[0], key)
+    if origin in (tuple, list):
+        if isinstance(value, str):
+            value = [v for v in value.replace("(", "").replace(")", "").split(",") if v.strip()]
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"option {key!r}: expected a comma-separated list, got {value!r}")
+        inner = args[0] if args else str
+        return tuple(_convert(v.strip() if isinstance(v, str) else v, inner, key) for v in value)
+    if tp is bool:
+        if isinstance(value, bool):
+            return value
+        s = str(value).strip().lower()
+        if s in ("1", "true", "yes", "on"):
+            return True
+        if s in ("0", "false", "no", "off"):
+            return False
+        raise ConfigError(f"option {key!r}: expected a boolean (true/false), got {value!r}")
+    if tp is int:
+        if isinstance(value, bool):
+            raise ConfigError(f"option {key!r}: expected an integer, got {value!r}")
+        try:
+            f = float(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"option {key!r}: expected an integer, got {value!r}") from None
+        if f != int(f):
+            raise ConfigError(f"option {key!r}: expected an integer, got {value!r}")
+        return int(f)
+    if tp is float:
+        if isinstance(value, bool):
+            raise ConfigError(f"option {key!r}: expected a number, got {value!r}")
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"option {key!r}: expected a number, got {value!r}") from None
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"option {key!r}: expected a string, got {value!r}")
+        return value
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"option {key!r}: expected a table of options, got {value!r}")
+        return from_dict(tp, value, prefix=key + ".")
+    raise ConfigError(f"option {key!r}: unsupported type {tp}")
+
+
+def valid_keys(cls, prefix=""):
+    keys = []
+    for f in dataclasses.fields(cls):
+        tp = _hints(cls)[f.name]
+        if dataclasses.is_dataclass(tp):
+            keys += valid_keys(tp, prefix + f.name + ".")
+        else:
+            keys.append(prefix + f.name)
+    return keys
+
+
+def override(cfg, overrides: dict):
+    """A copy of dataclass `cfg` with dotted-key overrides {key: value} applied and validated."""
+    nested: dict = {}
+    for key, value in overrides.items():
+        head, _, rest = key.partition(".")
+        nested.setdefault(head, {})
+        if rest:
+            if not isinstance(nested[head], dict):
+                raise ConfigError(f"option {head!r} given both as a value and as a table")
+            nested[head][rest] = value
+        else:
+            nested[head] = _Leaf(value)
+    return _override(cfg, nested, "")
+
+
+class _Leaf:
+    def __init__(self, value):
+        self.value = value
+
+
+def _override(cfg, nested, prefix):
+    fields = {f.name: f for f in dataclasses.fields(cfg)}
+    hints = _hints(type(cfg))
+    changes = {}
+    for name, value in nested.items():
+        key = prefix + name
+        if name not in fields:
+            raise ConfigError(f"unknown option {key!r}; valid options: {', '.join(valid_keys(type(cfg), prefix))}")
+        tp = hints[name]
+        if isinstance(value, _Leaf):
+            if dataclasses.is_dataclass(tp):
+                raise ConfigError(f"option {key!r} is a table; set its fields, e.g. {key}.<name>=...")
+            changes[name] = _convert(value.value, tp, key)
+        else:
+            if not dataclasses.is_dataclass(tp):
+                raise ConfigError(f"unknown option {key + '.' + next(iter(value))!r}: {key!r} has no fields")
+            changes[name] = _override(getattr(cfg, name), value, key + ".")
+    new = dataclasses.replace(cfg, **changes)
+    if hasattr(new, "validate"):
+        new.validate()
+    return new
+
+
+def to_dict(cfg) -> dict:
+    return json.loads(json.dumps(dataclasses.asdict(cfg)))
+
+
+def from_dict(cls, data: dict, prefix=""):
+    """Build dataclass `cls` from a (nested) dict, checking every key and type; missing keys keep
+    their defaults."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"expected a table of options for {prefix or cls.__name__}, got {data!r}")
+    flat = {}
+
+    def walk(d, sub, p):
+        hints = _hints(sub)
+        for k, v in d.items():
+            if isinstance(v, dict) and k in hints and dataclasses.is_dataclass(hints[k]):
+                walk(v, hints[k], p + k + ".")
+            else:
+                flat[p + k] = v
+    walk(data, cls, "")
+    try:
+        return override(cls(), flat)
+    except ConfigError as e:
+        raise ConfigError(f"{prefix}{e}") if prefix else e
+
+
+def save_json(cfg, path):
+    """Write the resolved config atomically."""
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(to_dict(cfg), f, indent=2, sort_keys=True)
+    os.replace(tmp, path)
+
+
+def load_json(cls, path):
+    try:
+        with open(path) as f:
+            data = json.load(f)
+    except (OSError, json.JSONDecodeError) as e:
+        raise ConfigError(f"cannot read config {path}: {e}") from None
+    try:
+        return from_dict(cls, data)
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from None
+
+
+def describe(cls, prefix=""):
+    """Lines 'key=default  (type) help' for --help, from field metadata['help']."""
+    lines = []
+    inst = cls()
+    for f in dataclasses.fields(cls):
+        tp = _hints(cls)[f.name]
+        if dataclasses.is_dataclass(tp):
+            lines += describe(tp, prefix + f.name + ".")
+            continue
+        default = getattr(inst, f.name)
+        if isinstance(default, tuple):
+            default = ",".join(map(str, default))
+        help_ = f.metadata.get("help", "")
+        lines.append(f"  {prefix + f.name}={default}".ljust(34) + f"  {help_}")
+    return lines

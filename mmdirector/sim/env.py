@@ -1,0 +1,203 @@
+"""The gymnasium environment: an HSR-like robot reaching a goal sphere in one of four scenes.
+
+Observation (dict):
+  image   (H, W, 3) uint8   head camera RGB (or the fixed third-person camera)
+  depth   (H, W, 1) uint8   depth, 0..255 for 0..6 m
+  proprio (3 + A,) float32  arm joints scaled to [-1, 1], then the previous action one-hot
+  rays    (N,) float32      2-D laser distances / 4 m (obstacle and room scenes; configurable)
+No base pose and no goal position: reachability must come from the images.
+
+Modes: "train" runs fixed-length episodes (training collection); "eval" ends an episode at
+success or collision, or at the time limit.
+"""
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from mmdirector.sim import actions, robot
+from mmdirector.sim.scenes import get_scene
+from mmdirector.sim.world import World
+
+SUCCESS_RADIUS = 0.1
+ARM_SUBSTEPS = 3  # collision checks along an arm step, so the hand cannot tunnel through the stick
+BASE_SUBSTEPS = 2
+
+
+class MMDirectorEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(self, scene="empty", resolution=64, camera="head", rays=None, num_rays=32,
+                 start_area="far", mode="train", max_steps=None, render_mode="rgb_array"):
+        self.scene = get_scene(scene)
+        if start_area not in self.scene.start_areas:
+            raise ValueError(f"unknown start_area {start_area!r} for {self.scene.name}; valid: "
+                             f"{', '.join(self.scene.start_areas)}")
+        if mode not in ("train", "eval"):
+            raise ValueError(f"mode must be 'train' or 'eval', got {mode!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
+        self.mode = mode
+        self.start_area = start_area
+        self.render_mode = render_mode
+        use_rays = self.scene.rays if rays is None else bool(rays)
+        self.num_rays = int(num_rays) if use_rays else 0
+        default_len = self.scene.train_length if mode == "train" else self.scene.eval_length
+        self.max_steps = int(max_steps or default_len)
+        self.world = World(self.scene, resolution, camera, self.num_rays)
+        self.goal = self.world.goal
+        r = int(resolution)
+        obs = {
+            "image": spaces.Box(0, 255, (r, r, 3), np.uint8),
+            "depth": spaces.Box(0, 255, (r, r, 1), np.uint8),
+            "proprio": spaces.Box(-np.inf, np.inf, (3 + actions.NUM_ACTIONS,), np.float32),
+        }
+        if self.num_rays:
+            obs["rays"] = spaces.Box(0.0, 1.0, (self.num_rays,), np.float32)
+        self.observation_space = spaces.Dict(obs)
+        self.action_space = spaces.Discrete(actions.NUM_ACTIONS)
+        self._oracle = None
+        self.base_pose = np.zeros(3)
+        self.q = robot.STOWED.copy()
+        self.prev_action = None
+        self.steps = 0
+
+    # ------------------------------------------------------------------------------- gym API
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        lo, hi = (np.asarray(v, dtype=np.float64) for v in self.scene.start_areas[self.start_area])
+        pose = None
+        if options and "base_pose" in options:
+            pose = np.asarray(options["base_pose"], dtype=np.float64)
+            if self.world.collides(pose, robot.STOWED):
+                raise ValueError(f"options['base_pose'] {pose.tolist()} collides with the scene")
+        for _ in range(100):
+            if pose is not None:
+                break
+            cand = self.np_random.uniform(lo, hi)
+            if not self.world.collides(cand, robot.STOWED):
+                pose = cand
+        if pose is None:
+            raise RuntimeError(f"{self.scene.name}: start area {self.start_area!r} has no collision-free pose")
+        self.base_pose = pose
+        self.q = robot.STOWED.copy()
+        self.prev_action = None
+        self.steps = 0
+        return self._obs(), self._info(collision=False, embodiment=None)
+
+    def step(self, action):
+        index = actions.check_index(action)
+        delta = actions.TABLE[index]
+        embodiment = int(actions.GROUP[index])
+        new_pose, new_q = self._propose(delta)
+        collision = self._path_collides(new_pose, new_q, embodiment)
+        if not collision:
+            self.base_pose, self.q = new_pose, new_q
+        self.prev_action = index
+        self.steps += 1
+        info = self._info(collision=collision, embodiment=embodiment)
+        reward = 1.0 if info["success"] else 0.0
+        terminated = self.mode == "eval" and (info["success"] or collision)
+        truncated = self.steps >= self.max_steps and not terminated
+        return self._obs(), reward, terminated, truncated, info
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        rgb, _ = self.world.render(self.base_pose, self.q, 256, 256, eye=self.scene.overview_eye,
+                                   target=self.scene.overview_target)
+        return rgb
+
+    def close(self):
+        self.world.close()
+
+    # ----------------------------------------------------------------------------- dynamics
+    def _propose(self, delta):
+        """Next base pose and joints for an action array, before collision checks.
+
+        A joint whose step would cross its limit does not move (the arm stays on the lattice);
+        an arm move that would put the wrist or fingertips below MIN_HAND_Z is refused likewise.
+        """
+        x, y, yaw = self.base_pose
+        yaw_new = yaw + delta[1]
+        pose = np.array([x + delta[0] * np.cos(yaw), y + delta[0] * np.sin(yaw),
+                         (yaw_new + np.pi) % (2 * np.pi) - np.pi])
+        q = self.q + delta[2:]
+        out = (q < robot.JOINT_LOW - 1e-9) | (q > robot.JOINT_HIGH + 1e-9)
+        q = np.where(out, self.q, q)
+        _, elbow, tip = robot.arm_points(q)
+        if min(elbow[2], tip[2]) < robot.MIN_HAND_Z:
+            q = self.q.copy()
+        return pose, q
+
+    def _path_collides(self, pose, q, embodiment):
+        if self.world.scene_body is None:
+            return False
+        n = ARM_SUBSTEPS if embodiment == actions.ARM else BASE_SUBSTEPS
+        for f in np.linspace(0, 1, n + 1)[1:]:
+            p = self.base_pose + f * _wrap_delta(pose - self.base_pose)
+            if self.world.collides(p, self.q + f * (q - self.q)):
+                return True
+        return False
+
+    # -------------------------------------------------------------------------- observation
+    def _obs(self):
+        image, depth = self.world.render(self.base_pose, self.q)
+        scaled = 2 * (self.q - robot.JOINT_LOW) / (robot.JOINT_HIGH - robot.JOINT_LOW) - 1
+        prev = np.zeros(actions.NUM_ACTIONS, np.float32)
+        if self.prev_action is not None:
+            prev[self.prev_action] = 1.0
+        obs = {"image": image, "depth": depth,
+               "proprio": np.concatenate([scaled.astype(np.float32), prev])}
+        if self.num_rays:
+            obs["rays"] = self.world.rays(self.base_pose)
+        return obs
+
+    def ee_position(self):
+        """Fingertip midpoint in the world frame."""
+        return robot.base_to_world(self.base_pose, robot.fingertip_position(self.q))
+
+    def _info(self, collision, embodiment):
+        ee = self.ee_position()
+        dist = float(np.linalg.norm(ee - self.goal))
+        return {
+            "base_pose": self.base_pose.copy(),
+            "arm_joints": self.q.copy(),
+            "ee_position": ee,
+            "goal_position": self.goal.copy(),
+            "goal_distance_2d": float(np.linalg.norm(self.base_pose[:2] - self.goal[:2])),
+            "ee_goal_distance": dist,
+            "success": dist < SUCCESS_RADIUS,
+            "collision": bool(collision),
+            "embodiment": embodiment,  # 0 base, 1 arm, None after reset
+        }
+
+    # ------------------------------------------------------------------------ ground truth
+    @property
+    def oracle(self):
+        if self._oracle is None:
+            from mmdirector.sim.reachability import ReachabilityOracle
+            self._oracle = ReachabilityOracle(self.world)
+        return self._oracle
+
+    def reachable(self, base_pose) -> bool:
+        """Is there a collision-free arm configuration from this base pose (base fixed) that puts
+        the fingertip midpoint within 0.1 m of the goal?"""
+        return self.oracle.reachable(base_pose)
+
+    def path_reachable(self, base_pose) -> bool:
+        """As `reachable`, with a collision-free joint path from the stowed arm (action lattice)."""
+        return self.oracle.path_reachable(base_pose)
+
+    def reachability_map(self, **kwargs):
+        return self.oracle.reachability_map(**kwargs)
+
+    def goal_in_view(self) -> bool:
+        return self.world.goal_in_view(self.base_pose, self.q)
+
+
+def _wrap_delta(d):
+    d = np.array(d, dtype=np.float64)
+    d[2] = (d[2] + np.pi) % (2 * np.pi) - np.pi
+    return d

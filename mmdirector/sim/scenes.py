@@ -1,0 +1,137 @@
+"""The paper's four reaching environments as data: goal, obstacles, start areas, lengths.
+
+Each scene is built from primitive shapes. The goal is a black sphere at a fixed place per scene.
+Start areas ("near", "mid", "far"; "far" is the default, as in the paper's main experiments) are
+boxes over (x, y, yaw) sampled uniformly at reset.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    kind: str  # "box" (size = half extents) or "cylinder" (size = (radius, length))
+    size: tuple
+    position: tuple
+    rgba: tuple
+    quaternion: tuple = (0.0, 0.0, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str  # short name used on the command line
+    env_id: str  # gymnasium id
+    goal: tuple  # goal sphere centre (x, y, z) [m]
+    obstacles: tuple = ()
+    start_areas: dict = field(default_factory=dict)  # name -> ((x, y, yaw) low, (x, y, yaw) high)
+    bounds: tuple = ((-3.8, 1.0), (-1.6, 1.6))  # (x range, y range) of the reachability map / planner
+    rays: bool = False  # the 2-D laser is on by default where obstacles exist
+    train_length: int = 80  # fixed length of training-collection episodes
+    eval_length: int = 80  # time limit of evaluation episodes
+    overview_eye: tuple = (-4.6, -2.6, 3.0)
+    overview_target: tuple = (-1.4, 0.0, 0.3)
+    floor_rgba: tuple = (1.0, 1.0, 1.0, 1.0)
+
+
+def _stick(bottom, top, radius, rgba):
+    """A cylinder from point `bottom` to point `top`."""
+    bottom, top = np.asarray(bottom, float), np.asarray(top, float)
+    axis = top - bottom
+    length = float(np.linalg.norm(axis))
+    z = np.array([0.0, 0.0, 1.0])
+    v = np.cross(z, axis / length)
+    w = 1.0 + float(np.dot(z, axis / length))
+    q = np.array([*v, w])
+    q /= np.linalg.norm(q)
+    return Obstacle("cylinder", (radius, length), tuple((bottom + top) / 2), rgba, tuple(q))
+
+
+def _table(x, y, sx, sy, height, rgba):
+    """A table centred at (x, y) with top size (sx, sy) [m]: a top and four legs."""
+    top = Obstacle("box", (sx / 2, sy / 2, 0.02), (x, y, height - 0.02), rgba)
+    legs = tuple(Obstacle("box", (0.025, 0.025, (height - 0.04) / 2),
+                          (x + ix * (sx / 2 - 0.05), y + iy * (sy / 2 - 0.05), (height - 0.04) / 2),
+                          tuple(np.array(rgba) * (0.7, 0.7, 0.7, 1.0)))
+                 for ix in (-1, 1) for iy in (-1, 1))
+    return (top,) + legs
+
+
+# Goals sit well away (> 0.2 m) from where the stowed hand travels (z = 0.67 m), so driving with
+# the arm stowed never reaches the goal by accident: the arm stage is always needed.
+GOAL_Z = 0.45
+
+_FRONT_AREAS = {
+    "far": ((-3.3, -0.5, -0.35), (-2.9, 0.5, 0.35)),
+    "mid": ((-2.3, -0.5, -0.35), (-1.9, 0.5, 0.35)),
+    "near": ((-1.5, -0.5, -0.35), (-1.1, 0.5, 0.35)),
+}
+
+EMPTY = Scene(
+    name="empty", env_id="mmdirector/Empty-v0", goal=(0.0, 0.0, GOAL_Z),
+    start_areas=_FRONT_AREAS, train_length=80, eval_length=80,
+)
+
+OBSTACLE_BASE = Scene(
+    name="obstacle_base", env_id="mmdirector/ObstacleBase-v0", goal=(0.0, 0.0, GOAL_Z),
+    # A low block between the start area and the goal: the base must drive around it, the camera
+    # sees the goal over it, and the arm near the goal never meets it.
+    obstacles=(Obstacle("box", (0.2, 0.55, 0.2), (-1.6, 0.0, 0.2), (0.85, 0.35, 0.2, 1.0)),),
+    start_areas={
+        "far": _FRONT_AREAS["far"],
+        "mid": ((-2.5, -0.5, -0.35), (-2.1, 0.5, 0.35)),
+        "near": ((-1.2, -0.5, -0.35), (-0.9, 0.5, 0.35)),
+    },
+    rays=True, train_length=110, eval_length=110,
+)
+
+OBSTACLE_ARM = Scene(
+    name="obstacle_arm", env_id="mmdirector/ObstacleArm-v0", goal=(0.0, 0.0, GOAL_Z),
+    obstacles=(
+        # A block below the goal ...
+        Obstacle("box", (0.15, 0.15, 0.16), (0.0, 0.0, 0.16), (0.3, 0.5, 0.85, 1.0)),
+        # ... and a stick leaning diagonally in front of it, on the robot's left: arm motions from
+        # the front-left side pass through it.
+        _stick((-0.55, 0.42, 0.0), (-0.08, 0.12, 0.95), 0.02, (0.9, 0.75, 0.1, 1.0)),
+    ),
+    start_areas=_FRONT_AREAS, rays=True, train_length=90, eval_length=90,
+)
+
+_WALL = (0.85, 0.8, 0.7, 1.0)
+ROOM = Scene(
+    name="room", env_id="mmdirector/Room-v0", goal=(-0.10, 0.45, 0.85),
+    obstacles=(
+        # walls of a 5.2 m x 4.4 m room
+        Obstacle("box", (2.6, 0.05, 0.5), (-1.4, 2.25, 0.5), _WALL),
+        Obstacle("box", (2.6, 0.05, 0.5), (-1.4, -2.25, 0.5), _WALL),
+        Obstacle("box", (0.05, 2.2, 0.5), (1.25, 0.0, 0.5), (0.75, 0.8, 0.85, 1.0)),
+        Obstacle("box", (0.05, 2.2, 0.5), (-4.05, 0.0, 0.5), (0.75, 0.8, 0.85, 1.0)),
+        # the goal's table (the goal is above its near-left corner) and other furniture
+        *_table(0.35, 0.75, 1.0, 0.7, 0.72, (0.6, 0.4, 0.2, 1.0)),
+        *_table(-1.6, 1.55, 0.8, 0.6, 0.7, (0.2, 0.35, 0.8, 1.0)),
+        *_table(-2.2, -1.65, 0.7, 0.7, 0.5, (0.25, 0.65, 0.3, 1.0)),
+        Obstacle("box", (0.2, 0.45, 0.5), (0.95, -1.5, 0.5), (0.75, 0.2, 0.2, 1.0)),  # shelf
+        Obstacle("box", (0.3, 0.6, 0.225), (-3.6, 1.4, 0.225), (0.5, 0.3, 0.6, 1.0)),  # sofa
+        Obstacle("box", (0.25, 0.2, 0.4), (-0.9, -1.95, 0.4), (0.95, 0.55, 0.1, 1.0)),  # cabinet
+    ),
+    start_areas={
+        "far": ((-3.4, -0.7, 0.0), (-2.9, 0.1, 0.5)),
+        "mid": ((-2.3, -0.5, 0.0), (-1.9, 0.3, 0.5)),
+        "near": ((-1.3, -0.3, 0.0), (-1.0, 0.3, 0.5)),
+    },
+    bounds=((-4.0, 1.2), (-2.2, 2.2)), rays=True, train_length=110, eval_length=110,
+    overview_eye=(-4.9, -3.2, 3.4), overview_target=(-1.3, 0.2, 0.2),
+)
+
+SCENES = {s.name: s for s in (EMPTY, OBSTACLE_BASE, OBSTACLE_ARM, ROOM)}
+
+
+def get_scene(name: str) -> Scene:
+    """The scene for a short name or a gymnasium id; an unknown name lists the valid ones."""
+    for s in SCENES.values():
+        if name in (s.name, s.env_id):
+            return s
+    raise ValueError(f"unknown environment {name!r}; valid environments: {', '.join(SCENES)} "
+                     f"(or their ids {', '.join(s.env_id for s in SCENES.values())})")
