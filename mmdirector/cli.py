@@ -15,6 +15,12 @@ from mmdirector.config import ConfigError, describe, override, parse_args
 COMMANDS = {
     "render": ("mmdirector.sim.pictures", "RenderOptions", "render_command",
                "render every environment (overview, camera RGB and depth, reachability map) to PNG/GIF"),
+    "demos": ("mmdirector.demos.collect", "DemoOptions", "demos_command",
+              "collect two-stage expert demonstrations (and probe episodes) into a dataset folder"),
+    "show-demos": ("mmdirector.demos.show", "ShowDemosOptions", "show_demos_command",
+                   "GIF of a few demos and a top-down plot of all base paths over the reachability map"),
+    "pretrain": ("mmdirector.worldmodel.pretrain", "PretrainOptions", "pretrain_command",
+                 "pre-train the world model on demonstrations and report prediction quality"),
 }
 
 
