@@ -51,7 +51,7 @@ class MMDirectorEnv(gym.Env):
         obs = {
             "image": spaces.Box(0, 255, (r, r, 3), np.uint8),
             "depth": spaces.Box(0, 255, (r, r, 1), np.uint8),
-            "proprio": spaces.Box(-np.inf, np.inf, (3 + actions.NUM_ACTIONS,), np.float32),
+            "proprio": spaces.Box(-1.0, 1.0, (3 + actions.NUM_ACTIONS,), np.float32),
         }
         if self.num_rays:
             obs["rays"] = spaces.Box(0.0, 1.0, (self.num_rays,), np.float32)
@@ -123,11 +123,13 @@ class MMDirectorEnv(gym.Env):
         yaw_new = yaw + delta[1]
         pose = np.array([x + delta[0] * np.cos(yaw), y + delta[0] * np.sin(yaw),
                          (yaw_new + np.pi) % (2 * np.pi) - np.pi])
+        if not delta[2:].any():
+            return pose, self.q
         q = self.q + delta[2:]
         out = (q < robot.JOINT_LOW - 1e-9) | (q > robot.JOINT_HIGH + 1e-9)
         q = np.where(out, self.q, q)
-        _, elbow, tip = robot.arm_points(q)
-        if min(elbow[2], tip[2]) < robot.MIN_HAND_Z:
+        elbow_z, tip_z, _ = robot.arm_heights_and_tip(q)
+        if min(elbow_z, tip_z) < robot.MIN_HAND_Z:
             q = self.q.copy()
         return pose, q
 
@@ -135,11 +137,11 @@ class MMDirectorEnv(gym.Env):
         if self.world.scene_body is None:
             return False
         n = ARM_SUBSTEPS if embodiment == actions.ARM else BASE_SUBSTEPS
-        for f in np.linspace(0, 1, n + 1)[1:]:
-            p = self.base_pose + f * _wrap_delta(pose - self.base_pose)
-            if self.world.collides(p, self.q + f * (q - self.q)):
-                return True
-        return False
+        dpose, dq = _wrap_delta(pose - self.base_pose), q - self.q
+        if not dpose.any() and not dq.any():
+            return self.world.collides(pose, q)
+        # the end pose first: most colliding steps are caught there with one query
+        return any(self.world.collides(self.base_pose + f * dpose, self.q + f * dq) for f in _FRACTIONS[n])
 
     # -------------------------------------------------------------------------- observation
     def _obs(self):
@@ -156,7 +158,10 @@ class MMDirectorEnv(gym.Env):
 
     def ee_position(self):
         """Fingertip midpoint in the world frame."""
-        return robot.base_to_world(self.base_pose, robot.fingertip_position(self.q))
+        tip = robot.arm_heights_and_tip(self.q)[2]
+        x, y, yaw = self.base_pose
+        c, s = np.cos(yaw), np.sin(yaw)
+        return np.array([x + c * tip[0] - s * tip[1], y + s * tip[0] + c * tip[1], tip[2]])
 
     def _info(self, collision, embodiment):
         ee = self.ee_position()
@@ -195,6 +200,9 @@ class MMDirectorEnv(gym.Env):
 
     def goal_in_view(self) -> bool:
         return self.world.goal_in_view(self.base_pose, self.q)
+
+
+_FRACTIONS = {n: [1.0] + [i / n for i in range(1, n)] for n in (ARM_SUBSTEPS, BASE_SUBSTEPS)}
 
 
 def _wrap_delta(d):

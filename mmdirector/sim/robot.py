@@ -11,6 +11,8 @@ by the environment, the reachability oracle and the expert; a test checks it aga
 """
 from __future__ import annotations
 
+import hashlib
+import math
 import os
 import tempfile
 
@@ -63,6 +65,19 @@ def arm_points(q):
 def fingertip_position(q):
     """Fingertip midpoint (..., 3) in the base frame for joints q (..., 3)."""
     return arm_points(q)[2]
+
+
+def arm_heights_and_tip(q):
+    """Scalar fast path for one configuration (the environment's hot loop): elbow height,
+    fingertip height, and the fingertip (3,) in the base frame."""
+    lift, flex, wrist = float(q[0]), float(q[1]), float(q[2])
+    t1, psi = -flex, -(flex + wrist)
+    c1, s1, cp, sp = math.cos(t1), math.sin(t1), math.cos(psi), math.sin(psi)
+    ex = FLEX_OFFSET[0] + UPPER_ARM[0] * c1 + UPPER_ARM[2] * s1
+    ez = LIFT_Z + lift - UPPER_ARM[0] * s1 + UPPER_ARM[2] * c1
+    tx = ex + HAND[0] * cp + HAND[2] * sp
+    tz = ez - HAND[0] * sp + HAND[2] * cp
+    return ez, tz, np.array([tx, FLEX_OFFSET[1], tz])
 
 
 def camera_height(lift):
@@ -145,7 +160,8 @@ def urdf_text() -> str:
         _box("finger_r_link", (0.02, 0.015, 0.085), (0.0, 0.0, 0.0), dark),
         _joint("finger_r_joint", "fixed", "palm_link", "finger_r_link", (0, -0.035, 0.0525)),
         # A frame without geometry at the fingertip midpoint (checked against the analytic FK).
-        '<link name="fingertip_link"/>',
+        '<link name="fingertip_link"><inertial><mass value="0.001"/><inertia ixx="1e-6" ixy="0" ixz="0" '
+        'iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>',
         _joint("fingertip_joint", "fixed", "palm_link", "fingertip_link", (0, 0, HAND[2] - PALM[2])),
         "</robot>",
     ]
@@ -153,11 +169,13 @@ def urdf_text() -> str:
 
 
 def urdf_path() -> str:
-    """Write the URDF once per process into a temporary folder and return its path."""
-    path = os.path.join(tempfile.gettempdir(), f"mmdirector_{ROBOT_VERSION}_{os.getpid()}.urdf")
+    """Write the URDF (named by a hash of its text) into a temporary folder and return its path."""
+    text = urdf_text()
+    digest = hashlib.sha1(text.encode()).hexdigest()[:12]
+    path = os.path.join(tempfile.gettempdir(), f"mmdirector_{ROBOT_VERSION}_{digest}.urdf")
     if not os.path.exists(path):
-        tmp = path + ".tmp"
+        tmp = f"{path}.{os.getpid()}.tmp"
         with open(tmp, "w") as f:
-            f.write(urdf_text())
+            f.write(text)
         os.replace(tmp, path)
     return path

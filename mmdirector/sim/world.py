@@ -47,6 +47,8 @@ class World:
         names = {c.getJointInfo(self.robot, j)[1].decode(): j for j in range(c.getNumJoints(self.robot))}
         self._torso = names["torso_lift_joint"]
         self._joints = [names["arm_lift_joint"], names["arm_flex_joint"], names["wrist_flex_joint"]]
+        self._state_joints = [self._torso] + self._joints
+        self._cid = c._client  # raw pybullet calls in the hot loop skip BulletClient's wrapper
         self.link_index = {c.getJointInfo(self.robot, j)[12].decode(): j for j in range(c.getNumJoints(self.robot))}
         fov = robot.CAMERA_FOV_DEG
         self._proj = c.computeProjectionMatrixFOV(fov, 1.0, 0.05, DEPTH_FAR)
@@ -94,11 +96,10 @@ class World:
         key = (float(base_pose[0]), float(base_pose[1]), float(base_pose[2]), float(q[0]), float(q[1]), float(q[2]))
         if key == self._state:
             return
-        c = self.client
-        c.resetBasePositionAndOrientation(self.robot, [key[0], key[1], 0.0], _yaw_quat(key[2]))
-        c.resetJointState(self.robot, self._torso, 0.5 * key[3])
-        for j, v in zip(self._joints, key[3:]):
-            c.resetJointState(self.robot, j, v)
+        cid = self._cid
+        p.resetBasePositionAndOrientation(self.robot, [key[0], key[1], 0.0], _yaw_quat(key[2]), physicsClientId=cid)
+        p.resetJointStatesMultiDof(self.robot, self._state_joints, [[0.5 * key[3]], [key[3]], [key[4]], [key[5]]],
+                                   physicsClientId=cid)
         self._state = key
 
     def collides(self, base_pose, q) -> bool:
@@ -106,7 +107,7 @@ class World:
         if self.scene_body is None:
             return False
         self.set_state(base_pose, q)
-        return len(self.client.getClosestPoints(self.robot, self.scene_body, 0.0)) > 0
+        return len(p.getClosestPoints(self.robot, self.scene_body, 0.0, physicsClientId=self._cid)) > 0
 
     def link_position(self, name):
         return np.array(self.client.getLinkState(self.robot, self.link_index[name])[4])
@@ -133,12 +134,11 @@ class World:
                 eye, target, up = self.head_camera(base_pose, q[0])
             else:
                 eye, target = self.scene.overview_eye, self.scene.overview_target
-        c = self.client
-        view = c.computeViewMatrix(list(map(float, eye)), list(map(float, target)), list(map(float, up)))
-        proj = self._proj if (fov is None and w == h) else c.computeProjectionMatrixFOV(
+        view = p.computeViewMatrix(list(map(float, eye)), list(map(float, target)), list(map(float, up)))
+        proj = self._proj if (fov is None and w == h) else p.computeProjectionMatrixFOV(
             fov or robot.CAMERA_FOV_DEG, w / h, self._near, self._far)
-        _, _, rgba, zbuf, _ = c.getCameraImage(w, h, view, proj, renderer=p.ER_TINY_RENDERER,
-                                               flags=p.ER_NO_SEGMENTATION_MASK, shadow=0)
+        _, _, rgba, zbuf, _ = p.getCameraImage(w, h, view, proj, renderer=p.ER_TINY_RENDERER,
+                                               flags=p.ER_NO_SEGMENTATION_MASK, shadow=0, physicsClientId=self._cid)
         rgb = np.asarray(rgba, dtype=np.uint8).reshape(h, w, 4)[..., :3]
         z = np.asarray(zbuf, dtype=np.float32).reshape(h, w)
         dist = self._far * self._near / (self._far - (self._far - self._near) * z)
@@ -154,11 +154,13 @@ class World:
         origin = np.array([x + c * robot.LASER[0], y + s * robot.LASER[0]])
         d = np.stack([c * self._ray_dirs[:, 0] - s * self._ray_dirs[:, 1],
                       s * self._ray_dirs[:, 0] + c * self._ray_dirs[:, 1]], -1)
-        start = origin + d * self._ray_start[:, None]
-        end = origin + d * RAY_RANGE
-        z = np.full((len(d), 1), robot.LASER[2])
-        hits = self.client.rayTestBatch(np.hstack([start, z]).tolist(), np.hstack([end, z]).tolist(), numThreads=1)
-        frac = np.array([h[2] if h[0] >= 0 else 1.0 for h in hits])
+        start = np.empty((len(d), 3))
+        end = np.empty((len(d), 3))
+        start[:, :2] = origin + d * self._ray_start[:, None]
+        end[:, :2] = origin + d * RAY_RANGE
+        start[:, 2] = end[:, 2] = robot.LASER[2]
+        hits = p.rayTestBatch(start, end, numThreads=1, physicsClientId=self._cid)
+        frac = np.fromiter((h[2] if h[0] >= 0 else 1.0 for h in hits), np.float64, len(hits))
         dist = self._ray_start / RAY_RANGE + frac * (1.0 - self._ray_start / RAY_RANGE)
         return dist.astype(np.float32)
 

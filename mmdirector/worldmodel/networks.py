@@ -1,0 +1,150 @@
+"""Building blocks of the world model: dense layers with LayerNorm, an MLP, a CNN image encoder
+and its mirror-image decoder.
+
+As in Director, every hidden layer is Linear (no bias) -> LayerNorm -> activation; the last
+layer of a head is a plain Linear. Images enter as (..., C, H, W) floats in [0, 1]; the encoder
+is Director's stack of 4x4 stride-2 "valid" convolutions (64 px -> 31 -> 14 -> 6 -> 2), the
+decoder mirrors it with transposed convolutions back to the exact input size.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+ACTIVATIONS = {"elu": nn.ELU, "silu": nn.SiLU}
+
+
+def activation(name: str) -> nn.Module:
+    if name not in ACTIVATIONS:
+        raise ValueError(f"unknown activation {name!r}; valid: {', '.join(ACTIVATIONS)}")
+    return ACTIVATIONS[name]()
+
+
+def dense(in_dim: int, out_dim: int, act: str) -> nn.Sequential:
+    """Linear -> LayerNorm -> activation (Director's hidden layer)."""
+    return nn.Sequential(nn.Linear(in_dim, out_dim, bias=False), nn.LayerNorm(out_dim, eps=1e-3),
+                         activation(act))
+
+
+class MLP(nn.Module):
+    """`layers` hidden dense layers of `units`, then an optional linear output of `out_dim`.
+
+    (..., in_dim) -> (..., out_dim), or (..., units) when out_dim is None.
+    """
+
+    def __init__(self, in_dim: int, out_dim: int | None, layers: int, units: int, act: str):
+        super().__init__()
+        mods = []
+        for i in range(layers):
+            mods.append(dense(in_dim if i == 0 else units, units, act))
+        self.hidden = nn.Sequential(*mods)
+        last = units if layers else in_dim
+        self.out = nn.Linear(last, out_dim) if out_dim is not None else None
+        self.out_dim = out_dim if out_dim is not None else last
+
+    def forward(self, x):
+        x = self.hidden(x)  # (..., units)
+        return self.out(x) if self.out is not None else x  # (..., out_dim)
+
+
+class ChannelNorm(nn.Module):
+    """LayerNorm over the channel axis of (N, C, H, W) maps (Director's norm on conv layers)."""
+
+    def __init__(self, channels: int):
+        super().__init__()
+        self.norm = nn.LayerNorm(channels, eps=1e-3)
+
+    def forward(self, x):
+        x = x.permute(0, 2, 3, 1)  # (N, H, W, C)
+        return self.norm(x).permute(0, 3, 1, 2)  # (N, C, H, W)
+
+
+def conv_sizes(resolution: int, kernel: int = 4, stride: int = 2) -> list[int]:
+    """Spatial sizes through the encoder: [resolution, ..., last], stopping while the map is >= 2.
+
+    64 -> [64, 31, 14, 6, 2]; 32 -> [32, 15, 6, 2]; 16 -> [16, 7, 2].
+    """
+    sizes = [int(resolution)]
+    while (sizes[-1] - kernel) // stride + 1 >= 2:
+        sizes.append((sizes[-1] - kernel) // stride + 1)
+    if len(sizes) < 2:
+        raise ValueError(f"resolution {resolution} is too small for the CNN encoder (need >= {kernel + stride})")
+    return sizes
+
+
+class ConvEncoder(nn.Module):
+    """(N, C, H, W) in [0, 1] -> (N, E) with E = last channels * last size ** 2.
+
+    Stage i has depth * 2**i channels, kernel 4, stride 2, valid padding, ChannelNorm, activation.
+    """
+
+    def __init__(self, channels: int, resolution: int, depth: int, act: str):
+        super().__init__()
+        self.sizes = conv_sizes(resolution)
+        mods, in_ch = [], channels
+        for i in range(len(self.sizes) - 1):
+            out_ch = depth * 2 ** i
+            mods += [nn.Conv2d(in_ch, out_ch, 4, 2, bias=False), ChannelNorm(out_ch), activation(act)]
+            in_ch = out_ch
+        self.net = nn.Sequential(*mods)
+        self.out_channels = in_ch
+        self.out_dim = in_ch * self.sizes[-1] ** 2
+
+    def forward(self, x):
+        x = self.net(x - 0.5)  # (N, C', h, w) centred input
+        return x.flatten(1)  # (N, E)
+
+
+class ConvDecoder(nn.Module):
+    """(N, F) -> (N, C, H, W) in [0, 1]: a linear layer to the encoder's last map, then transposed
+    4x4 stride-2 convolutions whose output_padding restores each encoder size exactly; sigmoid."""
+
+    def __init__(self, feat_dim: int, channels: int, resolution: int, depth: int, act: str):
+        super().__init__()
+        sizes = conv_sizes(resolution)
+        stages = len(sizes) - 1
+        self.start_ch = depth * 2 ** (stages - 1)
+        self.start_size = sizes[-1]
+        self.linear = nn.Linear(feat_dim, self.start_ch * self.start_size ** 2)
+        mods, in_ch = [], self.start_ch
+        for i in reversed(range(stages)):
+            size_in, size_out = sizes[i + 1], sizes[i]
+            pad = size_out - ((size_in - 1) * 2 + 4)  # 0 or 1: what the encoder's floor dropped
+            last = i == 0
+            out_ch = channels if last else depth * 2 ** (i - 1)
+            mods.append(nn.ConvTranspose2d(in_ch, out_ch, 4, 2, output_padding=pad, bias=last))
+            if not last:
+                mods += [ChannelNorm(out_ch), activation(act)]
+            in_ch = out_ch
+        self.net = nn.Sequential(*mods)
+
+    def forward(self, feat):
+        x = self.linear(feat)  # (N, C0 * s * s)
+        x = x.reshape(-1, self.start_ch, self.start_size, self.start_size)  # (N, C0, s, s)
+        return torch.sigmoid(self.net(x))  # (N, C, H, W)
+
+
+def resize_images(x: torch.Tensor, resolution: int) -> torch.Tensor:
+    """(N, C, H, W) -> (N, C, resolution, resolution), area-averaged when shrinking."""
+    if x.shape[-1] == resolution and x.shape[-2] == resolution:
+        return x
+    mode = "area" if x.shape[-1] > resolution else "bilinear"
+    return F.interpolate(x, size=(resolution, resolution), mode=mode)
+
+
+def param_count(module: nn.Module) -> int:
+    return sum(p.numel() for p in module.parameters())
+
+
+def init_weights(module: nn.Module):
+    """Truncated-normal fan-average init for dense and conv weights (Director's default), zero bias."""
+    for m in module.modules():
+        if isinstance(m, (nn.Linear, nn.Conv2d, nn.ConvTranspose2d)):
+            fan_in, fan_out = nn.init._calculate_fan_in_and_fan_out(m.weight)
+            std = math.sqrt(1.0 / ((fan_in + fan_out) / 2)) / 0.87962566103423978
+            nn.init.trunc_normal_(m.weight, 0.0, std, -2 * std, 2 * std)
+            if m.bias is not None:
+                nn.init.zeros_(m.bias)

@@ -1,0 +1,288 @@
+"""Simulation: kinematics, limits, the 12-step arm bound, collisions, success, determinism, API."""
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import mmdirector
+from mmdirector.sim import actions, robot
+from mmdirector.sim.env import SUCCESS_RADIUS
+from mmdirector.sim.reachability import aim_yaw, solve_ik
+
+ENVS = ["empty", "obstacle_base", "obstacle_arm", "room"]
+
+
+@pytest.fixture(scope="module")
+def envs():
+    made = {n: mmdirector.make_env(n, mode="train") for n in ENVS}
+    yield made
+    for e in made.values():
+        e.close()
+
+
+def test_stretched_reach_is_about_072():
+    tip = robot.fingertip_position([0.0, -np.pi / 2, 0.0])
+    assert abs(np.hypot(tip[0], tip[1]) - 0.72) < 0.01
+    # the hand stays in the sagittal plane of the arm for any configuration
+    q = np.random.default_rng(0).uniform(robot.JOINT_LOW, robot.JOINT_HIGH, (100, 3))
+    assert np.allclose(robot.fingertip_position(q)[:, 1], robot.FLEX_OFFSET[1])
+
+
+def test_analytic_fk_matches_pybullet(envs):
+    world = envs["room"].world
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        pose = rng.uniform([-3, -1, -np.pi], [0, 1, np.pi])
+        q = rng.uniform(robot.JOINT_LOW, robot.JOINT_HIGH)
+        world.set_state(pose, q)
+        expected = robot.base_to_world(pose, robot.fingertip_position(q))
+        assert np.allclose(world.link_position("fingertip_link"), expected, atol=1e-5)
+    assert np.allclose(robot.world_to_base(pose, robot.base_to_world(pose, [0.3, -0.2, 0.5])), [0.3, -0.2, 0.5])
+
+
+def test_joint_limits_hold_under_any_actions(envs):
+    env = envs["empty"]
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    arm = np.flatnonzero(actions.GROUP == actions.ARM)
+    for a in list(rng.choice(arm, 300)) + [actions.index_of("arm_L+F0W0")] * 15 + [actions.index_of("arm_L0F-W0")] * 15:
+        env.step(a)
+        assert np.all(env.q >= robot.JOINT_LOW - 1e-9) and np.all(env.q <= robot.JOINT_HIGH + 1e-9)
+        _, elbow, tip = robot.arm_points(env.q)
+        assert min(elbow[2], tip[2]) >= robot.MIN_HAND_Z - 1e-9
+    # the arm stays on the action lattice anchored at the stowed pose
+    k = (env.q - robot.STOWED) / actions.ARM_STEP
+    assert np.allclose(k, np.round(k), atol=1e-6)
+
+
+def test_action_table_groups_and_errors():
+    assert actions.NUM_ACTIONS == len(actions.GROUP) == actions.TABLE.shape[0]
+    assert actions.GROUP[actions.BASE_HOLD] == actions.BASE and actions.GROUP[actions.ARM_HOLD] == actions.ARM
+    # base actions never move the arm and arm actions never move the base
+    assert np.all(actions.TABLE[actions.GROUP == actions.BASE][:, 2:] == 0)
+    assert np.all(actions.TABLE[actions.GROUP == actions.ARM][:, :2] == 0)
+    assert np.all(actions.MASKS.sum(0) == 1)
+    for bad in (-1, actions.NUM_ACTIONS, 2.5, "x"):
+        with pytest.raises(ValueError, match="action"):
+            actions.check_index(bad)
+
+
+def test_out_of_range_action_raises(envs):
+    env = envs["empty"]
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="out of range"):
+        env.step(actions.NUM_ACTIONS)
+
+
+def test_unknown_environment_lists_valid_names():
+    with pytest.raises(ValueError, match="empty, obstacle_base, obstacle_arm, room"):
+        mmdirector.make_env("kitchen")
+
+
+def _sample_near_goal(env, rng, n, lo=0.25, hi=0.9):
+    poses = []
+    while len(poses) < n:
+        d, ang = rng.uniform(lo, hi), rng.uniform(-np.pi, np.pi)
+        pos = env.goal[:2] + d * np.array([np.cos(ang), np.sin(ang)])
+        poses.append(np.array([*pos, aim_yaw(pos, env.goal) + rng.uniform(-0.15, 0.15)]))
+    return poses
+
+
+@pytest.mark.parametrize("name", ENVS)
+def test_arm_reaches_in_at_most_12_steps_from_reachable_poses(envs, name):
+    """Bound (b): from a base pose the oracle calls reachable (with a 2 cm margin for boundary
+    cases), the arm reaches the goal from its stowed pose in <= 12 actions, in the environment."""
+    env = envs[name]
+    rng = np.random.default_rng(3)
+    checked = 0
+    for pose in _sample_near_goal(env, rng, 60):
+        if env.world.collides(pose, robot.STOWED):
+            continue
+        q, err = env.oracle.ik(pose)
+        if not (len(err) and err[0] <= SUCCESS_RADIUS - 0.02):
+            continue
+        plan = env.oracle.plan_arm(pose, max_steps=actions.MAX_ARM_STEPS)
+        if plan is None:
+            # only acceptable where the stick blocks every path (obstacle_arm)
+            assert name == "obstacle_arm", f"{name}: reachable pose {pose} has no arm plan"
+            continue
+        assert len(plan) <= actions.MAX_ARM_STEPS
+        env.reset(options={"base_pose": pose})
+        for a in plan:
+            assert actions.GROUP[a] == actions.ARM
+            _, r, _, _, info = env.step(a)
+            assert not info["collision"]
+        assert info["success"] and r == 1.0
+        checked += 1
+    assert checked >= 10
+
+
+def test_success_criterion_is_01m(envs):
+    env = envs["empty"]
+    qs, err = solve_ik(np.array([[0.55, env.goal[2]]]))
+    q = qs[0, np.argmin(err[0])]
+    tip = robot.fingertip_position(q)
+    assert abs(tip[2] - env.goal[2]) < 1e-4
+    for offset, expected in ((SUCCESS_RADIUS - 0.005, 1.0), (SUCCESS_RADIUS + 0.005, 0.0)):
+        # place the base (yaw 0) so that the fingertip lies `offset` in front of the goal
+        target = env.goal - np.array([offset, 0.0, 0.0])
+        env.reset(options={"base_pose": [target[0] - tip[0], target[1] - tip[1], 0.0]})
+        env.q = q.copy()
+        _, r, _, _, info = env.step(actions.BASE_HOLD)
+        assert abs(info["ee_goal_distance"] - offset) < 1e-6
+        assert r == expected and info["success"] == bool(expected)
+
+
+def test_collision_with_block_stops_the_base(envs):
+    env = envs["obstacle_base"]
+    block = env.scene.obstacles[0]
+    face = block.position[0] - block.size[0]
+    env.reset(options={"base_pose": [face - 0.6, 0.0, 0.0]})
+    hits = 0
+    for _ in range(15):
+        _, _, _, _, info = env.step(actions.index_of("forward"))
+        hits += info["collision"]
+        assert info["base_pose"][0] + robot.BASE_RADIUS <= face + 1e-6  # never passes through
+    assert hits >= 5
+    # rays see the block ahead: the middle beam is short
+    obs, *_ = env.step(actions.BASE_HOLD)
+    mid = len(obs["rays"]) // 2
+    assert obs["rays"][mid] < 0.1 and obs["rays"].max() > 0.5
+
+
+def test_collision_eval_mode_terminates_and_empty_never_collides():
+    env = mmdirector.make_env("obstacle_base", mode="eval")
+    block = env.scene.obstacles[0]
+    env.reset(options={"base_pose": [block.position[0] - block.size[0] - 0.3, 0.0, 0.0]})
+    for _ in range(10):
+        _, _, term, _, info = env.step(actions.index_of("forward"))
+        if info["collision"]:
+            break
+    assert info["collision"] and term
+    env.close()
+    empty = mmdirector.make_env("empty")
+    empty.reset(seed=0)
+    rng = np.random.default_rng(0)
+    assert not any(empty.step(a)[4]["collision"] for a in rng.integers(0, actions.NUM_ACTIONS, 100))
+    empty.close()
+
+
+def test_train_mode_has_fixed_length():
+    env = mmdirector.make_env("empty", max_steps=7)
+    env.reset(seed=0)
+    flags = [env.step(actions.BASE_HOLD)[2:4] for _ in range(7)]
+    assert flags[-1] == (False, True) and all(f == (False, False) for f in flags[:-1])
+    env.close()
+
+
+@pytest.mark.parametrize("name", ["empty", "room"])
+def test_same_seed_same_episode(name):
+    a, b = mmdirector.make_env(name), mmdirector.make_env(name)
+    oa, _ = a.reset(seed=42)
+    ob, _ = b.reset(seed=42)
+    rng = np.random.default_rng(0)
+    for act in rng.integers(0, actions.NUM_ACTIONS, 20):
+        for k in oa:
+            assert np.array_equal(oa[k], ob[k])
+        oa = a.step(act)[0]
+        ob = b.step(act)[0]
+    oc, _ = a.reset(seed=43)
+    assert not np.array_equal(oc["image"], b.reset(seed=42)[0]["image"])
+    a.close()
+    b.close()
+
+
+@pytest.mark.parametrize("name", ENVS)
+def test_observation_shapes_and_dtypes(envs, name):
+    env = envs[name]
+    obs, info = env.reset(seed=1)
+    assert env.observation_space.contains(obs)
+    assert obs["image"].shape == (64, 64, 3) and obs["image"].dtype == np.uint8
+    assert obs["depth"].shape == (64, 64, 1) and obs["depth"].dtype == np.uint8
+    assert obs["proprio"].shape == (3 + actions.NUM_ACTIONS,) and obs["proprio"].dtype == np.float32
+    assert ("rays" in obs) == (name != "empty")
+    for key in ("base_pose", "ee_position", "goal_position", "goal_distance_2d", "success", "collision", "embodiment"):
+        assert key in info
+    obs, *_ = env.step(actions.index_of("arm_L+F-W+"))
+    assert obs["proprio"][3 + actions.index_of("arm_L+F-W+")] == 1.0
+    # the proprio never carries the base pose or the goal: it is the same at two base poses
+    env.reset(options={"base_pose": [-3.0, 0.3, 0.1]})
+    p1 = env.step(actions.BASE_HOLD)[0]["proprio"]
+    env.reset(options={"base_pose": [-2.9, -0.3, -0.2]})
+    assert np.array_equal(p1, env.step(actions.BASE_HOLD)[0]["proprio"])
+
+
+def test_resolution_and_third_person_camera():
+    env = mmdirector.make_env("empty", resolution=32, camera="third_person")
+    obs, _ = env.reset(seed=0)
+    assert obs["image"].shape == (32, 32, 3)
+    obs2, *_ = env.step(actions.index_of("forward"))
+    assert obs2["image"].shape == (32, 32, 3)
+    env.close()
+
+
+@pytest.mark.parametrize("name", ENVS)
+def test_gymnasium_env_checker(name):
+    env = gym.make(mmdirector.sim.scenes.get_scene(name).env_id)
+    check_env(env.unwrapped, skip_render_check=False)
+    env.close()
+
+
+def test_async_vector_env():
+    vec = gym.vector.AsyncVectorEnv([lambda: gym.make("mmdirector/Empty-v0"), lambda: gym.make("mmdirector/Empty-v0")])
+    obs, _ = vec.reset(seed=[0, 1])
+    assert obs["image"].shape == (2, 64, 64, 3)
+    obs, r, term, trunc, _ = vec.step(np.array([1, 3]))
+    assert obs["proprio"].shape == (2, 3 + actions.NUM_ACTIONS) and r.shape == (2,)
+    vec.close()
+
+
+def _brute_force(env, pose, n=(14, 40, 40)):
+    """Best fingertip error over a dense joint grid, ignoring and respecting collisions."""
+    grid = np.stack(np.meshgrid(*[np.linspace(lo, hi, k) for lo, hi, k in zip(robot.JOINT_LOW, robot.JOINT_HIGH, n)],
+                                indexing="ij"), -1).reshape(-1, 3)
+    g = robot.world_to_base(pose, env.goal)
+    err = np.linalg.norm(robot.fingertip_position(grid) - g, axis=-1)
+    best_any = err.min()
+    free_ok = False
+    for i in np.argsort(err):
+        if err[i] > SUCCESS_RADIUS:
+            break
+        if not env.world.collides(pose, grid[i]):
+            free_ok = True
+            break
+    return best_any, free_ok
+
+
+@pytest.mark.parametrize("name", ["empty", "obstacle_arm"])
+def test_oracle_agrees_with_brute_force(envs, name):
+    env = envs[name]
+    rng = np.random.default_rng(7)
+    agree = boundary = 0
+    for pose in _sample_near_goal(env, rng, 40, 0.2, 1.0):
+        best_any, free_ok = _brute_force(env, pose)
+        if abs(best_any - SUCCESS_RADIUS) < 0.01:  # boundary case: grid spacing decides it
+            boundary += 1
+            continue
+        oracle = env.reachable(pose)
+        assert oracle == free_ok, f"{name}: pose {pose}: oracle {oracle}, brute force {free_ok} (best {best_any:.3f})"
+        agree += 1
+    assert agree >= 25 and boundary <= 15
+
+
+def test_ik_solves_exactly_inside_the_workspace():
+    rng = np.random.default_rng(0)
+    q = rng.uniform(robot.JOINT_LOW, robot.JOINT_HIGH, (30, 3))
+    tips = robot.fingertip_position(q)
+    _, err = solve_ik(tips[:, [0, 2]])
+    best = err.min(-1)
+    # exact up to numerics; a target on the joint-limit boundary may stop a few mm short
+    assert np.mean(best < 1e-4) >= 0.95 and np.all(best < 5e-3)
+
+
+def test_reachability_map_is_a_disk_in_empty(envs):
+    env = envs["empty"]
+    m = env.reachability_map(resolution=0.1, path=False)
+    X, Y = np.meshgrid(m["xs"], m["ys"])
+    d = np.hypot(X - env.goal[0], Y - env.goal[1])
+    assert m["reachable"][(d > 0.15) & (d < 0.6)].all() and not m["reachable"][d > 0.9].any()
