@@ -19,6 +19,8 @@ COMMANDS = {
               "collect two-stage expert demonstrations (and probe episodes) into a dataset folder"),
     "show-demos": ("mmdirector.demos.show", "ShowDemosOptions", "show_demos_command",
                    "GIF of a few demos and a top-down plot of all base paths over the reachability map"),
+    "train": ("mmdirector.train.loop", "TrainOptions", "train_command",
+              "pre-train on demonstrations, then RL; evaluates, writes figures, resumes when rerun"),
     "pretrain": ("mmdirector.worldmodel.pretrain", "PretrainOptions", "pretrain_command",
                  "pre-train the world model on demonstrations and report prediction quality"),
 }

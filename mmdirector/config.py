@@ -105,14 +105,15 @@ def override(cfg, overrides: dict):
     """A copy of dataclass `cfg` with dotted-key overrides {key: value} applied and validated."""
     nested: dict = {}
     for key, value in overrides.items():
-        head, _, rest = key.partition(".")
-        nested.setdefault(head, {})
-        if rest:
-            if not isinstance(nested[head], dict):
-                raise ConfigError(f"option {head!r} given both as a value and as a table")
-            nested[head][rest] = value
-        else:
-            nested[head] = _Leaf(value)
+        *heads, last = key.split(".")
+        node = nested
+        for i, h in enumerate(heads):
+            node = node.setdefault(h, {})
+            if isinstance(node, _Leaf):
+                raise ConfigError(f"option {'.'.join(heads[:i + 1])!r} given both as a value and as a table")
+        if isinstance(node.get(last), dict):
+            raise ConfigError(f"option {key!r} given both as a value and as a table")
+        node[last] = _Leaf(value)
     return _override(cfg, nested, "")
 
 

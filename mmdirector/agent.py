@@ -1,0 +1,94 @@
+"""The agent: the world model plus the three-level policy, acting in the environment and training
+from replay batches.
+
+Acting (one environment, B = 1): the posterior state is filtered step by step
+(representation model over the new observation and the previous action), then the hierarchy
+decides on its features. Training: one world-model update on a replay batch, then the goal
+autoencoder and the policies on one imagined rollout from every posterior state of that batch.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from mmdirector.behavior.hierarchy import Hierarchy
+from mmdirector.data.replay import to_torch
+from mmdirector.sim import actions as action_table
+from mmdirector.worldmodel.model import WorldModel
+
+
+class Agent:
+    def __init__(self, wm_cfg, beh_cfg, num_rays: int, device="cpu"):
+        self.device = torch.device(device)
+        self.wm = WorldModel(wm_cfg, num_rays, device)
+        self.beh = Hierarchy(self.wm.rssm.feat_dim, wm_cfg.deter, beh_cfg, device)
+        self.beh_cfg = beh_cfg
+        self.l_rew_decay = 0.99
+
+    # ------------------------------------------------------------------------ acting
+    def initial_carry(self):
+        """Recurrent carry of one environment: (posterior state with B = 1, previous action one-hot)."""
+        return None
+
+    @torch.no_grad()
+    def act(self, obs: dict, carry, is_first: bool, greedy: bool):
+        """One step in one environment. obs: the env's observation dict (numpy). Returns the action
+        index, the new carry and a dict with the chosen embodiment mask (M,) and subgoal (D,)."""
+        wm = self.wm
+        wm.eval()
+        state, prev = carry if carry is not None else (wm.rssm.initial(1), torch.zeros(1, action_table.NUM_ACTIONS))
+        batch = {k: torch.as_tensor(np.asarray(v))[None, None] for k, v in obs.items()}  # (1, 1, ...)
+        batch["action"] = prev[:, None]
+        batch["is_first"] = torch.tensor([[is_first]])
+        with wm._autocast():
+            inputs = wm.preprocess(batch)
+            embed = wm.encode(inputs["pixels"], inputs["vector"])[:, 0]  # (1, E)
+            post, _ = wm.rssm.obs_step(state, inputs["action"][:, 0], embed, inputs["is_first"][:, 0])
+        feat = wm.rssm.feat(post).float()  # (1, F)
+        action, mask, subgoal = self.beh.act(feat, greedy)
+        index = int(action[0].argmax())
+        return index, (post, action.cpu()), {"mask": mask[0].cpu().numpy(), "subgoal": subgoal[0]}
+
+    # ----------------------------------------------------------------------- training
+    def train_step(self, batch: dict) -> dict:
+        """One world-model update and one behaviour update. batch: replay sample (numpy, (B, T, ...))."""
+        wm_metrics, post = self.wm.train_step(to_torch(batch, self.device))
+        if "l_rew" in wm_metrics:  # running mean of the reward loss on demo sequences (paper's l_rew)
+            d = self.l_rew_decay
+            self.beh.l_rew = wm_metrics["l_rew"] if self.beh.l_rew == 0.0 else d * self.beh.l_rew + (1 - d) * wm_metrics["l_rew"]
+        start = {k: v.flatten(0, 1) for k, v in post.items()}  # (B*T, ...)
+        if self.beh_cfg.starts and self.beh_cfg.starts < start["deter"].shape[0]:
+            idx = torch.randperm(start["deter"].shape[0], device=start["deter"].device)[: self.beh_cfg.starts]
+            start = {k: v[idx] for k, v in start.items()}
+        self.beh.train()
+        beh_metrics = self.beh.train_step(self.wm, start)
+        out = {f"wm/{k}": v for k, v in wm_metrics.items()}
+        out.update(beh_metrics)
+        out["selector/l_rew"] = self.beh.l_rew
+        return out
+
+    def update_stage_goals(self, demo_episodes: list):
+        """Recompute stg1, stg2 (means of the posterior deter at the demos' stage ends)."""
+        stg1, stg2 = self.wm.stage_goals(demo_episodes)
+        self.beh.stg1.copy_(stg1)
+        self.beh.stg2.copy_(stg2)
+
+    @torch.no_grad()
+    def decode_subgoal(self, subgoal: torch.Tensor) -> np.ndarray:
+        """A deter subgoal (D,) -> RGB image (R, R, 3) uint8 via the image decoder, with the prior's
+        mode as stochastic part."""
+        rssm = self.wm.rssm
+        deter = subgoal.reshape(1, -1).float()
+        logits = rssm._logits(rssm.img_out(deter))
+        stoch = torch.nn.functional.one_hot(logits.argmax(-1), rssm.classes).float()
+        feat = rssm.feat({"deter": deter, "stoch": stoch})
+        image = self.wm.decode(feat)["image"][0].clamp(0, 1)
+        return (image.cpu().numpy() * 255).astype(np.uint8)
+
+    # --------------------------------------------------------------------- checkpoints
+    def checkpoint_state(self) -> dict:
+        return {"wm": self.wm.checkpoint_state(), "beh": self.beh.checkpoint_state()}
+
+    def load_checkpoint_state(self, tree: dict):
+        self.wm.load_checkpoint_state(tree["wm"])
+        self.beh.load_checkpoint_state(tree["beh"])

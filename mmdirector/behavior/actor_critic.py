@@ -1,0 +1,169 @@
+"""One imagined actor-critic, used three times (selector, manager, worker).
+
+The actor is a product of G categoricals with C classes each (selector 1 x 2, manager 8 x 8
+codes, worker 1 x A actions), optionally masked. Two critic modes:
+  - "value": a dict of state-value critics, each with its own reward, scale, slow target and
+    return normaliser; the actor's loss is -ln pi(a|s) * sg(sum_k scale_k * adv_k) - eta * H
+    (the paper's manager/worker equation, Director's REINFORCE for discrete actions);
+  - "q": one state-action critic q(s, m) trained towards Q = mu * r + (1 - mu) * q_slow(s, m),
+    and the actor's loss is -ln pi(m|s) * sg(q(s, m)) - eta * H (the paper's selector).
+No gradient flows through the world model: inputs are detached imagined states.
+"""
+from __future__ import annotations
+
+import copy
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from mmdirector.behavior.rewards import lambda_return
+from mmdirector.worldmodel.networks import MLP
+
+NEG = -1e9  # masked logit (finite, so that entropies stay finite)
+
+
+class ReturnNorm(nn.Module):
+    """Running 5-95 percentile range of returns; returns are divided by max(floor, range)."""
+
+    def __init__(self, decay: float, floor: float):
+        super().__init__()
+        self.decay, self.floor = decay, floor
+        self.register_buffer("range", torch.zeros(()))
+        self.register_buffer("count", torch.zeros(()))
+
+    def update(self, ret: torch.Tensor):
+        flat = ret.detach().float().flatten()
+        r = torch.quantile(flat, 0.95) - torch.quantile(flat, 0.05) if flat.numel() > 1 else flat.abs().sum()
+        d = self.decay if self.count > 0 else 0.0
+        self.range.copy_(d * self.range + (1 - d) * r)
+        self.count += 1
+
+    def scale(self) -> torch.Tensor:
+        return torch.clamp(self.range, min=self.floor)
+
+
+class ActorCritic(nn.Module):
+    def __init__(self, in_dim: int, groups: int, classes: int, critics: dict, cfg, entropy: float,
+                 mode: str = "value"):
+        """critics: {name: scale}; in "q" mode a single entry whose q has `classes` outputs."""
+        super().__init__()
+        if mode not in ("value", "q"):
+            raise ValueError(f"mode must be value or q, got {mode!r}")
+        self.groups, self.classes, self.mode = groups, classes, mode
+        self.cfg, self.entropy_scale = cfg, entropy
+        self.scales = dict(critics)
+        self.actor = MLP(in_dim, groups * classes, cfg.layers, cfg.units, "elu")
+        out = classes if mode == "q" else 1
+        self.critics = nn.ModuleDict({k: MLP(in_dim, out, cfg.layers, cfg.units, "elu") for k in critics})
+        self.slow = copy.deepcopy(self.critics).requires_grad_(False)
+        self.norms = nn.ModuleDict({k: ReturnNorm(cfg.return_norm_decay, cfg.return_norm_floor) for k in critics})
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, eps=1e-6)
+        self.critic_opt = torch.optim.Adam(self.critics.parameters(), lr=cfg.critic_lr, eps=1e-6)
+        self.register_buffer("updates", torch.zeros((), dtype=torch.long))
+
+    # ------------------------------------------------------------------------------ policy
+    def logits(self, inputs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        """inputs (..., I), mask (..., C) bool of allowed classes -> log-probs (..., G, C)."""
+        logits = self.actor(inputs).unflatten(-1, (self.groups, self.classes)).float()  # (..., G, C)
+        if mask is not None:
+            logits = logits.masked_fill(~mask.unsqueeze(-2), NEG)
+        return logits.log_softmax(-1)
+
+    @torch.no_grad()
+    def sample(self, inputs, mask=None, epsilon: float = 0.0, greedy: bool = False) -> torch.Tensor:
+        """One-hot action (..., G, C): the mode if greedy, else a sample; with probability epsilon
+        (per group) a uniformly random allowed class instead (epsilon-greedy)."""
+        logits = self.logits(inputs, mask)  # (..., G, C)
+        index = logits.argmax(-1) if greedy else torch.distributions.Categorical(logits=logits).sample()
+        if epsilon > 0:
+            uniform = torch.zeros_like(logits) if mask is None else torch.where(
+                mask.unsqueeze(-2), 0.0, NEG).expand_as(logits)
+            rand = torch.distributions.Categorical(logits=uniform).sample()  # (..., G)
+            explore = torch.rand(index.shape, device=index.device) < epsilon
+            index = torch.where(explore, rand, index)
+        return F.one_hot(index, self.classes).float()
+
+    # ------------------------------------------------------------------------------ values
+    def value(self, name: str, inputs: torch.Tensor, slow: bool = False) -> torch.Tensor:
+        """State value (...,) in "value" mode; q values (..., C) in "q" mode."""
+        out = (self.slow if slow else self.critics)[name](inputs).float()
+        return out.squeeze(-1) if self.mode == "value" else out
+
+    # ----------------------------------------------------------------------------- updates
+    def update(self, inputs, actions, rewards: dict, mask=None) -> dict:
+        """One actor and critic step on an imagined trajectory ("value" mode).
+
+        inputs (T + 1, N, I) detached; actions (T, N, G, C) one-hot taken at steps 0..T-1;
+        rewards {name: (T, N)} received on reaching steps 1..T; mask (T, N, C) or None.
+        """
+        metrics = {}
+        advantage = 0.0
+        critic_loss = 0.0
+        for name, scale in self.scales.items():
+            with torch.no_grad():
+                target = lambda_return(rewards[name], self.value(name, inputs, slow=True), self.cfg.discount,
+                                       self.cfg.lam)  # (T, N)
+                self.norms[name].update(target)
+                base = self.value(name, inputs[:-1])  # (T, N)
+                advantage = advantage + scale * (target - base) / self.norms[name].scale()
+            value = self.value(name, inputs[:-1])  # (T, N)
+            critic_loss = critic_loss + 0.5 * (value - target).square().mean()
+            metrics[f"{name}_return"] = target.mean().item()
+            metrics[f"{name}_reward"] = rewards[name].mean().item()
+        self._step_critic(critic_loss)
+        logits = self.logits(inputs[:-1], mask)  # (T, N, G, C)
+        logp = (logits * actions).sum((-2, -1))  # (T, N)
+        ent = -(logits.exp() * logits).sum((-2, -1))  # (T, N)
+        actor_loss = -(logp * advantage.detach()).mean() - self.entropy_scale * ent.mean()
+        self._step_actor(actor_loss)
+        metrics.update(critic_loss=critic_loss.item(), actor_loss=actor_loss.item(), entropy=ent.mean().item(),
+                       advantage_std=float(advantage.std()) if advantage.numel() > 1 else 0.0)
+        return metrics
+
+    def update_q(self, inputs, actions, reward, mu: float) -> dict:
+        """One step of the selector's state-action critic and actor ("q" mode).
+
+        inputs (N, I), actions (N, 1, C) one-hot, reward (N,) reachability reward, mu in [0, 1].
+        """
+        (name,) = self.scales
+        onehot = actions[:, 0]  # (N, C)
+        with torch.no_grad():
+            q_slow = (self.value(name, inputs, slow=True) * onehot).sum(-1)  # (N,)
+            target = mu * reward + (1 - mu) * q_slow  # (N,)
+        q_all = self.value(name, inputs)  # (N, C)
+        q = (q_all * onehot).sum(-1)
+        critic_loss = 0.5 * (q - target).square().mean()
+        self._step_critic(critic_loss)
+        logits = self.logits(inputs)  # (N, 1, C)
+        logp = (logits * actions).sum((-2, -1))  # (N,)
+        ent = -(logits.exp() * logits).sum((-2, -1))  # (N,)
+        actor_loss = -(logp * q.detach()).mean() - self.entropy_scale * ent.mean()
+        self._step_actor(actor_loss)
+        return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "entropy": ent.mean().item(),
+                "q_mean": q_all.mean(0).tolist(), "target_mean": target.mean().item()}
+
+    def _step_critic(self, loss):
+        self.critic_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        nn.utils.clip_grad_norm_(self.critics.parameters(), self.cfg.grad_clip)
+        self.critic_opt.step()
+        self.updates += 1
+        if int(self.updates) % self.cfg.slow_every == 0:
+            self.slow.load_state_dict(self.critics.state_dict())
+
+    def _step_actor(self, loss):
+        self.actor_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        nn.utils.clip_grad_norm_(self.actor.parameters(), self.cfg.grad_clip)
+        self.actor_opt.step()
+
+    # ------------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict:
+        return {"model": self.state_dict(), "actor_opt": self.actor_opt.state_dict(),
+                "critic_opt": self.critic_opt.state_dict()}
+
+    def load_checkpoint_state(self, tree: dict):
+        self.load_state_dict(tree["model"])
+        self.actor_opt.load_state_dict(tree["actor_opt"])
+        self.critic_opt.load_state_dict(tree["critic_opt"])

@@ -1,0 +1,75 @@
+"""Behaviour options. Paper values are the defaults where the paper gives one; values marked
+(Director) follow Director's public code; values marked (ours) are choices of this implementation."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from mmdirector.config import ConfigError
+
+
+def _h(default, text):
+    return field(default=default, metadata={"help": text})
+
+
+@dataclass(frozen=True)
+class BehaviorConfig:
+    # structure (baselines and ablations switch these)
+    selector: bool = _h(True, "three levels with the selector; false = no embodiment selection (Director, DreamerV2)")
+    manager: bool = _h(True, "manager + worker; false = flat worker conditioned on the final goal stg2")
+    manager_reward: str = _h("progress", "progress (paper) or explore (Director's exploration reward)")
+    demos_as_goals: bool = _h(True, "stage goals stg1/stg2 from the demos as policy inputs and progress reward")
+    # imagination (paper: H = 18, K = 6)
+    horizon: int = _h(18, "imagination horizon H (paper)")
+    subgoal_every: int = _h(6, "K: a new subgoal every K imagined steps (paper)")
+    starts: int = _h(0, "imagination starts per update; 0 = every posterior state of the batch (Director)")
+    # predictive reachability and its reward (paper, Table I)
+    reward_threshold: float = _h(0.7, "r_th: reachable if some predicted task reward exceeds it (paper)")
+    collision_threshold: float = _h(0.3, "c_th: and every predicted collision is below it (paper)")
+    reward_arm_reachable: float = _h(2.0, "reachability reward, arm selected and reachable (paper)")
+    reward_arm_unreachable: float = _h(-1.0, "reachability reward, arm selected and not reachable (paper)")
+    reward_base: float = _h(0.0, "reachability reward, base selected (paper)")
+    # selector critic target Q = mu r + (1 - mu) Q_slow, mu = mu_predefined - mu_loss_scale * l_rew
+    mu_predefined: float = _h(0.3, "(ours; the paper gives no value) see docs/behavior.md")
+    mu_loss_scale: float = _h(10.0, "the factor on l_rew in mu (paper)")
+    # exploration: epsilon-greedy for selector and worker (paper), in imagination and collection
+    epsilon_selector: float = _h(0.1, "(ours) selector epsilon")
+    epsilon_worker: float = _h(0.1, "(ours) worker epsilon")
+    # reward scales of the critics
+    task_scale: float = _h(1.0, "task-reward critic weight")
+    collision_coef: float = _h(-0.1, "collision critic weight (issue / paper protocol: -0.1)")
+    progress_scale: float = _h(1.0, "manager progress (or exploration) critic weight")
+    goal_scale: float = _h(1.0, "worker goal-reward critic weight")
+    # actor-critic (Director)
+    discount: float = _h(0.99, "discount (Director)")
+    lam: float = _h(0.95, "TD(lambda) (Director)")
+    entropy_selector: float = _h(3e-3, "(ours) selector entropy scale eta")
+    entropy_manager: float = _h(1e-3, "(ours) manager entropy scale")
+    entropy_worker: float = _h(1e-3, "(ours) worker entropy scale")
+    actor_lr: float = _h(1e-4, "actor learning rate (Director)")
+    critic_lr: float = _h(1e-4, "critic learning rate (Director)")
+    grad_clip: float = _h(100.0, "global-norm gradient clip (Director)")
+    slow_every: int = _h(100, "copy critics into their slow targets every N updates (Director)")
+    return_norm_decay: float = _h(0.99, "decay of the running return-range estimate")
+    return_norm_floor: float = _h(1.0, "(ours) returns are divided by max(floor, range); Director's 0.01 amplifies noise of sparse critics")
+    units: int = _h(256, "policy / critic MLP width")
+    layers: int = _h(2, "policy / critic MLP depth")
+    # goal autoencoder (Director: 8 x 8 code)
+    code_groups: int = _h(8, "goal code: number of categorical variables (Director)")
+    code_classes: int = _h(8, "goal code: classes per variable (Director)")
+    goal_kl_scale: float = _h(1.0, "goal autoencoder KL-to-uniform weight")
+    goal_lr: float = _h(1e-4, "goal autoencoder learning rate (Director)")
+
+    def validate(self):
+        if self.manager_reward not in ("progress", "explore"):
+            raise ConfigError(f"option 'manager_reward' must be progress or explore, got {self.manager_reward!r}")
+        if self.horizon <= 0 or self.subgoal_every <= 0 or self.horizon % self.subgoal_every:
+            raise ConfigError(f"options 'horizon' ({self.horizon}) must be a positive multiple of "
+                              f"'subgoal_every' ({self.subgoal_every})")
+        for name in ("epsilon_selector", "epsilon_worker", "mu_predefined", "discount", "lam"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"option {name!r} must be in [0, 1], got {getattr(self, name)}")
+        if self.units <= 0 or self.layers < 1 or self.slow_every < 1 or self.starts < 0:
+            raise ConfigError("options 'units', 'layers', 'slow_every' must be positive and 'starts' >= 0")
+        if self.manager_reward == "progress" and not self.demos_as_goals:
+            raise ConfigError("manager_reward=progress needs demos_as_goals=true (the progress reward is "
+                              "the similarity to the final goal stg2); use manager_reward=explore")

@@ -1,0 +1,197 @@
+"""The three-level policy: selector str(m | s, stg1, stg2), manager mgr(z | s, stg2, m) with the
+goal autoencoder, worker wkr(a | s, sg, m), and their training on one shared imagined rollout.
+
+Shapes: N imagination starts, H horizon, K subgoal period, J = H / K manager decisions,
+F feature size (deter + stoch), D deter size, M = 2 embodiments, A actions.
+
+One rollout per update: from every start the selector samples the mask m once, the manager a code
+every K steps, the worker an action every step (all epsilon-greedy where the paper says so), and
+the world model predicts the next state. The same rollout trains the worker (K-step windows, goal
+fixed in each), the manager (every K-th state) and, through predictive reachability, the selector.
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from mmdirector.behavior.actor_critic import ActorCritic
+from mmdirector.behavior.goal_autoencoder import GoalAutoencoder
+from mmdirector.behavior.rewards import cosine_max, predictive_reachability, reachability_reward, selector_mu
+from mmdirector.sim import actions as action_table
+
+M = 2
+# Validation in torch.distributions costs more than the sampling itself at these sizes.
+torch.distributions.Distribution.set_default_validate_args(False)
+
+
+def worker_windows(x: torch.Tensor, K: int) -> torch.Tensor:
+    """Cut a rollout (H+1, N, ...) into its J = H / K windows of K+1 states, each window's last
+    state shared with the next one's first: -> (K+1, J*N, ...), window-major."""
+    J = (x.shape[0] - 1) // K
+    return torch.stack([x[j * K:(j + 1) * K + 1] for j in range(J)], 1).flatten(1, 2)
+
+
+def abstract_rewards(x: torch.Tensor, K: int) -> torch.Tensor:
+    """The manager's reward on the temporally abstracted trajectory: per decision j, the sum of the
+    per-step rewards of states jK+1 .. (j+1)K. (H+1, N) -> (J, N)."""
+    H, N = x.shape[0] - 1, x.shape[1]
+    return x[1:].reshape(H // K, K, N).sum(1)
+
+
+class Hierarchy(nn.Module):
+    def __init__(self, feat_dim: int, deter_dim: int, cfg, device="cpu"):
+        super().__init__()
+        self.cfg = cfg
+        A = action_table.NUM_ACTIONS
+        D, F_ = deter_dim, feat_dim
+        self.goal_ae = GoalAutoencoder(D, cfg.code_groups, cfg.code_classes, cfg.units, cfg.layers, cfg.goal_lr,
+                                       cfg.goal_kl_scale)
+        self.selector = ActorCritic(F_ + 2 * D, 1, M, {"reach": 1.0}, cfg, cfg.entropy_selector, mode="q")
+        second = "progress" if cfg.manager_reward == "progress" else "explore"
+        self.manager = ActorCritic(F_ + D + M, cfg.code_groups, cfg.code_classes,
+                                   {"task": cfg.task_scale, "collision": cfg.collision_coef, second: cfg.progress_scale},
+                                   cfg, cfg.entropy_manager)
+        self.worker = ActorCritic(F_ + D + M, 1, A,
+                                  {"task": cfg.task_scale, "collision": cfg.collision_coef, "goal": cfg.goal_scale},
+                                  cfg, cfg.entropy_worker)
+        self.register_buffer("stg1", torch.zeros(D))
+        self.register_buffer("stg2", torch.zeros(D))
+        self.register_buffer("action_masks", torch.as_tensor(action_table.MASKS))  # (M, A) bool
+        self.l_rew = 0.0
+        self.to(device)
+
+    # ------------------------------------------------------------------------ inputs
+    def _goals(self, n, device):
+        return self.stg1.expand(n, -1), self.stg2.expand(n, -1)
+
+    def selector_inputs(self, feat):
+        stg1, stg2 = self._goals(feat.shape[0], feat.device)
+        return torch.cat([feat, stg1, stg2], -1)  # (N, F + 2D)
+
+    def allowed(self, mask):
+        """Embodiment one-hot (N, M) -> allowed actions (N, A); an all-ones mask allows every action."""
+        return (mask @ self.action_masks.float()) > 0
+
+    def choose_mask(self, feat, epsilon, greedy):
+        """(N, F) -> embodiment mask (N, M); all ones when there is no selector."""
+        if not self.cfg.selector:
+            return torch.ones(feat.shape[0], M, device=feat.device)
+        return self.selector.sample(self.selector_inputs(feat), epsilon=epsilon, greedy=greedy)[:, 0]
+
+    def choose_subgoal(self, feat, mask, greedy):
+        """(N, F), (N, M) -> code (N, G, C), subgoal (N, D); without a manager the subgoal is stg2."""
+        n = feat.shape[0]
+        if not self.cfg.manager:
+            return None, self.stg2.expand(n, -1)
+        code = self.manager.sample(torch.cat([feat, self.stg2.expand(n, -1), mask], -1), greedy=greedy)
+        return code, self.goal_ae.decode(code)
+
+    def choose_action(self, feat, subgoal, mask, epsilon, greedy):
+        """-> one-hot action (N, A), restricted to the mask's embodiment."""
+        allowed = self.allowed(mask)
+        return self.worker.sample(torch.cat([feat, subgoal, mask], -1), allowed, epsilon, greedy)[:, 0]
+
+    @torch.no_grad()
+    def act(self, feat, greedy: bool):
+        """One environment step (selector and manager decide every step, as in the paper).
+        feat (N, F) -> action one-hot (N, A), mask (N, M), subgoal (N, D)."""
+        c = self.cfg
+        mask = self.choose_mask(feat, 0.0 if greedy else c.epsilon_selector, greedy)
+        _, subgoal = self.choose_subgoal(feat, mask, greedy)
+        action = self.choose_action(feat, subgoal, mask, 0.0 if greedy else c.epsilon_worker, greedy)
+        return action, mask, subgoal
+
+    # --------------------------------------------------------------------- imagination
+    @torch.no_grad()
+    def imagine(self, wm, start: dict) -> dict:
+        """Roll out H steps from start states (N, ...). Returns feat (H+1, N, F), deter (H+1, N, D),
+        action (H, N, A), mask (N, M), code (J, N, G, C) or None, subgoal (J, N, D),
+        reward / collision (H+1, N) predictions."""
+        c = self.cfg
+        state = start
+        feat = wm.rssm.feat(state)
+        mask = self.choose_mask(feat, c.epsilon_selector, False)  # once per rollout
+        feats, deters, acts, codes, goals = [feat], [state["deter"]], [], [], []
+        for t in range(c.horizon):
+            if t % c.subgoal_every == 0:
+                code, subgoal = self.choose_subgoal(feat, mask, False)
+                codes.append(code)
+                goals.append(subgoal)
+            action = self.choose_action(feat, subgoal, mask, c.epsilon_worker, False)
+            with wm._autocast():
+                state = wm.rssm.img_step(state, action)
+            feat = wm.rssm.feat(state).float()
+            feats.append(feat)
+            deters.append(state["deter"].float())
+            acts.append(action)
+        feat = torch.stack(feats)  # (H+1, N, F)
+        with wm._autocast():
+            reward, collision = wm.predict(feat)
+        return {"feat": feat, "deter": torch.stack(deters), "action": torch.stack(acts), "mask": mask,
+                "code": torch.stack(codes) if c.manager else None, "subgoal": torch.stack(goals),
+                "reward": reward.float(), "collision": collision.float()}
+
+    # ------------------------------------------------------------------------ training
+    def train_step(self, wm, start: dict) -> dict:
+        """Goal autoencoder + one imagined rollout training all three levels. start: detached
+        posterior states flattened to (N, ...)."""
+        c = self.cfg
+        metrics = {f"goal_ae/{k}": v for k, v in self.goal_ae.update(start["deter"].float()).items()}
+        roll = self.imagine(wm, start)
+        H, K, J = c.horizon, c.subgoal_every, c.horizon // c.subgoal_every
+        N = roll["mask"].shape[0]
+        reward, collision, deter, feat, mask = roll["reward"], roll["collision"], roll["deter"], roll["feat"], roll["mask"]
+        metrics["imag/reward_max"] = float(reward.max())
+        metrics["imag/collision_max"] = float(collision.max())
+        # ---- selector: predictive reachability of each start's rollout -> reachability reward
+        reachable = predictive_reachability(reward, collision, c.reward_threshold, c.collision_threshold)
+        if c.selector:
+            arm = mask[:, 1] > 0.5
+            r = reachability_reward(arm, reachable, c.reward_arm_reachable, c.reward_arm_unreachable, c.reward_base)
+            mu = selector_mu(c.mu_predefined, self.l_rew, c.mu_loss_scale)
+            sel = self.selector.update_q(self.selector_inputs(feat[0]), mask[:, None], r, mu)
+            metrics.update({f"selector/{k}": v for k, v in sel.items() if not isinstance(v, list)})
+            metrics["selector/q_base"], metrics["selector/q_arm"] = sel["q_mean"]
+            metrics["selector/mu"] = mu
+            metrics["selector/arm_share"] = float(arm.float().mean())
+            metrics["selector/reachable_given_arm"] = float(reachable[arm].float().mean()) if arm.any() else 0.0
+        metrics["imag/reachable"] = float(reachable.float().mean())
+        # ---- worker: K-step windows, goal fixed in each, bootstrapped against the window's goal
+        goal = roll["subgoal"]  # (J, N, D)
+        win = lambda x: worker_windows(x, K)  # (K+1, J*N, ...)
+        w_goal = goal[None].expand(K + 1, J, N, goal.shape[-1]).flatten(1, 2)  # (K+1, J*N, D)
+        w_mask = mask[None, None].expand(K + 1, J, N, M).flatten(1, 2)
+        w_inputs = torch.cat([win(feat), w_goal, w_mask], -1)  # (K+1, J*N, F+D+M)
+        w_deter = win(deter)
+        w_rewards = {"task": win(reward)[1:], "collision": win(collision)[1:],
+                     "goal": cosine_max(w_deter[1:], w_goal[1:])}
+        acts = worker_windows(torch.cat([roll["action"], roll["action"][-1:]]), K)[:-1]  # (K, J*N, A)
+        allowed = self.allowed(w_mask[:-1].reshape(-1, M)).reshape(K, J * N, -1)
+        wk = self.worker.update(w_inputs, acts[:, :, None], w_rewards, allowed)
+        metrics.update({f"worker/{k}": v for k, v in wk.items()})
+        # ---- manager: the temporally abstracted trajectory (every K-th state)
+        if c.manager:
+            idx = torch.arange(0, H + 1, K)
+            m_inputs = torch.cat([feat[idx], self.stg2.expand(J + 1, N, -1), mask[None].expand(J + 1, N, M)], -1)
+            window_sum = lambda x: abstract_rewards(x, K)  # (J, N)
+            if c.manager_reward == "progress":
+                second = {"progress": window_sum(cosine_max(deter, self.stg2.expand_as(deter)))}
+            else:
+                second = {"explore": window_sum(self.goal_ae.novelty(deter))}
+            m_rewards = {"task": window_sum(reward), "collision": window_sum(collision), **second}
+            mg = self.manager.update(m_inputs, roll["code"], m_rewards)
+            metrics.update({f"manager/{k}": v for k, v in mg.items()})
+        return metrics
+
+    # ------------------------------------------------------------------------ checkpoints
+    def checkpoint_state(self) -> dict:
+        return {"goal_ae": self.goal_ae.checkpoint_state(), "selector": self.selector.checkpoint_state(),
+                "manager": self.manager.checkpoint_state(), "worker": self.worker.checkpoint_state(),
+                "stg1": self.stg1.clone(), "stg2": self.stg2.clone(), "l_rew": torch.tensor(self.l_rew)}
+
+    def load_checkpoint_state(self, tree: dict):
+        for k in ("goal_ae", "selector", "manager", "worker"):
+            getattr(self, k).load_checkpoint_state(tree[k])
+        self.stg1.copy_(tree["stg1"])
+        self.stg2.copy_(tree["stg2"])
+        self.l_rew = float(tree["l_rew"])

@@ -1,0 +1,1 @@
+"""Training loop, evaluation, figures, and the named agent configurations."""

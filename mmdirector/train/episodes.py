@@ -1,0 +1,81 @@
+"""Running one episode of the agent in an environment, in training-sample mode (epsilon-greedy,
+fixed length, stored in the replay) or evaluation-sample mode (greedy, ends at success or
+collision), recording what the metrics and figures need."""
+from __future__ import annotations
+
+import numpy as np
+
+from mmdirector.sim import actions as action_table
+
+A = action_table.NUM_ACTIONS
+
+
+def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False) -> dict:
+    """Returns {"steps": list of per-step dicts in the episode format (index t: o_t, a_{t-1}),
+    "trace": per-decision arrays (base_pose, selected embodiment, action, ...), "success", ...}."""
+    obs, info = env.reset(seed=int(seed))
+    carry, first = None, True
+    prev_action = np.zeros(A, np.float32)
+    prev_mask = np.zeros(2, np.float32)
+    reward, collision, terminated = 0.0, 0.0, False
+    steps, trace, frames = [], {"base_pose": [], "selected": [], "action": [], "goal_distance_2d": []}, []
+    uses_selector = agent.beh_cfg.selector
+    while True:
+        action, carry, out = agent.act(obs, carry, first, greedy)
+        step = {"image": obs["image"], "depth": obs["depth"], "proprio": obs["proprio"],
+                "rays": obs.get("rays", np.zeros(0, np.float32)), "action": prev_action, "mask": prev_mask,
+                "reward": np.float32(reward), "collision": np.float32(collision), "is_first": first,
+                "is_last": False, "is_terminal": False}
+        steps.append(step)
+        # the embodiment selection: the selector's mask, or the action's group (post-hoc) without one
+        selected = int(np.argmax(out["mask"])) if uses_selector else int(action_table.GROUP[action])
+        trace["base_pose"].append(info["base_pose"])
+        trace["selected"].append(selected)
+        trace["action"].append(action)
+        trace["goal_distance_2d"].append(info["goal_distance_2d"])
+        if keep_frames:
+            frames.append((obs["image"], out["subgoal"]))
+        obs, reward, terminated, truncated, info = env.step(action)
+        collision = float(info["collision"])
+        prev_action = np.eye(A, dtype=np.float32)[action]
+        prev_mask = np.eye(2, dtype=np.float32)[action_table.GROUP[action]]
+        first = False
+        if terminated or truncated:
+            break
+    steps.append({"image": obs["image"], "depth": obs["depth"], "proprio": obs["proprio"],
+                  "rays": obs.get("rays", np.zeros(0, np.float32)), "action": prev_action, "mask": prev_mask,
+                  "reward": np.float32(reward), "collision": np.float32(collision), "is_first": False,
+                  "is_last": True, "is_terminal": bool(terminated)})
+    if keep_frames:
+        frames.append((obs["image"], None))
+    return {"steps": steps, "trace": {k: np.asarray(v) for k, v in trace.items()}, "frames": frames,
+            "success": bool(info["success"]), "collision": any(s["collision"] > 0 for s in steps),
+            "length": len(steps) - 1, "final_pose": info["base_pose"], "seed": int(seed)}
+
+
+def selection_metrics(episodes: list, env=None, near: float = 0.8) -> dict:
+    """The paper's selection metrics (Table II) plus oracle agreement.
+
+    share of arm selections with base-goal 2-D distance < 0.8 m; mean ratio of the first arm
+    selection's index to the trajectory length (over trajectories with an arm selection, their
+    number reported); with env, precision and recall of "arm selected" against the ground-truth
+    oracle env.reachable(base_pose) at every decision."""
+    sel = np.concatenate([e["trace"]["selected"] for e in episodes])
+    dist = np.concatenate([e["trace"]["goal_distance_2d"] for e in episodes])
+    arm = sel == 1
+    out = {"success_rate": float(np.mean([e["success"] for e in episodes])),
+           "collision_rate": float(np.mean([e["collision"] for e in episodes])),
+           "episode_length": float(np.mean([e["length"] for e in episodes])),
+           "arm_selections": int(arm.sum()),
+           "arm_near_share": float((dist[arm] < near).mean()) if arm.any() else float("nan")}
+    ratios = [int(np.argmax(e["trace"]["selected"] == 1)) / e["length"] for e in episodes
+              if (e["trace"]["selected"] == 1).any()]
+    out["first_arm_ratio"] = float(np.mean(ratios)) if ratios else float("nan")
+    out["first_arm_trajectories"] = len(ratios)
+    if env is not None:
+        reach = np.concatenate([[env.unwrapped.reachable(p) for p in e["trace"]["base_pose"]] for e in episodes])
+        tp = float((arm & reach).sum())
+        out["oracle_precision"] = tp / arm.sum() if arm.any() else float("nan")
+        out["oracle_recall"] = tp / reach.sum() if reach.any() else float("nan")
+        out["reachable_decisions"] = int(reach.sum())
+    return out

@@ -1,0 +1,264 @@
+"""`mmdirector train`: pre-training on demonstrations, then RL, with evaluation and checkpoints.
+
+  mmdirector train env=empty agent=mmdirector seed=0 preset=cpu
+
+Phases (paper, Method Implementation): pre-training optimises the world model, the goal
+autoencoder and the policies on demonstrations only (imagining from demo states); RL then
+alternates collecting one fixed-length episode in training-sample mode (epsilon-greedy) with
+`train_ratio`-many replayed steps of updates on demos + online data, and evaluates greedily
+every `eval_every` environment steps.
+
+Resume: rerunning the same command continues from `checkpoint.pt` (model, optimisers,
+normalisers, counters and random generators); online episodes stored after that checkpoint are
+discarded, so a kill at any moment loses at most the steps since the last checkpoint.
+"""
+from __future__ import annotations
+
+import json
+import os
+import random
+import time
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from mmdirector import config
+from mmdirector.agent import Agent
+from mmdirector.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from mmdirector.config import ConfigError
+from mmdirector.data.episodes import list_episodes, load_dataset
+from mmdirector.data.replay import Replay
+from mmdirector.logger import Logger
+from mmdirector.sim.env import MMDirectorEnv
+from mmdirector.train.episodes import run_episode, selection_metrics
+from mmdirector.train.options import TrainOptions, resolve_behavior
+from mmdirector.train.variants import get_variant
+from mmdirector.worldmodel.presets import resolve
+
+# Options that only change how a run executes or how far it goes: they may differ on resume.
+EXECUTION_KEYS = {"steps", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_minutes",
+                  "device", "threads", "tensorboard", "figures"}
+
+
+def _device(name):
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    dev = torch.device(name)
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"option 'device': {name!r} requested but CUDA is not available")
+    return dev
+
+
+def _check_resume(run, opts):
+    path = os.path.join(run, "config.json")
+    if not os.path.exists(path):
+        return
+    old = config.load_json(TrainOptions, path)
+    a, b = config.to_dict(old), config.to_dict(opts)
+    flat = lambda d, p="": {k2: v2 for k, v in d.items() for k2, v2 in
+                            (flat(v, p + k + ".").items() if isinstance(v, dict) else [(p + k, v)])}
+    fa, fb = flat(a), flat(b)
+    diff = sorted(k for k in fa if fa[k] != fb.get(k) and k.split(".")[0] not in EXECUTION_KEYS)
+    if diff:
+        raise ConfigError(f"{path}: the run folder holds a run with other options "
+                          f"({', '.join(f'{k}={fa[k]!r} here, {fb.get(k)!r} now' for k in diff)}); "
+                          f"use another run= folder or the same options")
+
+
+def ensure_demos(opts: TrainOptions, resolution: int) -> str:
+    """The demonstration folder, generated with the expert when it is missing."""
+    folder = opts.demo_dir
+    try:
+        list_episodes(folder)
+        return folder
+    except Exception:
+        pass
+    from mmdirector.demos.collect import DemoOptions, collect
+    print(f"train: no demonstrations in {folder}; generating {opts.demo_episodes} with the expert")
+    collect(DemoOptions(env=opts.env, episodes=opts.demo_episodes, out=folder, seed=opts.seed,
+                        resolution=resolution, start_area=opts.start_area))
+    return folder
+
+
+class Trainer:
+    def __init__(self, opts: TrainOptions):
+        opts.validate()
+        self.opts = opts
+        self.run = opts.run_dir
+        self.wm_cfg = resolve(opts.preset, opts.wm)
+        self.beh_cfg = resolve_behavior(opts)
+        self.variant = get_variant(opts.agent)
+        self.device = _device(opts.device)
+        if opts.threads:
+            torch.set_num_threads(opts.threads)
+        os.makedirs(self.run, exist_ok=True)
+        _check_resume(self.run, opts)
+        config.save_json(opts, os.path.join(self.run, "config.json"))
+        config.save_json(self.wm_cfg, os.path.join(self.run, "worldmodel.json"))
+        config.save_json(self.beh_cfg, os.path.join(self.run, "behavior.json"))
+        res = self.wm_cfg.resolution
+        self.env = MMDirectorEnv(opts.env, resolution=res, mode="train", start_area=opts.start_area,
+                                 max_steps=opts.episode_length or None)
+        self.eval_env = MMDirectorEnv(opts.env, resolution=res, mode="eval", start_area=opts.start_area,
+                                      max_steps=opts.eval_length or None)
+        with open(os.path.join(self.run, "episode_lengths.json"), "w") as f:  # the Table II ratio depends on them
+            json.dump({"train_episode_length": self.env.max_steps, "eval_time_limit": self.eval_env.max_steps}, f)
+        self.demo_dir = ensure_demos(opts, res)
+        self.demos = load_dataset(self.demo_dir, demo=True)
+        self.agent = Agent(self.wm_cfg, self.beh_cfg, self.env.num_rays, self.device)
+        self.counters = {"updates": 0, "pretrain_updates": 0, "env_steps": 0, "episodes": 0, "next_eval": 0}
+        self.rng = np.random.default_rng(opts.seed)
+        self._seed(opts.seed)
+        ckpt = os.path.join(self.run, "checkpoint.pt")
+        resumed = os.path.exists(ckpt)
+        if resumed:
+            self._load(ckpt)
+        episodes_dir = os.path.join(self.run, "episodes")
+        self._prune_episodes(episodes_dir, self.counters["episodes"])
+        self.replay = Replay(episodes_dir, opts.capacity, self.wm_cfg.seq_len, opts.demo_share)
+        if self.variant["experience"]:
+            self.replay.add_demos(self.demos)
+        self.logger = Logger(self.run, opts.tensorboard, resume_step=self.counters["env_steps"] if resumed else None)
+        self.last_save = time.time()
+        if resumed:
+            print(f"train: resumed {self.run} at {self.counters['env_steps']} env steps, "
+                  f"{self.counters['updates']} updates")
+
+    # ------------------------------------------------------------------------ state
+    def _seed(self, seed):
+        random.seed(seed)
+        torch.manual_seed(seed)
+
+    def _prune_episodes(self, folder, keep):
+        """Drop online episodes written after the checkpoint (they are collected again)."""
+        if not os.path.isdir(folder):
+            return
+        for f in os.listdir(folder):
+            if f.startswith("episode_") and f.endswith(".npz") and int(f[8:14]) >= keep:
+                os.remove(os.path.join(folder, f))
+
+    def save(self):
+        tree = {"agent": self.agent.checkpoint_state(), "counters": dict(self.counters),
+                "numpy_rng": json.dumps(self.rng.bit_generator.state),
+                "torch_rng": torch.get_rng_state(), "python_rng": json.dumps(random.getstate())}
+        save_checkpoint(os.path.join(self.run, "checkpoint.pt"), tree)
+        self.last_save = time.time()
+
+    def _load(self, path):
+        tree = load_checkpoint(path, map_location=self.device)
+        self.agent.load_checkpoint_state(tree["agent"])
+        self.counters.update({k: int(v) for k, v in tree["counters"].items()})
+        self.rng.bit_generator.state = json.loads(tree["numpy_rng"])
+        torch.set_rng_state(tree["torch_rng"])
+        state = json.loads(tree["python_rng"])
+        random.setstate((state[0], tuple(state[1]), state[2]))
+
+    def _maybe_save(self):
+        if time.time() - self.last_save > 60 * self.opts.checkpoint_minutes:
+            self.save()
+
+    # ---------------------------------------------------------------------- updates
+    def update(self, pretrain: bool):
+        c = self.counters
+        if c["updates"] % self.opts.stage_goal_every == 0:
+            self.agent.update_stage_goals(self.demos)
+        if pretrain:
+            batch = self._demo_batch()
+        else:
+            batch = self.replay.sample(self.wm_cfg.batch_size, self.rng)
+        metrics = self.agent.train_step(batch)
+        c["updates"] += 1
+        if pretrain:
+            c["pretrain_updates"] += 1
+        self._acc = getattr(self, "_acc", {})
+        for k, v in metrics.items():
+            if isinstance(v, (int, float)) and np.isfinite(v):
+                self._acc.setdefault(k, []).append(v)
+        if c["updates"] % self.opts.log_every == 0:
+            self.logger.log(c["env_steps"], {k: np.mean(v) for k, v in self._acc.items()} | {"updates": c["updates"]},
+                            "train")
+            self._acc = {}
+
+    def _demo_batch(self):
+        share = self.replay.demo_share
+        self.replay.demo_share = 1.0
+        try:
+            return self.replay.sample(self.wm_cfg.batch_size, self.rng)
+        finally:
+            self.replay.demo_share = share
+
+    # --------------------------------------------------------------------- evaluation
+    def evaluate(self, episodes: int, tag: str):
+        from mmdirector.train import figures
+        c = self.counters
+        seeds = 10_000_000 + np.arange(episodes) + (0 if tag == "final" else 1000 * c["episodes"])
+        results = [run_episode(self.eval_env, self.agent, s, greedy=True, keep_frames=(i == 0))
+                   for i, s in enumerate(seeds)]
+        metrics = selection_metrics(results, self.eval_env)
+        row = {"env_steps": c["env_steps"], "updates": c["updates"], "tag": tag, "episodes": episodes, **metrics}
+        with open(os.path.join(self.run, "eval.jsonl"), "a") as f:
+            f.write(json.dumps(row) + "\n")
+        self.logger.log(c["env_steps"], {k: v for k, v in metrics.items() if isinstance(v, (int, float))}, "eval")
+        self.logger.flush()
+        if self.opts.figures:
+            figures.write_all(self, results)
+        return metrics
+
+    # ---------------------------------------------------------------------------- run
+    def train(self):
+        o, c = self.opts, self.counters
+        if self.variant["experience"] and c["pretrain_updates"] < o.pretrain_updates:
+            bar = tqdm(total=o.pretrain_updates, initial=c["pretrain_updates"], desc="pre-training", unit="upd")
+            while c["pretrain_updates"] < o.pretrain_updates:
+                self.update(pretrain=True)
+                bar.update(1)
+                self._maybe_save()
+            bar.close()
+            self.save()
+        if c["env_steps"] == 0 and c["next_eval"] == 0:
+            m = self.evaluate(o.eval_episodes, "pretrained")
+            print(f"train: after pre-training: success {m['success_rate']:.2f}")
+            c["next_eval"] = o.eval_every
+            self.save()
+        per_update = self.wm_cfg.batch_size * self.wm_cfg.seq_len
+        rl_updates_done = c["updates"] - c["pretrain_updates"]
+        bar = tqdm(total=o.steps, initial=c["env_steps"], desc="RL", unit="step")
+        last_success = float("nan")
+        t0, s0 = time.time(), c["env_steps"]
+        while c["env_steps"] < o.steps:
+            ep = run_episode(self.env, self.agent, seed=o.seed * 1_000_003 + c["episodes"], greedy=False)
+            for step in ep["steps"]:
+                self.replay.add_step(step)
+            c["env_steps"] += ep["length"]
+            c["episodes"] += 1
+            bar.update(ep["length"])
+            self.logger.log(c["env_steps"], {"return": float(sum(s["reward"] for s in ep["steps"])),
+                                             "success": float(ep["success"]), "length": ep["length"]}, "collect")
+            due = int(c["env_steps"] * o.train_ratio / per_update)
+            while rl_updates_done < due:
+                self.update(pretrain=False)
+                rl_updates_done += 1
+            if c["env_steps"] >= c["next_eval"]:
+                last_success = self.evaluate(o.eval_episodes, "periodic")["success_rate"]
+                c["next_eval"] += o.eval_every
+            sps = (c["env_steps"] - s0) / max(time.time() - t0, 1e-6)
+            bar.set_postfix(sps=f"{sps:.1f}", success=f"{last_success:.2f}", upd=c["updates"])
+            self._maybe_save()
+        bar.close()
+        self.save()
+        final = self.evaluate(o.final_eval_episodes, "final")
+        with open(os.path.join(self.run, "final_eval.json"), "w") as f:
+            json.dump({"env_steps": c["env_steps"], "updates": c["updates"], **final}, f, indent=2)
+        print(f"train: done; final evaluation over {o.final_eval_episodes} episodes: "
+              + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in final.items()))
+        self.logger.close()
+        return final
+
+
+def train_command(opts: TrainOptions) -> int:
+    try:
+        Trainer(opts).train()
+    except CheckpointError as e:
+        raise ConfigError(str(e)) from None
+    return 0

@@ -1,0 +1,91 @@
+"""Options of `mmdirector train` and the behaviour presets that go with the world-model presets."""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from mmdirector.behavior.config import BehaviorConfig
+from mmdirector.config import ConfigError
+from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, _optional_fields
+
+BehaviorOverrides = _optional_fields(BehaviorConfig, "BehaviorOverrides")
+BehaviorOverrides.__module__ = __name__
+
+# Policy sizes per preset (Director: 4 x 512 MLPs; cpu and tiny: sized for 2 cores and for tests).
+BEHAVIOR_PRESETS = {
+    "paper": {"units": 512, "layers": 4},
+    "cpu": {"units": 256, "layers": 2},
+    "tiny": {"units": 32, "layers": 1, "slow_every": 10},
+}
+
+
+def _h(default, text, **kw):
+    return field(default=default, metadata={"help": text}, **kw)
+
+
+@dataclass(frozen=True)
+class TrainOptions:
+    env: str = _h("empty", "environment: empty, obstacle_base, obstacle_arm, room")
+    agent: str = _h("mmdirector", "agent configuration (mmdirector, director, dreamerv2, de, dg, no, flat, explore)")
+    seed: int = _h(0, "seed of the model, the replay sampling and the episodes")
+    preset: str = _h("cpu", f"size preset: {', '.join(PRESETS)}")
+    run: str = _h("", "run folder; default runs/<env>_<agent>_<preset>_s<seed>; rerunning resumes")
+    demos: str = _h("", "demonstration folder; default data/demos/<env> (generated when missing)")
+    demo_episodes: int = _h(100, "episodes to generate when the demo folder is missing")
+    start_area: str = _h("far", "start area of training and evaluation episodes: near, mid, far")
+    steps: int = _h(50000, "environment steps of the RL phase")
+    pretrain_updates: int = _h(1000, "updates on the demonstrations alone before RL (paper: pre-training)")
+    train_ratio: float = _h(32.0, "replayed steps per environment step in RL (updates = steps * ratio / (B * T))")
+    demo_share: float = _h(0.5, "share of each RL batch drawn from the demonstrations")
+    capacity: int = _h(1000000, "online replay capacity in steps")
+    episode_length: int = _h(0, "fixed length of training episodes; 0 = the scene's train_length")
+    eval_length: int = _h(0, "time limit of evaluation episodes; 0 = the scene's eval_length")
+    eval_every: int = _h(5000, "environment steps between evaluations")
+    eval_episodes: int = _h(10, "episodes per periodic evaluation")
+    final_eval_episodes: int = _h(50, "episodes of the final evaluation")
+    stage_goal_every: int = _h(250, "updates between recomputations of stg1 / stg2")
+    log_every: int = _h(25, "updates between metric lines")
+    checkpoint_minutes: float = _h(5.0, "minutes between checkpoints (always also at phase ends)")
+    device: str = _h("auto", "cpu, cuda, cuda:N or auto")
+    threads: int = _h(0, "torch CPU threads (0 = torch's default)")
+    tensorboard: bool = _h(True, "write TensorBoard scalars beside metrics.jsonl")
+    figures: bool = _h(True, "write the figures at each evaluation")
+    wm: WorldModelOverrides = field(default_factory=WorldModelOverrides, metadata={"help": "world-model overrides"})
+    beh: BehaviorOverrides = field(default_factory=BehaviorOverrides, metadata={"help": "behaviour overrides"})
+
+    def validate(self):
+        from mmdirector.sim.scenes import get_scene
+        from mmdirector.train.variants import get_variant
+        get_scene(self.env)
+        get_variant(self.agent)
+        if self.preset not in PRESETS:
+            raise ConfigError(f"option 'preset': unknown {self.preset!r}; valid: {', '.join(PRESETS)}")
+        for name in ("steps", "pretrain_updates", "episode_length", "eval_length", "demo_episodes"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"option {name!r} must be >= 0, got {getattr(self, name)}")
+        for name in ("eval_every", "eval_episodes", "stage_goal_every", "log_every", "capacity"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"option {name!r} must be >= 1, got {getattr(self, name)}")
+        if not 0.0 <= self.demo_share <= 1.0:
+            raise ConfigError(f"option 'demo_share' must be in [0, 1], got {self.demo_share}")
+        if self.train_ratio <= 0:
+            raise ConfigError(f"option 'train_ratio' must be positive, got {self.train_ratio}")
+
+    @property
+    def run_dir(self) -> str:
+        return self.run or f"runs/{self.env}_{self.agent}_{self.preset}_s{self.seed}"
+
+    @property
+    def demo_dir(self) -> str:
+        return self.demos or f"data/demos/{self.env}"
+
+
+def resolve_behavior(opts: TrainOptions) -> BehaviorConfig:
+    """Preset sizes, then the agent variant's settings, then the user's beh.* overrides."""
+    from mmdirector.train.variants import get_variant
+    cfg = dataclasses.replace(BehaviorConfig(), **BEHAVIOR_PRESETS[opts.preset])
+    cfg = dataclasses.replace(cfg, **get_variant(opts.agent)["behavior"])
+    user = {k: v for k, v in dataclasses.asdict(opts.beh).items() if v is not None}
+    cfg = dataclasses.replace(cfg, **user)
+    cfg.validate()
+    return cfg

@@ -1,0 +1,130 @@
+"""Behaviour: predictive reachability, the reward table, mu, returns, masking, the abstract
+manager trajectory, and the actor-critic modes."""
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from mmdirector.behavior.actor_critic import ActorCritic
+from mmdirector.behavior.config import BehaviorConfig
+from mmdirector.behavior.hierarchy import Hierarchy, abstract_rewards, worker_windows
+from mmdirector.behavior.rewards import (cosine_max, lambda_return, predictive_reachability,
+                                         reachability_reward, selector_mu)
+from mmdirector.config import ConfigError
+from mmdirector.sim import actions
+from mmdirector.worldmodel.model import WorldModel
+from mmdirector.worldmodel.presets import resolve
+
+CFG = dataclasses.replace(BehaviorConfig(), units=16, layers=1)
+
+
+def test_predictive_reachability_thresholds():
+    H1 = 19
+    r = torch.zeros(H1, 6)
+    c = torch.zeros(H1, 6)
+    r[5, 0] = 0.71                      # 0: one reward above 0.7, no collision -> reachable
+    r[5, 1] = 0.70                      # 1: exactly at the threshold is not above it
+    r[18, 2] = 0.9                      # 2: success at the last imagined step counts
+    r[3, 3], c[10, 3] = 0.9, 0.30       # 3: a collision signal of exactly 0.3 is not below it
+    r[3, 4], c[10, 4] = 0.9, 0.299      # 4: just below the collision threshold
+    r[0, 5] = 0.8                       # 5: the start state itself is part of the rollout
+    got = predictive_reachability(r, c, 0.7, 0.3)
+    assert got.tolist() == [True, False, True, False, True, True]
+
+
+def test_reachability_reward_table():
+    arm = torch.tensor([True, True, False, False])
+    reach = torch.tensor([True, False, True, False])
+    assert reachability_reward(arm, reach).tolist() == [2.0, -1.0, 0.0, 0.0]
+
+
+def test_mu_formula():
+    assert selector_mu(0.3, 0.01) == pytest.approx(0.2)
+    assert selector_mu(0.3, 0.05) == 0.0  # clipped at 0
+    assert selector_mu(1.5, 0.0) == 1.0  # clipped at 1
+
+
+def test_lambda_return_matches_hand_computation():
+    r = torch.tensor([[1.0], [0.0], [2.0]])
+    v = torch.tensor([[0.5], [1.0], [0.0], [3.0]])
+    g, lam = 0.9, 0.5
+    R3 = 3.0
+    R2 = 2.0 + g * ((1 - lam) * 3.0 + lam * R3)
+    R1 = 0.0 + g * ((1 - lam) * 0.0 + lam * R2)
+    R0 = 1.0 + g * ((1 - lam) * 1.0 + lam * R1)
+    assert torch.allclose(lambda_return(r, v, g, lam)[:, 0], torch.tensor([R0, R1, R2]))
+
+
+def test_cosine_max_is_one_only_at_the_goal():
+    g = torch.tensor([1.0, 2.0, 0.5])
+    assert cosine_max(g, g) == pytest.approx(1.0)
+    assert cosine_max(2 * g, g) == pytest.approx(0.5)  # same direction, twice as long
+    assert cosine_max(-g, g) == pytest.approx(-1.0)
+
+
+def test_worker_windows_and_abstract_manager_trajectory():
+    H, K, N = 18, 6, 2
+    x = torch.arange(H + 1).float()[:, None].expand(H + 1, N)  # value = time index
+    w = worker_windows(x, K)  # (K+1, J*N)
+    assert w.shape == (K + 1, 3 * N)
+    assert w[:, 0].tolist() == list(range(0, 7)) and w[:, N].tolist() == list(range(6, 13))
+    assert w[:, 2 * N].tolist() == list(range(12, 19))
+    m = abstract_rewards(x, K)  # per decision: sum of steps jK+1 .. (j+1)K
+    assert m[:, 0].tolist() == [sum(range(1, 7)), sum(range(7, 13)), sum(range(13, 19))]
+
+
+def test_masked_worker_never_emits_the_other_embodiment():
+    ac = ActorCritic(8, 1, actions.NUM_ACTIONS, {"task": 1.0}, CFG, 1e-3)
+    x = torch.randn(500, 8)
+    for m in (actions.BASE, actions.ARM):
+        allowed = torch.as_tensor(actions.MASKS[m]).expand(500, -1)
+        for eps in (0.0, 0.5, 1.0):
+            a = ac.sample(x, allowed, epsilon=eps)[:, 0].argmax(-1)
+            assert np.all(actions.GROUP[a.numpy()] == m)
+
+
+def _world_model(num_rays=0):
+    torch.manual_seed(0)
+    return WorldModel(resolve("tiny"), num_rays)
+
+
+def test_imagination_respects_the_mask_and_shapes():
+    wm = _world_model()
+    h = Hierarchy(wm.rssm.feat_dim, wm.cfg.deter, CFG)
+    start = wm.rssm.initial(40)
+    roll = h.imagine(wm, start)
+    H = CFG.horizon
+    assert roll["feat"].shape == (H + 1, 40, wm.rssm.feat_dim) and roll["action"].shape == (H, 40, actions.NUM_ACTIONS)
+    assert roll["reward"].shape == (H + 1, 40) and roll["subgoal"].shape == (H // CFG.subgoal_every, 40, wm.cfg.deter)
+    emb = roll["mask"].argmax(-1)  # (N,) the selector's choice, fixed for the whole rollout
+    groups = torch.as_tensor(actions.GROUP)[roll["action"].argmax(-1)]  # (H, N)
+    assert torch.all(groups == emb[None])
+
+
+def test_train_step_updates_every_level():
+    wm = _world_model()
+    h = Hierarchy(wm.rssm.feat_dim, wm.cfg.deter, CFG)
+    before = {k: [p.clone() for p in getattr(h, k).parameters()] for k in ("selector", "manager", "worker", "goal_ae")}
+    m = h.train_step(wm, {k: v.detach() for k, v in wm.rssm.initial(16).items()})
+    for k, params in before.items():
+        assert any(not torch.equal(a, b) for a, b in zip(params, getattr(h, k).parameters())), k
+    for key in ("selector/q_arm", "worker/goal_reward", "manager/progress_return", "imag/reachable"):
+        assert key in m and np.isfinite(m[key])
+
+
+def test_selector_q_learns_the_moving_average_target():
+    ac = ActorCritic(4, 1, 2, {"reach": 1.0}, dataclasses.replace(CFG, critic_lr=1e-2, slow_every=1), 1e-3, mode="q")
+    x = torch.randn(64, 4)
+    arm = torch.nn.functional.one_hot(torch.ones(64, dtype=torch.long), 2).float()[:, None]
+    for _ in range(300):
+        ac.update_q(x, arm, torch.full((64,), 2.0), mu=0.5)
+    q_arm = ac.value("reach", x)[:, 1]
+    assert torch.allclose(q_arm, torch.full_like(q_arm, 2.0), atol=0.2)
+
+
+def test_config_validation():
+    with pytest.raises(ConfigError, match="horizon"):
+        dataclasses.replace(BehaviorConfig(), horizon=17).validate()
+    with pytest.raises(ConfigError, match="manager_reward"):
+        dataclasses.replace(BehaviorConfig(), manager_reward="curiosity").validate()

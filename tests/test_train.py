@@ -1,0 +1,85 @@
+"""A tiny end-to-end run through pre-training, RL, evaluation, figures and resume (also after a kill)."""
+import json
+import os
+
+import pytest
+
+from mmdirector.cli import main
+from mmdirector.config import ConfigError, override
+from mmdirector.train import loop
+from mmdirector.train.options import TrainOptions
+
+TINY = dict(env="empty", preset="tiny", demo_episodes=2, pretrain_updates=3, steps=60, episode_length=30,
+            eval_length=15, train_ratio=2.0, eval_every=60, eval_episodes=1, final_eval_episodes=2,
+            stage_goal_every=2, log_every=1, tensorboard=False, threads=1)
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory):
+    return str(tmp_path_factory.mktemp("demos") / "empty")
+
+
+def _opts(tmp_path, demos, **kw):
+    return TrainOptions(**{**TINY, "run": str(tmp_path / "run"), "demos": demos, **kw})
+
+
+def test_end_to_end_and_resume(tmp_path, demos):
+    final = loop.Trainer(_opts(tmp_path, demos)).train()
+    run = tmp_path / "run"
+    for name in ("config.json", "worldmodel.json", "behavior.json", "checkpoint.pt", "metrics.jsonl", "eval.jsonl",
+                 "final_eval.json", "success_curve.png", "arm_selections.png", "imagined_rollouts.png",
+                 "eval_episode.gif", "episode_lengths.json"):
+        assert (run / name).exists(), name
+    for key in ("success_rate", "collision_rate", "episode_length", "arm_near_share", "first_arm_ratio",
+                "oracle_precision", "oracle_recall"):
+        assert key in final
+    tags = [json.loads(line)["tag"] for line in open(run / "eval.jsonl")]
+    assert tags[0] == "pretrained" and tags[-1] == "final"
+    assert len(os.listdir(run / "episodes")) == 2  # two 30-step episodes
+    # rerunning with a larger budget resumes from the checkpoint and continues
+    t = loop.Trainer(_opts(tmp_path, demos, steps=90))
+    assert t.counters["env_steps"] == 60 and t.counters["pretrain_updates"] == 3
+    updates = t.counters["updates"]
+    t.train()
+    assert t.counters["env_steps"] == 90 and t.counters["updates"] > updates
+    assert len(os.listdir(run / "episodes")) == 3
+
+
+def test_kill_mid_run_resumes_from_the_last_checkpoint(tmp_path, demos, monkeypatch):
+    t = loop.Trainer(_opts(tmp_path, demos, steps=90, checkpoint_minutes=0.0))  # checkpoint after every episode
+    calls = {"n": 0}
+    real = loop.run_episode
+
+    def dying(*a, **k):
+        calls["n"] += 1
+        if calls["n"] == 3:  # the pre-training evaluation, one RL episode, then a kill inside the second
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    monkeypatch.setattr(loop, "run_episode", dying)
+    with pytest.raises(KeyboardInterrupt):
+        t.train()
+    monkeypatch.setattr(loop, "run_episode", real)
+    r = loop.Trainer(_opts(tmp_path, demos, steps=90, checkpoint_minutes=0.0))
+    assert r.counters["env_steps"] == 30 and r.counters["episodes"] == 1
+    assert len(r.replay.online) == 1
+    r.train()
+    assert r.counters["env_steps"] == 90
+
+
+def test_resume_with_other_options_is_an_error(tmp_path, demos):
+    loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))
+    with pytest.raises(ConfigError, match="seed"):
+        loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0, seed=5))
+
+
+def test_unknown_and_ill_typed_options_are_named():
+    with pytest.raises(ConfigError, match="'stepz'"):
+        override(TrainOptions(), {"stepz": "1"})
+    with pytest.raises(ConfigError, match="'steps'"):
+        override(TrainOptions(), {"steps": "many"})
+    with pytest.raises(ConfigError, match="'beh.horizon'"):
+        override(TrainOptions(), {"beh.horizon": "1.5"})
+    with pytest.raises(ConfigError, match="unknown agent"):
+        override(TrainOptions(), {"agent": "dreamer9"}).validate()
+    assert main(["train", "stepz=3"]) == 2
