@@ -2,6 +2,7 @@
 import json
 import os
 
+import numpy as np
 import pytest
 
 from mmdirector.cli import main
@@ -33,6 +34,10 @@ def test_end_to_end_and_resume(tmp_path, demos):
     for key in ("success_rate", "collision_rate", "episode_length", "arm_near_share", "first_arm_ratio",
                 "oracle_precision", "oracle_recall"):
         assert key in final
+    traces = sorted(os.listdir(run / "eval_traces"))
+    assert traces[0].startswith("final") and traces[-1].startswith("pretrained")
+    with np.load(run / "eval_traces" / traces[0]) as d:
+        assert len(d["success"]) == 2 and d["base_pose"].shape[1] == 3 and len(d["reachable"]) == len(d["selected"])
     tags = [json.loads(line)["tag"] for line in open(run / "eval.jsonl")]
     assert tags[0] == "pretrained" and tags[-1] == "final"
     assert len(os.listdir(run / "episodes")) == 2  # two 30-step episodes

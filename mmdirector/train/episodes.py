@@ -73,9 +73,25 @@ def selection_metrics(episodes: list, env=None, near: float = 0.8) -> dict:
     out["first_arm_ratio"] = float(np.mean(ratios)) if ratios else float("nan")
     out["first_arm_trajectories"] = len(ratios)
     if env is not None:
-        reach = np.concatenate([[env.unwrapped.reachable(p) for p in e["trace"]["base_pose"]] for e in episodes])
+        for e in episodes:  # kept on the episodes for the traces file and the failure breakdown
+            e["trace"]["reachable"] = np.array([env.unwrapped.reachable(p) for p in e["trace"]["base_pose"]], bool)
+        reach = np.concatenate([e["trace"]["reachable"] for e in episodes])
         tp = float((arm & reach).sum())
         out["oracle_precision"] = tp / arm.sum() if arm.any() else float("nan")
         out["oracle_recall"] = tp / reach.sum() if reach.any() else float("nan")
         out["reachable_decisions"] = int(reach.sum())
     return out
+
+
+def save_traces(path, episodes: list):
+    """Evaluation traces for reports, one .npz: per decision (concatenated over episodes)
+    episode index, base_pose (x, y, yaw), selected embodiment (0 base, 1 arm), action, goal
+    distance, oracle reachability; per episode success, collision, length, seed."""
+    import os
+    idx = np.concatenate([np.full(len(e["trace"]["selected"]), i) for i, e in enumerate(episodes)])
+    data = {"episode": idx, **{k: np.concatenate([e["trace"][k] for e in episodes]) for k in episodes[0]["trace"]},
+            "success": np.array([e["success"] for e in episodes]), "collision": np.array([e["collision"] for e in episodes]),
+            "length": np.array([e["length"] for e in episodes]), "seed": np.array([e["seed"] for e in episodes])}
+    tmp = path + ".tmp.npz"
+    np.savez_compressed(tmp, **data)
+    os.replace(tmp, path)

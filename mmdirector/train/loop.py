@@ -31,7 +31,7 @@ from mmdirector.data.episodes import list_episodes, load_dataset
 from mmdirector.data.replay import Replay
 from mmdirector.logger import Logger
 from mmdirector.sim.env import MMDirectorEnv
-from mmdirector.train.episodes import run_episode, selection_metrics
+from mmdirector.train.episodes import run_episode, save_traces, selection_metrics
 from mmdirector.train.options import TrainOptions, resolve_behavior
 from mmdirector.train.variants import get_variant
 from mmdirector.worldmodel.presets import resolve
@@ -196,6 +196,8 @@ class Trainer:
         results = [run_episode(self.eval_env, self.agent, s, greedy=True, keep_frames=(i == 0))
                    for i, s in enumerate(seeds)]
         metrics = selection_metrics(results, self.eval_env)
+        os.makedirs(os.path.join(self.run, "eval_traces"), exist_ok=True)
+        save_traces(os.path.join(self.run, "eval_traces", f"{tag}_{c['env_steps']:08d}.npz"), results)
         row = {"env_steps": c["env_steps"], "updates": c["updates"], "tag": tag, "episodes": episodes, **metrics}
         with open(os.path.join(self.run, "eval.jsonl"), "a") as f:
             f.write(json.dumps(row) + "\n")
