@@ -56,6 +56,11 @@ class ActorCritic(nn.Module):
         self.actor = MLP(in_dim, groups * classes, cfg.layers, cfg.units, "elu")
         out = classes if mode == "q" else 1
         self.critics = nn.ModuleDict({k: MLP(in_dim, out, cfg.layers, cfg.units, "elu") for k in critics})
+        # Zero output layers: the policies start uniform and the critics at zero, so that early
+        # exploration does not depend on the random initialisation.
+        for net in [self.actor, *self.critics.values()]:
+            nn.init.zeros_(net.out.weight)
+            nn.init.zeros_(net.out.bias)
         self.slow = copy.deepcopy(self.critics).requires_grad_(False)
         self.norms = nn.ModuleDict({k: ReturnNorm(cfg.return_norm_decay, cfg.return_norm_floor) for k in critics})
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, eps=1e-6)

@@ -22,6 +22,8 @@ class GoalAutoencoder(nn.Module):
         self.groups, self.classes, self.kl_scale = groups, classes, kl_scale
         self.encoder = MLP(deter_dim, groups * classes, layers, units, "elu")
         self.decoder = MLP(groups * classes, deter_dim, layers, units, "elu")
+        nn.init.zeros_(self.encoder.out.weight)  # codes start uniform
+        nn.init.zeros_(self.encoder.out.bias)
         self.opt = torch.optim.Adam(self.parameters(), lr=lr, eps=1e-6)
 
     def encode(self, deter: torch.Tensor) -> torch.Tensor:
