@@ -52,7 +52,8 @@ class Agent:
     # ----------------------------------------------------------------------- training
     def train_step(self, batch: dict) -> dict:
         """One world-model update and one behaviour update. batch: replay sample (numpy, (B, T, ...))."""
-        wm_metrics, post = self.wm.train_step(to_torch(batch, self.device))
+        batch = to_torch(batch, self.device)
+        wm_metrics, post = self.wm.train_step(batch)
         if "l_rew" in wm_metrics:  # running mean of the reward loss on demo sequences (paper's l_rew)
             d = self.l_rew_decay
             self.beh.l_rew = wm_metrics["l_rew"] if self.beh.l_rew == 0.0 else d * self.beh.l_rew + (1 - d) * wm_metrics["l_rew"]
@@ -62,6 +63,8 @@ class Agent:
             start = {k: v[idx] for k, v in start.items()}
         self.beh.train()
         beh_metrics = self.beh.train_step(self.wm, start)
+        if self.beh_cfg.worker_imitation > 0 or self.beh_cfg.manager_imitation > 0:
+            beh_metrics.update(self.beh.imitation_step(post, self.wm.rssm.feat(post).float(), batch))
         out = {f"wm/{k}": v for k, v in wm_metrics.items()}
         out.update(beh_metrics)
         out["selector/l_rew"] = self.beh.l_rew

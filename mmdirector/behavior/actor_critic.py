@@ -148,6 +148,14 @@ class ActorCritic(nn.Module):
         return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "entropy": ent.mean().item(),
                 "q_mean": q_all.mean(0).tolist(), "target_mean": target.mean().item()}
 
+    def imitate(self, inputs, actions, scale: float, mask=None) -> dict:
+        """Imitation (behaviour cloning) step: minimise scale * -ln pi(a | s) on demonstration
+        inputs (N, I) and their actions (N, G, C) one-hot."""
+        logp = (self.logits(inputs, mask) * actions).sum((-2, -1))  # (N,)
+        loss = -scale * logp.mean()
+        self._step_actor(loss)
+        return {"imitation_loss": loss.item(), "imitation_logp": logp.mean().item()}
+
     def _step_critic(self, loss):
         self.critic_opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -172,3 +180,56 @@ class ActorCritic(nn.Module):
         self.load_state_dict(tree["model"])
         self.actor_opt.load_state_dict(tree["actor_opt"])
         self.critic_opt.load_state_dict(tree["critic_opt"])
+
+
+class SplitActorCritic(nn.Module):
+    """Fully separate networks per embodiment (the paper's modified MMDirector): the same
+    interface as ActorCritic, each sample routed by the embodiment one-hot that ends its inputs."""
+
+    def __init__(self, make):
+        super().__init__()
+        self.parts = nn.ModuleList([make(), make()])  # base, arm
+
+    def _route(self, inputs):
+        return inputs[..., -2:].argmax(-1)  # (...) 0 base, 1 arm
+
+    @torch.no_grad()
+    def sample(self, inputs, mask=None, epsilon=0.0, greedy=False):
+        which = self._route(inputs)
+        out = [p.sample(inputs, mask, epsilon, greedy) for p in self.parts]
+        return torch.where((which == 1)[..., None, None], out[1], out[0])
+
+    def logits(self, inputs, mask=None):
+        which = self._route(inputs)
+        out = [p.logits(inputs, mask) for p in self.parts]
+        return torch.where((which == 1)[..., None, None], out[1], out[0])
+
+    def update(self, inputs, actions, rewards, mask=None):
+        """Trajectories (T + 1, N, ...) are split by embodiment along N (fixed along T)."""
+        which = self._route(inputs[0])  # (N,)
+        metrics = {}
+        for e, part in enumerate(self.parts):
+            cols = (which == e).nonzero().squeeze(-1)
+            if len(cols) == 0:
+                continue
+            m = part.update(inputs[:, cols], actions[:, cols], {k: v[:, cols] for k, v in rewards.items()},
+                            None if mask is None else mask[:, cols])
+            metrics.update({f"{('base', 'arm')[e]}_{k}": v for k, v in m.items()})
+        return metrics
+
+    def imitate(self, inputs, actions, scale, mask=None):
+        which = self._route(inputs)
+        metrics = {}
+        for e, part in enumerate(self.parts):
+            rows = (which == e).nonzero().squeeze(-1)
+            if len(rows):
+                m = part.imitate(inputs[rows], actions[rows], scale, None if mask is None else mask[rows])
+                metrics.update({f"{('base', 'arm')[e]}_{k}": v for k, v in m.items()})
+        return metrics
+
+    def checkpoint_state(self):
+        return {"base": self.parts[0].checkpoint_state(), "arm": self.parts[1].checkpoint_state()}
+
+    def load_checkpoint_state(self, tree):
+        self.parts[0].load_checkpoint_state(tree["base"])
+        self.parts[1].load_checkpoint_state(tree["arm"])

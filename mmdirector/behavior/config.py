@@ -18,6 +18,11 @@ class BehaviorConfig:
     manager: bool = _h(True, "manager + worker; false = flat worker conditioned on the final goal stg2")
     manager_reward: str = _h("progress", "progress (paper) or explore (Director's exploration reward)")
     demos_as_goals: bool = _h(True, "stage goals stg1/stg2 from the demos as policy inputs and progress reward")
+    # the paper's modified MMDirector (and its ObstacleBase protocol)
+    stage_goal_by_selection: bool = _h(False, "modified: the manager's stage goal is stg1 while the base is selected, stg2 for the arm")
+    separate_networks: bool = _h(False, "modified: fully separate base and arm networks at manager and worker level")
+    worker_imitation: float = _h(0.0, "modified: weight of the imitation loss on the demos' arm actions (worker)")
+    manager_imitation: float = _h(0.0, "ObstacleBase protocol: weight of the manager's imitation loss on demo subgoal codes")
     # imagination (paper: H = 18, K = 6)
     horizon: int = _h(18, "imagination horizon H (paper)")
     subgoal_every: int = _h(6, "K: a new subgoal every K imagined steps (paper)")
@@ -70,6 +75,10 @@ class BehaviorConfig:
                 raise ConfigError(f"option {name!r} must be in [0, 1], got {getattr(self, name)}")
         if self.units <= 0 or self.layers < 1 or self.slow_every < 1 or self.starts < 0:
             raise ConfigError("options 'units', 'layers', 'slow_every' must be positive and 'starts' >= 0")
+        if self.worker_imitation < 0 or self.manager_imitation < 0:
+            raise ConfigError("options 'worker_imitation' and 'manager_imitation' must be >= 0")
+        if self.stage_goal_by_selection and not (self.selector and self.demos_as_goals):
+            raise ConfigError("stage_goal_by_selection=true needs selector=true and demos_as_goals=true")
         if self.manager_reward == "progress" and not self.demos_as_goals:
             raise ConfigError("manager_reward=progress needs demos_as_goals=true (the progress reward is "
                               "the similarity to the final goal stg2); use manager_reward=explore")

@@ -14,7 +14,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from mmdirector.behavior.actor_critic import ActorCritic
+from mmdirector.behavior.actor_critic import ActorCritic, SplitActorCritic
 from mmdirector.behavior.goal_autoencoder import GoalAutoencoder
 from mmdirector.behavior.rewards import cosine_max, predictive_reachability, reachability_reward, selector_mu
 from mmdirector.sim import actions as action_table
@@ -48,12 +48,13 @@ class Hierarchy(nn.Module):
                                        cfg.goal_kl_scale)
         self.selector = ActorCritic(F_ + 2 * D, 1, M, {"reach": 1.0}, cfg, cfg.entropy_selector, mode="q")
         second = "progress" if cfg.manager_reward == "progress" else "explore"
-        self.manager = ActorCritic(F_ + D + M, cfg.code_groups, cfg.code_classes,
-                                   {"task": cfg.task_scale, "collision": cfg.collision_coef, second: cfg.progress_scale},
-                                   cfg, cfg.entropy_manager)
-        self.worker = ActorCritic(F_ + D + M, 1, A,
-                                  {"task": cfg.task_scale, "collision": cfg.collision_coef, "goal": cfg.goal_scale},
-                                  cfg, cfg.entropy_worker)
+        make_manager = lambda: ActorCritic(F_ + D + M, cfg.code_groups, cfg.code_classes, {
+            "task": cfg.task_scale, "collision": cfg.collision_coef, second: cfg.progress_scale}, cfg, cfg.entropy_manager)
+        make_worker = lambda: ActorCritic(F_ + D + M, 1, A, {
+            "task": cfg.task_scale, "collision": cfg.collision_coef, "goal": cfg.goal_scale}, cfg, cfg.entropy_worker)
+        split = (lambda make: SplitActorCritic(make)) if cfg.separate_networks else (lambda make: make())
+        self.manager = split(make_manager)
+        self.worker = split(make_worker)
         self.register_buffer("stg1", torch.zeros(D))
         self.register_buffer("stg2", torch.zeros(D))
         self.register_buffer("action_masks", torch.as_tensor(action_table.MASKS))  # (M, A) bool
@@ -78,12 +79,19 @@ class Hierarchy(nn.Module):
             return torch.ones(feat.shape[0], M, device=feat.device)
         return self.selector.sample(self.selector_inputs(feat), epsilon=epsilon, greedy=greedy)[:, 0]
 
+    def manager_goal(self, mask):
+        """The manager's stage goal (..., D): stg2 (paper), or with stage_goal_by_selection stg1
+        while the base is selected and stg2 for the arm (the modified MMDirector)."""
+        if self.cfg.stage_goal_by_selection:
+            return mask[..., :1] * self.stg1 + mask[..., 1:] * self.stg2
+        return self.stg2.expand(*mask.shape[:-1], -1)
+
     def choose_subgoal(self, feat, mask, greedy):
         """(N, F), (N, M) -> code (N, G, C), subgoal (N, D); without a manager the subgoal is stg2."""
         n = feat.shape[0]
         if not self.cfg.manager:
             return None, self.stg2.expand(n, -1)
-        code = self.manager.sample(torch.cat([feat, self.stg2.expand(n, -1), mask], -1), greedy=greedy)
+        code = self.manager.sample(torch.cat([feat, self.manager_goal(mask), mask], -1), greedy=greedy)
         return code, self.goal_ae.decode(code)
 
     def choose_action(self, feat, subgoal, mask, epsilon, greedy):
@@ -172,15 +180,53 @@ class Hierarchy(nn.Module):
         # ---- manager: the temporally abstracted trajectory (every K-th state)
         if c.manager:
             idx = torch.arange(0, H + 1, K)
-            m_inputs = torch.cat([feat[idx], self.stg2.expand(J + 1, N, -1), mask[None].expand(J + 1, N, M)], -1)
+            m_mask = mask[None].expand(J + 1, N, M)
+            m_goal = self.manager_goal(m_mask)  # (J+1, N, D)
+            m_inputs = torch.cat([feat[idx], m_goal, m_mask], -1)
             window_sum = lambda x: abstract_rewards(x, K)  # (J, N)
             if c.manager_reward == "progress":
-                second = {"progress": window_sum(cosine_max(deter, self.stg2.expand_as(deter)))}
+                second = {"progress": window_sum(cosine_max(deter, self.manager_goal(mask[None].expand(H + 1, N, M))))}
             else:
                 second = {"explore": window_sum(self.goal_ae.novelty(deter))}
             m_rewards = {"task": window_sum(reward), "collision": window_sum(collision), **second}
             mg = self.manager.update(m_inputs, roll["code"], m_rewards)
             metrics.update({f"manager/{k}": v for k, v in mg.items()})
+        return metrics
+
+    # ------------------------------------------------------------------------ imitation
+    def imitation_step(self, post: dict, feat: torch.Tensor, batch: dict) -> dict:
+        """Imitation losses on the demonstration rows of a world-model batch (modified MMDirector).
+
+        post: detached posterior states (B, T, ...), feat (B, T, F), batch: the replay batch as
+        tensors. At step t the demo's next action is action[t + 1] (index t + 1 holds a_t); the
+        subgoal target is the posterior deter K steps ahead, clipped at the end of the episode
+        segment inside the sequence. Worker: the demos' arm actions; manager: the goal code of
+        that target state."""
+        c = self.cfg
+        B, T = feat.shape[:2]
+        demo = batch["is_demo"].bool()[:, :-1] & ~batch["is_first"].bool()[:, 1:]  # (B, T-1) a_t known
+        if not demo.any():
+            return {}
+        seg = batch["is_first"].long().cumsum(1)  # (B, T) segment id
+        t = torch.arange(T, device=feat.device).expand(B, T)
+        last = torch.stack([torch.where(seg[b] == seg[b][:, None], t[b], -1).max(-1).values for b in range(B)])
+        target = torch.minimum(t + c.subgoal_every, last)[:, :-1]  # (B, T-1)
+        goal = post["deter"].gather(1, target[..., None].expand(-1, -1, post["deter"].shape[-1])).float()
+        action = batch["action"][:, 1:].float()  # (B, T-1, A) a_t
+        mask = batch["mask"][:, 1:].float()  # (B, T-1, M) its embodiment
+        f = feat[:, :-1]
+        metrics = {}
+        if c.worker_imitation > 0:
+            arm = demo & (mask[..., 1] > 0.5)
+            if arm.any():
+                inp = torch.cat([f[arm], goal[arm], mask[arm]], -1)
+                m = self.worker.imitate(inp, action[arm][:, None], c.worker_imitation, self.allowed(mask[arm]))
+                metrics.update({f"worker/{k}": v for k, v in m.items()})
+        if c.manager_imitation > 0 and c.manager:
+            code = torch.nn.functional.one_hot(self.goal_ae.encode(goal[demo]).argmax(-1), c.code_classes).float()
+            inp = torch.cat([f[demo], self.manager_goal(mask[demo]), mask[demo]], -1)
+            m = self.manager.imitate(inp, code, c.manager_imitation)
+            metrics.update({f"manager/{k}": v for k, v in m.items()})
         return metrics
 
     # ------------------------------------------------------------------------ checkpoints

@@ -88,7 +88,7 @@ class Trainer:
         self.run = opts.run_dir
         self.wm_cfg = resolve(opts.preset, opts.wm)
         self.beh_cfg = resolve_behavior(opts)
-        self.variant = get_variant(opts.agent)
+        self.variant = get_variant(opts.agent, opts.env)
         self.device = _device(opts.device)
         if opts.threads:
             torch.set_num_threads(opts.threads)

@@ -26,7 +26,7 @@ def _h(default, text, **kw):
 @dataclass(frozen=True)
 class TrainOptions:
     env: str = _h("empty", "environment: empty, obstacle_base, obstacle_arm, room")
-    agent: str = _h("mmdirector", "agent configuration (mmdirector, director, dreamerv2, de, dg, no, flat, explore)")
+    agent: str = _h("mmdirector", "agent configuration: mmdirector, director, dreamerv2, de, dg, no, flat, explore, modified")
     seed: int = _h(0, "seed of the model, the replay sampling and the episodes")
     preset: str = _h("cpu", f"size preset: {', '.join(PRESETS)}")
     run: str = _h("", "run folder; default runs/<env>_<agent>_<preset>_s<seed>; rerunning resumes")
@@ -84,7 +84,7 @@ def resolve_behavior(opts: TrainOptions) -> BehaviorConfig:
     """Preset sizes, then the agent variant's settings, then the user's beh.* overrides."""
     from mmdirector.train.variants import get_variant
     cfg = dataclasses.replace(BehaviorConfig(), **BEHAVIOR_PRESETS[opts.preset])
-    cfg = dataclasses.replace(cfg, **get_variant(opts.agent)["behavior"])
+    cfg = dataclasses.replace(cfg, **get_variant(opts.agent, opts.env)["behavior"])
     user = {k: v for k, v in dataclasses.asdict(opts.beh).items() if v is not None}
     cfg = dataclasses.replace(cfg, **user)
     cfg.validate()

@@ -24,10 +24,25 @@ VARIANTS = {
     "flat": {"behavior": {"manager": False}, "experience": True},
     # ablation: exploration reward in place of the progress reward
     "explore": {"behavior": {"manager_reward": "explore"}, "experience": True},
+    # the paper's modified MMDirector: stage goal switched by the selection, imitation loss on the
+    # demos' arm actions at the worker level, separate base and arm networks (manager and worker)
+    "modified": {"behavior": {"stage_goal_by_selection": True, "worker_imitation": 1.0, "separate_networks": True},
+                 "experience": True},
+}
+
+# The paper's per-environment protocol (ObstacleBase): the manager's imitation loss for the models
+# that use demonstration experience and a manager; Director and DreamerV2 are also run with a
+# collision coefficient of -0.01 (`beh.collision_coef=-0.01`) besides the default -0.1.
+ENV_PROTOCOL = {
+    "obstacle_base": {"mmdirector": {"manager_imitation": 1.0}, "director": {"manager_imitation": 1.0},
+                      "de": {"manager_imitation": 1.0}},
 }
 
 
-def get_variant(name: str) -> dict:
+def get_variant(name: str, env: str | None = None) -> dict:
+    """The variant's settings, with the environment's protocol (if any) merged into its behaviour."""
     if name not in VARIANTS:
         raise ConfigError(f"unknown agent {name!r}; valid agents: {', '.join(VARIANTS)}")
-    return VARIANTS[name]
+    v = VARIANTS[name]
+    extra = ENV_PROTOCOL.get(env, {}).get(name, {})
+    return {**v, "behavior": {**v["behavior"], **extra}}

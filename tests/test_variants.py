@@ -1,0 +1,79 @@
+"""Every named agent configuration builds, trains a few updates on a batch and acts."""
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+import mmdirector
+from mmdirector.agent import Agent
+from mmdirector.behavior.actor_critic import SplitActorCritic
+from mmdirector.sim import actions
+from mmdirector.train.options import TrainOptions, resolve_behavior
+from mmdirector.train.variants import VARIANTS, get_variant
+from mmdirector.worldmodel.presets import resolve
+
+
+def synthetic_batch(cfg, num_rays, rng):
+    """A replay-shaped batch (B, T, ...) of two demo-like episode segments per row."""
+    B, T, R = cfg.batch_size, cfg.seq_len, cfg.resolution
+    idx = rng.integers(0, actions.NUM_ACTIONS, (B, T))
+    first = np.zeros((B, T), bool)
+    first[:, 0] = first[:, T // 2] = True
+    act = np.eye(actions.NUM_ACTIONS, dtype=np.float32)[idx] * ~first[..., None]
+    mask = np.eye(2, dtype=np.float32)[actions.GROUP[idx]] * ~first[..., None]
+    return {"image": rng.integers(0, 255, (B, T, R, R, 3), dtype=np.uint8),
+            "depth": rng.integers(0, 255, (B, T, R, R, 1), dtype=np.uint8),
+            "proprio": rng.standard_normal((B, T, 3 + actions.NUM_ACTIONS)).astype(np.float32),
+            "rays": rng.random((B, T, num_rays)).astype(np.float32), "action": act, "mask": mask,
+            "reward": (rng.random((B, T)) < 0.1).astype(np.float32), "collision": np.zeros((B, T), np.float32),
+            "is_first": first, "is_last": np.zeros((B, T), bool), "is_terminal": np.zeros((B, T), bool),
+            "is_demo": np.ones((B, T), bool)}
+
+
+@pytest.mark.parametrize("name", sorted(VARIANTS))
+def test_every_configuration_trains_and_acts(name):
+    torch.manual_seed(0)
+    env_name = "obstacle_base"  # the scene with a per-environment protocol
+    opts = TrainOptions(env=env_name, agent=name, preset="tiny")
+    beh = resolve_behavior(opts)
+    wm = resolve("tiny")
+    env = mmdirector.make_env(env_name, resolution=wm.resolution)
+    agent = Agent(wm, beh, env.num_rays)
+    rng = np.random.default_rng(0)
+    for _ in range(2):
+        metrics = agent.train_step(synthetic_batch(wm, env.num_rays, rng))
+    assert np.isfinite(metrics["wm/loss"]) and "worker/critic_loss" in metrics or "worker/base_critic_loss" in metrics
+    assert ("selector/q_arm" in metrics) == beh.selector
+    assert any(k.startswith("manager/") for k in metrics) == beh.manager
+    if beh.worker_imitation:
+        assert any("imitation_loss" in k for k in metrics if k.startswith("worker/"))
+    if beh.manager_imitation:
+        assert any("imitation_loss" in k for k in metrics if k.startswith("manager/"))
+    obs, _ = env.reset(seed=0)
+    carry = None
+    for t in range(3):
+        a, carry, out = agent.act(obs, carry, t == 0, greedy=t == 2)
+        assert 0 <= a < actions.NUM_ACTIONS
+        if beh.selector:  # the worker only emits the selected embodiment's actions
+            assert actions.GROUP[a] == int(np.argmax(out["mask"]))
+        obs = env.step(a)[0]
+    env.close()
+
+
+def test_variant_settings_follow_the_paper():
+    assert get_variant("director")["behavior"] == {"selector": False}
+    assert get_variant("dreamerv2")["behavior"] == {"selector": False, "manager": False}
+    assert not get_variant("dg")["experience"] and not get_variant("no")["experience"]
+    assert get_variant("mmdirector", "obstacle_base")["behavior"]["manager_imitation"] > 0
+    assert "manager_imitation" not in get_variant("dreamerv2", "obstacle_base")["behavior"]
+    beh = resolve_behavior(TrainOptions(agent="modified", preset="tiny"))
+    assert beh.separate_networks and beh.stage_goal_by_selection and beh.worker_imitation > 0
+    wm = resolve("tiny")
+    agent = Agent(wm, beh, 0)
+    assert isinstance(agent.beh.worker, SplitActorCritic) and isinstance(agent.beh.manager, SplitActorCritic)
+    # the modified manager aims at stg1 while the base is selected and at stg2 for the arm
+    agent.beh.stg1.fill_(1.0)
+    agent.beh.stg2.fill_(2.0)
+    goals = agent.beh.manager_goal(torch.tensor([[1.0, 0.0], [0.0, 1.0]]))
+    assert torch.all(goals[0] == 1.0) and torch.all(goals[1] == 2.0)
