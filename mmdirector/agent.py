@@ -23,7 +23,7 @@ class Agent:
         self.wm = WorldModel(wm_cfg, num_rays, device)
         self.beh = Hierarchy(self.wm.rssm.feat_dim, wm_cfg.deter, beh_cfg, device)
         self.beh_cfg = beh_cfg
-        self.l_rew_decay = 0.99
+        self.l_rew_decay = 0.9  # l_rew follows the current reward loss on demo rows (paper: "during world model optimization")
 
     # ------------------------------------------------------------------------ acting
     def initial_carry(self):
