@@ -12,6 +12,7 @@ the hull of the two end discs for a leaning cylinder such as the stick).
 from __future__ import annotations
 
 import heapq
+import math
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from mmdirector.sim import robot
 
 ROBOT_TOP = 1.10  # [m] the head's top; obstacles entirely above it cannot touch the robot
 HARD_CLEARANCE = 0.04  # [m] a path never comes closer to an obstacle than this
-SOFT_CLEARANCE = 0.30  # [m] below this a path pays a penalty, so it keeps a comfortable distance
+SOFT_CLEARANCE = 0.25  # [m] below this a path pays a penalty, so it keeps a comfortable distance
 CLEARANCE_WEIGHT = 3.0
 
 
@@ -48,10 +49,13 @@ def _convex_hull(points):
     """Counter-clockwise convex hull (K, 2) of 2-D points (monotone chain)."""
     pts = sorted(set(map(tuple, np.round(points, 9))))
 
+    def turns_left(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]) > 0
+
     def half(seq):
         out = []
         for p in seq:
-            while len(out) >= 2 and np.cross(np.subtract(out[-1], out[-2]), np.subtract(p, out[-2])) <= 0:
+            while len(out) >= 2 and not turns_left(out[-2], out[-1], p):
                 out.pop()
             out.append(p)
         return out[:-1]
@@ -124,11 +128,17 @@ class ClearanceGrid:
         (x0, x1), (y0, y1) = self.scene.bounds
         return (points[:, 0] >= x0) & (points[:, 0] <= x1) & (points[:, 1] >= y0) & (points[:, 1] <= y1)
 
-    def cell(self, point):
-        """(row, column) of the cell containing a point (2,), clipped to the grid."""
-        i = int(np.clip(np.rint((point[1] - self.ys[0]) / self.resolution), 0, len(self.ys) - 1))
-        j = int(np.clip(np.rint((point[0] - self.xs[0]) / self.resolution), 0, len(self.xs) - 1))
+    def cells(self, points):
+        """Rows (P,) and columns (P,) of the cells containing points (P, 2), clipped to the grid."""
+        points = np.atleast_2d(points)
+        i = np.clip(np.rint((points[:, 1] - self.ys[0]) / self.resolution), 0, len(self.ys) - 1).astype(int)
+        j = np.clip(np.rint((points[:, 0] - self.xs[0]) / self.resolution), 0, len(self.xs) - 1).astype(int)
         return i, j
+
+    def cell(self, point):
+        """(row, column) of the cell containing a point (2,)."""
+        i, j = self.cells(point)
+        return int(i[0]), int(j[0])
 
     def centre(self, i, j):
         return np.array([self.xs[j], self.ys[i]])
@@ -172,12 +182,12 @@ def astar(grid: ClearanceGrid, start, goal, cost=None):
     if blocked[g]:
         return None
     res = grid.resolution
-    moves = [(di, dj, res * np.hypot(di, dj)) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
+    moves = [(di, dj, res * math.hypot(di, dj)) for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
     cost_l, blocked_l = cost.tolist(), blocked.tolist()
     gi, gj = g
 
     def h(i, j):
-        return res * np.hypot(i - gi, j - gj)
+        return res * math.hypot(i - gi, j - gj)
 
     best = {s: 0.0}
     parent = {s: None}
@@ -207,12 +217,10 @@ def astar(grid: ClearanceGrid, start, goal, cost=None):
 def segment_cost(grid: ClearanceGrid, cost, a, b):
     """Cost of the straight segment a -> b (2,) under `cost` (Y, X); inf if it leaves the free space."""
     n = max(2, int(np.ceil(np.linalg.norm(b - a) / (grid.resolution / 2))) + 1)
-    pts = a + np.linspace(0, 1, n)[:, None] * (b - a)
-    cells = [grid.cell(p) for p in pts]
-    if any(grid.clearance[c] < HARD_CLEARANCE for c in cells[1:]):
+    i, j = grid.cells(a + np.linspace(0, 1, n)[1:, None] * (b - a))  # samples after a
+    if (grid.clearance[i, j] < HARD_CLEARANCE).any():
         return np.inf
-    step = np.linalg.norm(b - a) / (n - 1)
-    return step * sum(cost[c] for c in cells[1:])
+    return np.linalg.norm(b - a) / (n - 1) * float(cost[i, j].sum())
 
 
 def shortcut(grid: ClearanceGrid, path, cost):

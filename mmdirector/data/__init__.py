@@ -1,0 +1,1 @@
+"""Episodes on disk (.npz, see docs/data_format.md) and the replay buffer."""

@@ -1,0 +1,119 @@
+"""The two-stage expert: a base stage to a pose the arm can reach from, then an arm stage.
+
+The paper cut guided-policy-search behaviours into a base stage followed by an arm stage; this
+expert produces that structure directly from privileged simulator state (base pose, the scene's
+obstacles, the reachability oracle), using only the environment's discrete actions.
+
+Base stage (base actions only). The stop position is drawn from `stop_candidates`: positions at
+0.45-0.70 m from the goal (inside the arm's band, not at its edge) whose base clearance is at least
+STOP_CLEARANCE and from which `oracle.plan_arm(margin=ARM_MARGIN)` succeeds, also when the heading
+is off by half a yaw step (the base can only yaw on a 0.15 rad lattice). Among them the expert
+prefers those nearest the start, drawing uniformly within CHOICE_SLACK of the nearest (seeded),
+plans an A* path on the clearance grid with a seeded noisy cost field (path variety) and follows
+it. At the end it turns to aim the arm's plane at the goal (aim_yaw plus a small seeded offset),
+and verifies at the actual pose that the oracle finds an arm plan with margin; if not, it tries the
+neighbouring headings and one or two steps forward or backward (`settle`).
+
+Arm stage (arm actions only): the oracle's collision-free lattice path from the stowed arm,
+computed at the actual final base pose, executed until the first success step (the episode's end).
+Anything that goes wrong raises ExpertFailure with a reason; collect.py counts it and starts a new
+attempt with a new seed (no silent retries).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from mmdirector.demos.rollout import (BACKWARD, FORWARD, YAW_LEFT, YAW_RIGHT, ExpertFailure, Rollout, predict,
+                                      robot_clearance, wrap)
+from mmdirector.sim import actions, robot
+from mmdirector.sim.reachability import aim_yaw
+
+STOP_RADII = np.arange(0.45, 0.70 + 1e-9, 0.025)  # [m] base-goal distances of stop candidates
+STOP_ANGLES = np.radians(np.arange(0, 360, 5))  # directions from the goal to the base
+STOP_CLEARANCE = 0.08  # [m] the stopped base does not brush obstacles
+ARM_MARGIN = 0.02  # [m] the arm plan ends this far inside the 0.1 m success radius
+CHOICE_SLACK = 0.30  # [m] candidates this much farther from the start than the nearest are drawn too
+PATH_NOISE = 0.6  # amplitude of the random cost field (1 = the free-space cost)
+ARRIVE_TOLERANCE = 0.05  # [m] the base stops this close to the chosen position
+YAW_JITTER = 0.04  # [rad] seeded offset of the final heading from aim_yaw
+SETTLE_MOVES = ((), (FORWARD,), (BACKWARD,), (FORWARD, FORWARD), (BACKWARD, BACKWARD))
+
+
+def stop_candidates(rollout: Rollout):
+    """Admissible stop positions (C, 2) around the goal (see the module docstring)."""
+    goal, oracle, world = rollout.goal, rollout.oracle, rollout.world
+    r, a = np.meshgrid(STOP_RADII, STOP_ANGLES)
+    pos = goal[:2] + np.stack([r.ravel() * np.cos(a.ravel()), r.ravel() * np.sin(a.ravel())], -1)
+    pos = pos[rollout.grid.in_bounds(pos) & (rollout.grid.clearance_at(pos) >= STOP_CLEARANCE)]
+    keep = []
+    for p in pos:
+        yaw = aim_yaw(p, goal)
+        poses = [(p[0], p[1], yaw + d) for d in (0.0, -actions.YAW_STEP / 2, actions.YAW_STEP / 2)]
+        keep.append(not world.collides(poses[0], robot.STOWED)
+                    and all(oracle.plan_arm(pp, margin=ARM_MARGIN if i == 0 else 0.0) is not None
+                            for i, pp in enumerate(poses)))
+    if not any(keep):
+        raise RuntimeError(f"{rollout.env.scene.name}: no admissible stop position around the goal")
+    return pos[np.array(keep)]
+
+
+def choose_near(candidates, start, rng, slack=CHOICE_SLACK):
+    """One of `candidates` (C, 2), uniformly among those within `slack` of the nearest to `start`."""
+    d = np.linalg.norm(candidates - np.asarray(start)[:2], axis=1)
+    pool = candidates[d <= d.min() + slack]
+    return pool[rng.integers(len(pool))]
+
+
+def settle(rollout: Rollout, yaw_offset: float):
+    """Turn (and if needed nudge) the stopped base so that the arm can reach the goal with margin.
+
+    Tries the nearest lattice heading to aim_yaw + yaw_offset, then its neighbours, each with the
+    base moves of SETTLE_MOVES after the turn, shortest first; every tried motion is checked for
+    collisions before any is executed. Returns the arm plan (action indices) at the reached pose.
+    """
+    pose0, q = rollout.pose, rollout.q
+    target = aim_yaw(pose0[:2], rollout.goal) + yaw_offset
+    k0 = int(np.rint(wrap(target - pose0[2]) / actions.YAW_STEP))
+    turns = sorted((k0 - 1, k0, k0 + 1), key=lambda k: abs(wrap(pose0[2] + k * actions.YAW_STEP - target)))
+    # Fewest extra base moves first, then the heading closest to the target.
+    options = sorted(((k, m) for k in turns for m in SETTLE_MOVES), key=lambda km: (len(km[1]), turns.index(km[0])))
+    for k, moves in options:
+        seq = [YAW_LEFT if k > 0 else YAW_RIGHT] * abs(k) + list(moves)
+        pose, free = pose0, True
+        for a in seq:
+            new, _ = predict(pose, q, a)
+            if rollout.would_collide(pose, q, new, q, actions.BASE):
+                free = False
+                break
+            pose = new
+        if not free or robot_clearance(rollout.grid, pose) < STOP_CLEARANCE / 2:
+            continue
+        plan = rollout.oracle.plan_arm(pose, margin=ARM_MARGIN)
+        if plan is None:
+            continue
+        for a in seq:
+            rollout.step(a)
+        # Recomputed at the pose actually reached (the same one: the dynamics are deterministic).
+        plan = rollout.oracle.plan_arm(rollout.pose, margin=ARM_MARGIN)
+        if plan is None:
+            raise ExpertFailure("no_arm_plan_at_stop", "the reached pose differs from the predicted one")
+        return plan
+    raise ExpertFailure("no_arm_plan_at_stop", f"at {np.round(pose0, 3).tolist()}")
+
+
+def demo_episode(rollout: Rollout, candidates, rng) -> dict:
+    """One two-stage demonstration (episode dict, docs/data_format.md) or ExpertFailure.
+
+    rng: numpy Generator seeding the start pose (env.reset), the stop choice and the path noise.
+    """
+    rollout.reset(int(rng.integers(2 ** 31)))
+    target = choose_near(candidates, rollout.pose, rng)
+    rollout.follow(rollout.plan_path(target, rng, PATH_NOISE), tolerance=ARRIVE_TOLERANCE)
+    plan = settle(rollout, rng.uniform(-YAW_JITTER, YAW_JITTER))
+    if any(rollout.successes()):
+        raise ExpertFailure("success_during_base_stage")
+    base_end = rollout.t
+    for a in plan:
+        if rollout.step(a)["success"]:
+            return rollout.episode(base_end)
+    raise ExpertFailure("arm_plan_without_success", f"{len(plan)} arm steps from {np.round(rollout.pose, 3).tolist()}")

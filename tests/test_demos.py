@@ -1,0 +1,271 @@
+"""Expert demonstrations, probes and their dataset files (mmdirector/demos, data/episodes.py).
+
+One small collection (2 demos and 3 probes per environment, 32 px images) is made once for the
+module; every test reads it. The determinism test makes a second one with two worker processes.
+"""
+import json
+import os
+import shutil
+
+import numpy as np
+import pytest
+
+import mmdirector
+from mmdirector.config import ConfigError
+from mmdirector.data.episodes import (SUBGOAL_K, EpisodeError, list_episodes, load_dataset, load_episode,
+                                      save_episode, validate)
+from mmdirector.demos import planner
+from mmdirector.demos.collect import DemoOptions, collect
+from mmdirector.demos.probes import probe_kinds
+from mmdirector.sim import actions, robot
+from mmdirector.sim.env import SUCCESS_RADIUS
+from mmdirector.sim.scenes import SCENES, get_scene
+
+ENVS = list(SCENES)
+DEMOS, PROBES = 2, 3
+
+
+def _options(out, **kw):
+    base = dict(env="all", episodes=DEMOS, probes=PROBES, out=str(out), seed=0, workers=1, resolution=32)
+    return DemoOptions(**{**base, **kw})
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demos")
+    meta = collect(_options(out), progress=False)
+    return out, meta
+
+
+def _demos(dataset, env):
+    return load_dataset(os.path.join(dataset[0], env), demo=True)
+
+
+@pytest.mark.parametrize("env", ENVS)
+def test_demos_succeed_without_collision_in_two_strict_stages(dataset, env):
+    goal = np.asarray(get_scene(env).goal)
+    episodes = _demos(dataset, env)
+    assert len(episodes) == DEMOS
+    for ep in episodes:
+        L = len(ep["reward"])
+        end = int(ep["stage_ends"][0])
+        group = actions.GROUP[ep["action"][1:].argmax(-1)]  # (L - 1,) embodiment of a_{t-1}, t >= 1
+        assert ep["collision"].sum() == 0
+        # Ends at the first success: reward only at the last step, fingertip within 0.1 m there.
+        assert ep["reward"][-1] == 1 and ep["reward"][:-1].sum() == 0
+        dist = np.linalg.norm(ep["priv_ee_position"] - goal, axis=1)
+        assert dist[-1] < SUCCESS_RADIUS and (dist[:-1] >= SUCCESS_RADIUS).all()
+        # Base actions exactly up to the base stage goal, arm actions after it.
+        assert (group[:end] == actions.BASE).all() and (group[end:] == actions.ARM).all()
+        assert 1 <= L - 1 - end <= actions.MAX_ARM_STEPS
+        # The arm stays stowed while the base drives; the base stays put while the arm moves.
+        assert np.allclose(ep["proprio"][: end + 1, :3], ep["proprio"][0, :3])
+        assert np.allclose(ep["priv_base_pose"][end:], ep["priv_base_pose"][end])
+        # The base stage ends inside the arm's band, the arm's plane aimed near the goal.
+        r = np.linalg.norm(ep["priv_base_pose"][end, :2] - goal[:2])
+        assert 0.35 < r < 0.8
+        clearance = planner.ClearanceGrid(get_scene(env)).clearance_at(ep["priv_base_pose"][:, :2])
+        assert clearance.min() > 0.0
+
+
+@pytest.mark.parametrize("env", ENVS)
+def test_labels_match_actions(dataset, env):
+    for ep in _demos(dataset, env):
+        L = len(ep["reward"])
+        end, last = (int(e) for e in ep["stage_ends"])
+        assert last == L - 1
+        assert not ep["action"][0].any() and not ep["mask"][0].any()
+        assert (ep["action"][1:].sum(-1) == 1).all()
+        index = ep["action"][1:].argmax(-1)
+        assert (ep["mask"][1:].argmax(-1) == actions.GROUP[index]).all() and (ep["mask"][1:].sum(-1) == 1).all()
+        assert (ep["proprio"][:, 3:] == ep["action"]).all()
+        t = np.arange(L)
+        stage = (t > end).astype(np.int8)
+        assert (ep["stage"] == stage).all()
+        assert (ep["stage_goal_index"] == np.where(t <= end, end, last)).all()
+        assert (ep["subgoal_index"] == np.minimum(t + SUBGOAL_K, ep["stage_goal_index"])).all()
+        assert ep["is_first"].tolist() == [True] + [False] * (L - 1)
+        assert ep["is_last"].tolist() == [False] * (L - 1) + [True]
+        assert not ep["is_terminal"].any()
+        assert ep["image"].shape[1:] == (32, 32, 3) and ep["depth"].shape[1:] == (32, 32, 1)
+        assert ep["rays"].shape == (L, 32 if get_scene(env).rays else 0)
+
+
+def test_metadata_records_the_collection(dataset):
+    out, results = dataset
+    for env in ENVS:
+        with open(os.path.join(out, env, "metadata.json")) as f:
+            meta = json.load(f)
+        assert meta == results[env]["demos"]
+        episodes = _demos(dataset, env)
+        base = [int(ep["stage_ends"][0]) for ep in episodes]
+        arm = [len(ep["reward"]) - 1 - b for ep, b in zip(episodes, base)]
+        assert meta["environment"] == env and meta["episodes"] == DEMOS and meta["successes"] == DEMOS
+        assert meta["robot_version"] == robot.ROBOT_VERSION
+        assert meta["action_table_version"] == actions.ACTION_TABLE_VERSION
+        assert meta["resolution"] == 32 and meta["seed"] == 0 and meta["probes_dir"] == "probes"
+        assert meta["stage_lengths"]["base"] == {"min": min(base), "mean": round(float(np.mean(base)), 2),
+                                                 "max": max(base)}
+        assert meta["stage_lengths"]["arm"]["max"] == max(arm)
+        in_view = sum(ep["priv_goal_in_view"].sum() for ep in episodes)
+        assert meta["goal_in_view_fraction"] == round(in_view / sum(len(ep["reward"]) for ep in episodes), 4)
+        assert meta["attempts"] == DEMOS + meta["rejected_attempts"]
+        assert sum(meta["rejections"].values()) == meta["rejected_attempts"]
+        assert [f["file"] for f in meta["files"]] == [os.path.basename(p) for p in list_episodes(os.path.join(out, env))]
+
+
+@pytest.mark.parametrize("env", ENVS)
+def test_probes_are_negatives_in_the_same_format(dataset, env):
+    folder = os.path.join(dataset[0], env, "probes")
+    probes = load_dataset(folder, demo=True)
+    with open(os.path.join(folder, "metadata.json")) as f:
+        meta = json.load(f)
+    kinds = [f["kind"] for f in meta["files"]]
+    assert len(probes) == PROBES and set(kinds) == set(probe_kinds(get_scene(env)))
+    goal = np.asarray(get_scene(env).goal)
+    oracle = mmdirector.make_env(env).unwrapped.oracle
+    for ep, kind in zip(probes, kinds):
+        end = int(ep["stage_ends"][0])
+        assert ep["reward"].sum() == 0
+        assert (np.linalg.norm(ep["priv_ee_position"] - goal, axis=1) >= SUCCESS_RADIUS).all()
+        contacts = np.flatnonzero(ep["collision"]).tolist()
+        if kind == "near_miss":
+            assert contacts == []
+            assert not oracle.reachable(ep["priv_base_pose"][-1].astype(float))
+        elif kind == "arm_contact":
+            assert contacts == [len(ep["reward"]) - 1]
+        else:  # base_contact: the last base step touches, then one arm_hold
+            assert contacts == [end] and ep["action"][-1].argmax() == actions.ARM_HOLD
+
+
+def test_round_trip_and_loader_errors_name_the_file(dataset, tmp_path):
+    src = list_episodes(os.path.join(dataset[0], "room"))[0]
+    ep = load_episode(src, demo=True)
+    path = str(tmp_path / "episode_000000.npz")
+    save_episode(path, ep)
+    back = load_episode(path, demo=True)
+    assert set(back) == set(ep) and all(np.array_equal(back[k], ep[k]) and back[k].dtype == ep[k].dtype for k in ep)
+
+    truncated = str(tmp_path / "episode_truncated.npz")
+    with open(path, "rb") as f:
+        data = f.read()
+    with open(truncated, "wb") as f:
+        f.write(data[: len(data) // 2])
+    with pytest.raises(EpisodeError, match="episode_truncated.npz.*(unreadable|truncated)"):
+        load_episode(truncated)
+
+    def broken(name, **change):
+        bad = {k: v for k, v in ep.items() if k not in change or change[k] is not None}
+        bad.update({k: v for k, v in change.items() if v is not None})
+        p = str(tmp_path / name)
+        with open(p, "wb") as f:
+            np.savez_compressed(f, **bad)  # bypasses save_episode's validation on purpose
+        return p
+
+    with pytest.raises(EpisodeError, match=r"episode_missing.npz: missing key\(s\) depth"):
+        load_episode(broken("episode_missing.npz", depth=None))
+    with pytest.raises(EpisodeError, match=r"episode_shape.npz: key 'proprio' has shape"):
+        load_episode(broken("episode_shape.npz", proprio=ep["proprio"][:, :10]))
+    with pytest.raises(EpisodeError, match=r"episode_labels.npz: missing key\(s\) stage"):
+        load_episode(broken("episode_labels.npz", stage=None), demo=True)
+
+
+def _flip(ep, key, t, value):
+    bad = {k: v.copy() for k, v in ep.items()}
+    bad[key][t] = value
+    return bad
+
+
+def test_demo_label_consistency_checks(dataset):
+    ep = _demos(dataset, "empty")[0]
+    end = int(ep["stage_ends"][0])
+    validate(ep, "x.npz", demo=True)
+    with pytest.raises(EpisodeError, match="x.npz: mask .* at step 3 does not match"):
+        validate(_flip(ep, "mask", 3, [0.0, 1.0]), "x.npz", demo=True)
+    with pytest.raises(EpisodeError, match=r"x.npz: stage\[2\] = 1, expected 0"):
+        validate(_flip(ep, "stage", 2, 1), "x.npz", demo=True)
+    with pytest.raises(EpisodeError, match=r"x.npz: subgoal_index\[0\]"):
+        validate(_flip(ep, "subgoal_index", 0, end + 1), "x.npz", demo=True)
+    with pytest.raises(EpisodeError, match=r"x.npz: stage_goal_index\[1\]"):
+        validate(_flip(ep, "stage_goal_index", 1, len(ep["reward"]) - 1), "x.npz", demo=True)
+    # An arm action in the base stage (with mask and proprio made consistent with it).
+    bad = _flip(ep, "action", 2, np.eye(actions.NUM_ACTIONS, dtype=np.float32)[actions.ARM_HOLD])
+    bad["mask"][2] = [0.0, 1.0]
+    bad["proprio"][2, 3:] = bad["action"][2]
+    with pytest.raises(EpisodeError, match="x.npz: step 2 is in the base stage but its action 5 .* is a arm action"):
+        validate(bad, "x.npz", demo=True)
+    with pytest.raises(EpisodeError, match="x.npz: stage_ends"):
+        validate(_flip(ep, "stage_ends", 0, 0), "x.npz", demo=True)
+
+
+def test_same_seed_same_data_with_two_workers(dataset, tmp_path):
+    collect(_options(tmp_path, env="empty", workers=2), progress=False)
+    for sub in ("", "probes"):
+        ours = list_episodes(os.path.join(dataset[0], "empty", sub))
+        theirs = list_episodes(os.path.join(tmp_path, sub))
+        assert [os.path.basename(p) for p in ours] == [os.path.basename(p) for p in theirs]
+        for a, b in zip(ours, theirs):
+            ea, eb = load_episode(a, demo=True), load_episode(b, demo=True)
+            assert all(np.array_equal(ea[k], eb[k]) for k in ea)
+    # A different seed gives different episodes.
+    other = tmp_path / "other"
+    collect(_options(other, env="empty", probes=0, seed=1), progress=False)
+    a = load_episode(list_episodes(os.path.join(dataset[0], "empty"))[0])
+    b = load_episode(list_episodes(str(other))[0])
+    assert not np.array_equal(a["priv_base_pose"][0], b["priv_base_pose"][0])
+
+
+def test_existing_dataset_needs_overwrite(dataset, tmp_path):
+    folder = tmp_path / "d"
+    shutil.copytree(os.path.join(dataset[0], "empty"), folder)
+    with pytest.raises(ConfigError, match="already holds a dataset"):
+        collect(_options(folder, env="empty"), progress=False)
+    assert len(list_episodes(str(folder))) == DEMOS  # nothing was touched
+    # A smaller run with overwrite leaves exactly its own episodes (the stale ones are removed).
+    collect(_options(folder, env="empty", episodes=1, probes=1, overwrite=True), progress=False)
+    assert [os.path.basename(p) for p in list_episodes(str(folder))] == ["episode_000000.npz"]
+    assert len(list_episodes(str(folder / "probes"))) == 1
+    with open(folder / "metadata.json") as f:
+        assert json.load(f)["episodes"] == 1
+
+
+def test_options_are_validated():
+    from mmdirector.config import override
+    with pytest.raises(ConfigError, match="unknown environment 'kitchen'"):
+        override(DemoOptions(), {"env": "kitchen"})
+    with pytest.raises(ConfigError, match="start area"):
+        override(DemoOptions(), {"start_area": "moon"})
+    assert DemoOptions(env="all").envs() == ENVS
+    assert DemoOptions(env="all", out="x").folder("room") == os.path.join("x", "room")
+    assert DemoOptions(env="room").folder("room") == os.path.join("data", "demos", "room")
+
+
+def test_planner_paths_keep_clear_of_obstacles():
+    grid = planner.ClearanceGrid(get_scene("obstacle_base"))
+    # The block's footprint is x in [-1.8, -1.4], y in [-0.55, 0.55]: the base must go around it.
+    assert grid.clearance_at([[-1.6, 0.0]])[0] < 0
+    assert abs(grid.clearance_at([[-1.6, 1.0]])[0] - (0.45 - robot.BASE_RADIUS)) < 1e-9
+    cost = grid.cost_field(np.random.default_rng(0), noise=0.6)
+    cells = planner.astar(grid, np.array([-3.0, 0.0]), np.array([-0.6, 0.0]), cost)
+    waypoints = planner.shortcut(grid, cells, cost)
+    pts = np.concatenate([a + np.linspace(0, 1, 50)[:, None] * (b - a) for a, b in zip(waypoints[:-1], waypoints[1:])])
+    assert grid.clearance_at(pts).min() >= planner.HARD_CLEARANCE - grid.resolution
+    assert np.abs(pts[:, 1]).max() > 0.55 + robot.BASE_RADIUS  # it did go around
+
+
+def test_show_demos_writes_gif_and_plot(dataset, tmp_path):
+    from mmdirector.demos.show import ShowDemosOptions, show_demos_command
+    folder = tmp_path / "empty"
+    shutil.copytree(os.path.join(dataset[0], "empty"), folder)
+    # A coarse stand-in for the (slow) reachability map, stored where the cache looks for it.
+    (x0, x1), (y0, y1) = get_scene("empty").bounds
+    xs, ys = np.arange(x0, x1, 0.2), np.arange(y0, y1, 0.2)
+    near = np.hypot(*np.meshgrid(xs, ys)) < 0.7
+    np.savez(folder / "reachability_map.npz", tag=np.array(f"empty/{robot.ROBOT_VERSION}"), xs=xs, ys=ys,
+             free=np.ones_like(near), reachable=near, path_reachable=near, yaw=np.zeros(near.shape))
+    show_demos_command(ShowDemosOptions(dir=str(tmp_path), out=str(tmp_path / "figs"), gif_episodes=1, size=64))
+    import imageio.v2 as imageio
+    frames = imageio.mimread(tmp_path / "figs" / "empty" / "demos.gif")
+    assert len(frames) == len(load_episode(list_episodes(str(folder))[0])["reward"])
+    assert frames[0].shape[:2] == (64, 128)
+    assert os.path.getsize(tmp_path / "figs" / "empty" / "base_paths.png") > 10_000
