@@ -21,8 +21,14 @@ COMMANDS = {
                    "GIF of a few demos and a top-down plot of all base paths over the reachability map"),
     "train": ("mmdirector.train.loop", "TrainOptions", "train_command",
               "pre-train on demonstrations, then RL; evaluates, writes figures, resumes when rerun"),
+    "eval": ("mmdirector.train.loop", "EvalOptions", "eval_command",
+             "evaluate the latest checkpoint of a training run (metrics, traces, figures)"),
     "pretrain": ("mmdirector.worldmodel.pretrain", "PretrainOptions", "pretrain_command",
                  "pre-train the world model on demonstrations and report prediction quality"),
+    "sweep": ("mmdirector.experiments.sweep", "SweepOptions", "sweep_command",
+              "a grid of agents x envs x seeds of train runs (local processes or Ray); skips finished, resumes"),
+    "report": ("mmdirector.experiments.report", "ReportOptions", "report_command",
+               "curves, arm-selection maps, Table II, failures, ablations of a sweep folder -> report/index.html"),
 }
 
 

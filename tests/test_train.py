@@ -48,6 +48,11 @@ def test_end_to_end_and_resume(tmp_path, demos):
     t.train()
     assert t.counters["env_steps"] == 90 and t.counters["updates"] > updates
     assert len(os.listdir(run / "episodes")) == 3
+    # `mmdirector eval run=...` evaluates the latest checkpoint
+    assert main(["eval", f"run={run}", "episodes=2", "figures=false"]) == 0
+    latest = json.load(open(run / "eval_latest.json"))
+    assert latest["env_steps"] == 90 and "success_rate" in latest
+    assert main(["eval", f"run={tmp_path / 'nothing'}"]) == 2
 
 
 def test_kill_mid_run_resumes_from_the_last_checkpoint(tmp_path, demos, monkeypatch):

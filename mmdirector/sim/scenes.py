@@ -92,9 +92,10 @@ OBSTACLE_ARM = Scene(
     obstacles=(
         # A block below the goal ...
         Obstacle("box", (0.15, 0.15, 0.16), (0.0, 0.0, 0.16), (0.3, 0.5, 0.85, 1.0)),
-        # ... and a stick leaning diagonally in front of it, on the robot's left: arm motions from
-        # the front-left side pass through it.
-        _stick((-0.55, 0.42, 0.0), (-0.08, 0.12, 0.95), 0.02, (0.9, 0.75, 0.1, 1.0)),
+        # ... and a stick leaning diagonally over its front-left corner: arm motions from the
+        # front-left pass through it (it blocks about a tenth of the base poses from which the
+        # arm would reach the goal in the empty scene, some by the end pose, some by the path).
+        _stick((-0.26, 0.30, 0.0), (-0.13, 0.17, 0.95), 0.03, (0.9, 0.75, 0.1, 1.0)),
     ),
     start_areas=_FRONT_AREAS, rays=True, train_length=90, eval_length=90,
 )

@@ -18,6 +18,7 @@ import json
 import os
 import random
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -263,4 +264,32 @@ def train_command(opts: TrainOptions) -> int:
         Trainer(opts).train()
     except CheckpointError as e:
         raise ConfigError(str(e)) from None
+    return 0
+
+
+@dataclass(frozen=True)
+class EvalOptions:
+    run: str = field(default="", metadata={"help": "run folder of `mmdirector train` (required)"})
+    episodes: int = field(default=50, metadata={"help": "evaluation episodes (greedy, end at success or collision)"})
+    figures: bool = field(default=True, metadata={"help": "regenerate the figures"})
+
+
+def eval_command(opts: EvalOptions) -> int:
+    """Evaluate the latest checkpoint of a run; writes eval.jsonl (tag eval), eval_traces/, figures,
+    and prints the metrics."""
+    if not opts.run:
+        raise ConfigError("option 'run' is required, e.g. mmdirector eval run=runs/empty_mmdirector_cpu_s0")
+    path = os.path.join(opts.run, "config.json")
+    if not os.path.exists(path):
+        raise ConfigError(f"{path}: no such file; is {opts.run!r} a run folder of `mmdirector train`?")
+    if not os.path.exists(os.path.join(opts.run, "checkpoint.pt")):
+        raise ConfigError(f"{opts.run}: no checkpoint.pt yet")
+    train_opts = config.load_json(TrainOptions, path)
+    import dataclasses
+    trainer = Trainer(dataclasses.replace(train_opts, run=opts.run, figures=opts.figures))
+    metrics = trainer.evaluate(opts.episodes, "eval")
+    with open(os.path.join(opts.run, "eval_latest.json"), "w") as f:
+        json.dump({"env_steps": trainer.counters["env_steps"], "updates": trainer.counters["updates"],
+                   "episodes": opts.episodes, **metrics}, f, indent=2)
+    print(json.dumps(metrics, indent=2))
     return 0
