@@ -1,0 +1,130 @@
+"""The report's numbers, from run folders (runs.RunData): success curves over seeds on a common
+step budget, the Table II selection statistics, the failure breakdown and the oracle agreement.
+
+Everything pools the final evaluations of a group of runs (one agent in one environment, all its
+seeds): counts add up, shares and ratios are taken over the pooled decisions or trajectories,
+so each value comes with the count behind it.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from mmdirector.experiments.runs import episodes
+
+# Failed final-evaluation episodes, in this order of precedence (each failure counted once):
+FAILURE_KINDS = {
+    "arm_failed": "the arm was selected at a reachable pose, but the arm did not reach the goal",
+    "wrong_selection": "the arm was selected, but only where the oracle says unreachable",
+    "base_failed": "the base never reached a reachable pose (and the arm was never selected)",
+    "missed_selection": "the base reached a reachable pose, but the arm was never selected",
+}
+
+
+# ------------------------------------------------------------------------------------ curves
+def common_budget(runs: list):
+    """(the smallest evaluated env-step budget among runs with evaluations, a sentence saying so
+    and naming the truncated runs); (0, reason) when no run has an evaluation."""
+    with_evals = [r for r in runs if r.curve]
+    if not with_evals:
+        return 0, "no evaluations yet"
+    budget = min(r.budget for r in with_evals)
+    longer = [r for r in with_evals if r.budget > budget]
+    note = f"curves end at {budget} environment steps, the smallest budget common to all {len(with_evals)} runs"
+    if longer:
+        limits = [r.name for r in with_evals if r.budget == budget]
+        note += (f"; truncated there: {', '.join(f'{r.name} ({r.budget})' for r in longer)}; "
+                 f"the budget is set by {', '.join(limits) if len(limits) <= 3 else f'{len(limits)} runs'}")
+    else:
+        note += " (none was truncated)"
+    return budget, note
+
+
+def seed_curve(run, budget: int):
+    """(steps, success rates) of one run's evaluations up to budget; where two evaluations share a
+    step (the last periodic one and the final one) the one with more episodes counts."""
+    best = {}
+    for row in run.curve:
+        s = row["env_steps"]
+        if s <= budget and (s not in best or row.get("episodes", 0) > best[s].get("episodes", 0)):
+            best[s] = row
+    steps = sorted(best)
+    return np.array(steps, float), np.array([best[s]["success_rate"] for s in steps], float)
+
+
+def mean_curve(runs: list, budget: int) -> dict | None:
+    """Mean and spread (min..max) over the runs (seeds) on the union of their evaluation steps,
+    each run linearly interpolated there: {"steps", "mean", "lo", "hi" (S,), "seeds": int}."""
+    curves = [c for c in (seed_curve(r, budget) for r in runs) if len(c[0])]
+    if not curves:
+        return None
+    grid = np.unique(np.concatenate([s for s, _ in curves]))  # (S,)
+    values = np.stack([np.interp(grid, s, v) for s, v in curves])  # (seeds, S)
+    return {"steps": grid, "mean": values.mean(0), "lo": values.min(0), "hi": values.max(0), "seeds": len(curves)}
+
+
+# ----------------------------------------------------------------------------------- Table II
+def _pooled(runs: list) -> list:
+    return [e for r in runs if r.trace is not None for e in episodes(r.trace)]
+
+
+def selection_stats(runs: list, near: float) -> dict:
+    """Table II over the pooled final-evaluation trajectories of runs: share of arm selections with
+    base-goal 2-D distance < near, and the mean ratio of the first arm selection's index to the
+    trajectory length over trajectories with an arm selection; with the counts behind them."""
+    eps = _pooled(runs)
+    out = {"runs": sum(r.trace is not None for r in runs), "trajectories": len(eps)}
+    if not eps:
+        return out | {"success_rate": float("nan"), "arm_selections": 0, "arm_near": 0,
+                      "arm_near_share": float("nan"), "first_arm_ratio": float("nan"), "first_arm_trajectories": 0}
+    sel = np.concatenate([e["selected"] for e in eps])  # (decisions,)
+    dist = np.concatenate([e["goal_distance_2d"] for e in eps])
+    arm = sel == 1
+    ratios = [int(np.argmax(e["selected"] == 1)) / e["length"] for e in eps if (e["selected"] == 1).any()]
+    return out | {"success_rate": float(np.mean([e["success"] for e in eps])), "arm_selections": int(arm.sum()),
+                  "arm_near": int((dist[arm] < near).sum()),
+                  "arm_near_share": float((dist[arm] < near).mean()) if arm.any() else float("nan"),
+                  "first_arm_ratio": float(np.mean(ratios)) if ratios else float("nan"),
+                  "first_arm_trajectories": len(ratios)}
+
+
+def arm_poses(runs: list, successful: bool = True):
+    """(n, 3) base poses of the arm selections in the final evaluations (successful episodes only
+    by default, as in the paper's figure), and the number of trajectories they come from."""
+    eps = [e for e in _pooled(runs) if e["success"] or not successful]
+    poses = [e["base_pose"][e["selected"] == 1] for e in eps]
+    return (np.concatenate(poses) if poses else np.zeros((0, 3))), len(eps)
+
+
+# ------------------------------------------------------------------------- failures and oracle
+def failure_kind(e: dict) -> str:
+    arm, reach = e["selected"] == 1, e["reachable"]
+    if (arm & reach).any():
+        return "arm_failed"
+    if arm.any():
+        return "wrong_selection"
+    return "missed_selection" if reach.any() else "base_failed"
+
+
+def failure_breakdown(runs: list) -> dict:
+    """Counts of the failed final-evaluation episodes per FAILURE_KINDS (oracle flags of the traces),
+    with "episodes", "failures" and "collisions" (failed episodes that ended in a collision)."""
+    eps = [e for e in _pooled(runs) if e["reachable"] is not None]
+    failed = [e for e in eps if not e["success"]]
+    out = {"episodes": len(eps), "failures": len(failed), "collisions": sum(e["collision"] for e in failed)}
+    kinds = [failure_kind(e) for e in failed]
+    return out | {k: kinds.count(k) for k in FAILURE_KINDS}
+
+
+def oracle_agreement(runs: list) -> dict:
+    """Precision and recall of "arm selected" against the oracle's reachability over the pooled
+    final-evaluation decisions, with the counts behind them."""
+    eps = [e for e in _pooled(runs) if e["reachable"] is not None]
+    if not eps:
+        return {"decisions": 0, "arm_selections": 0, "reachable": 0, "both": 0,
+                "precision": float("nan"), "recall": float("nan")}
+    arm = np.concatenate([e["selected"] == 1 for e in eps])
+    reach = np.concatenate([e["reachable"] for e in eps])
+    both = int((arm & reach).sum())
+    return {"decisions": int(arm.size), "arm_selections": int(arm.sum()), "reachable": int(reach.sum()), "both": both,
+            "precision": both / arm.sum() if arm.any() else float("nan"),
+            "recall": both / reach.sum() if reach.any() else float("nan")}

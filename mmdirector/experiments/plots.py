@@ -1,0 +1,133 @@
+"""The report's figures (PNG). Curves are metrics.mean_curve dicts: a mean line and a min..max band
+over seeds; every figure says in its title or legend how many seeds / trajectories are behind it."""
+from __future__ import annotations
+
+import numpy as np
+
+from mmdirector.experiments.paper import AGENT_TITLES, ENV_TITLES
+
+_COLORS = {"mmdirector": "tab:red", "director": "tab:blue", "dreamerv2": "tab:green", "de": "tab:purple",
+           "dg": "tab:orange", "no": "tab:brown", "flat": "tab:pink", "explore": "tab:olive", "modified": "tab:cyan",
+           "near": "tab:green", "mid": "tab:orange", "far": "tab:red"}
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def color(name: str, i: int = 0):
+    return _COLORS.get(name, f"C{i % 10}")
+
+
+def title(env: str) -> str:
+    return ENV_TITLES.get(env, env)
+
+
+def _curve(ax, label, curve, c):
+    ax.plot(curve["steps"], curve["mean"], "-", color=c, label=f"{label} ({curve['seeds']} seeds)")
+    if curve["seeds"] > 1:
+        ax.fill_between(curve["steps"], curve["lo"], curve["hi"], color=c, alpha=0.2, lw=0)
+
+
+def _axes(ax, budget):
+    ax.set_xlabel("environment steps (RL)")
+    ax.set_ylabel("success rate")
+    ax.set_ylim(-0.03, 1.03)
+    ax.set_xlim(0, max(budget, 1))
+    ax.legend(fontsize=7, loc="upper left")
+
+
+def success_curves(path: str, env: str, curves: dict, budget: int):
+    """One line per agent: {agent: curve}."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.5, 3.5))
+    for i, (agent, curve) in enumerate(curves.items()):
+        _curve(ax, AGENT_TITLES.get(agent, agent), curve, color(agent, i))
+    _axes(ax, budget)
+    ax.set_title(f"{title(env)}: success rate (mean, band = min..max over seeds)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def panels(path: str, env: str, groups: list):
+    """Side-by-side curve panels: [(panel title, {label: curve}, budget)] (the ablations)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(groups), figsize=(5 * len(groups), 3.5), squeeze=False)
+    for ax, (name, curves, budget) in zip(axes[0], groups):
+        for i, (label, curve) in enumerate(curves.items()):
+            _curve(ax, AGENT_TITLES.get(label, label), curve, color(label, i))
+        _axes(ax, budget)
+        ax.set_title(f"{title(env)}: {name}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def start_areas(path: str, env: str, agent: str, curves: dict, budget: int, reference=None):
+    """One line per start area ({area: curve}); reference = (label, success rate) drawn dashed."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.5, 3.5))
+    for i, (area, curve) in enumerate(curves.items()):
+        _curve(ax, f"start area {area}", curve, color(area, i))
+    if reference is not None:
+        ax.axhline(reference[1], color="grey", ls="--", lw=1, label=reference[0])
+    _axes(ax, budget)
+    ax.set_title(f"{title(env)}: {AGENT_TITLES.get(agent, agent)} from three start areas", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def arm_selection_maps(path: str, env: str, maps: dict, rmap):
+    """One panel per agent: {agent: (poses (n, 3), successful trajectories, all trajectories)},
+    the base placements of its arm selections over the oracle's reachability map."""
+    from mmdirector.sim.pictures import draw_scene, plot_reachability_map
+    from mmdirector.sim.scenes import get_scene
+    plt = _plt()
+    n = len(maps)
+    cols = min(n, 3)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.6 * rows), squeeze=False)
+    try:
+        scene = get_scene(env)
+    except ValueError:
+        scene = None
+    for ax, (agent, (poses, wins, total)) in zip(axes.flat, maps.items()):
+        if scene is not None and rmap is not None:
+            plot_reachability_map(ax, scene, rmap)
+        elif scene is not None:
+            draw_scene(ax, scene)
+        if len(poses):
+            ax.scatter(poses[:, 0], poses[:, 1], s=8, color="tab:blue", alpha=0.6, lw=0)
+        ax.set_title(f"{AGENT_TITLES.get(agent, agent)}: {len(poses)} arm selections\n"
+                     f"from {wins} successful of {total} trajectories", fontsize=8)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    fig.suptitle(f"{title(env)}: base placements where the arm was selected (final evaluation, successful "
+                 f"trajectories){'' if rmap is not None else ' - no reachability_map.npz in the runs'}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def oracle_bars(path: str, env: str, rows: dict):
+    """Precision and recall of the arm selections against the oracle, per agent: {agent: agreement}."""
+    plt = _plt()
+    agents = list(rows)
+    x = np.arange(len(agents))
+    fig, ax = plt.subplots(figsize=(max(3.5, 1.1 * len(agents) + 1.5), 3.2))
+    prec = [rows[a]["precision"] for a in agents]
+    rec = [rows[a]["recall"] for a in agents]
+    ax.bar(x - 0.2, np.nan_to_num(prec), 0.4, label="precision")
+    ax.bar(x + 0.2, np.nan_to_num(rec), 0.4, label="recall")
+    ax.set_xticks(x, [f"{AGENT_TITLES.get(a, a)}\n({rows[a]['arm_selections']} arm)" for a in agents], fontsize=7)
+    ax.set_ylim(0, 1.05)
+    ax.set_title(f"{title(env)}: arm selections vs the oracle (final evaluation)", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

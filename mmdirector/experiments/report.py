@@ -1,0 +1,370 @@
+"""`mmdirector report dir=SWEEP_DIR`: the paper's evaluation from a folder of train runs.
+
+Writes into SWEEP_DIR/report/ (or out=):
+
+  index.html                  everything below on one page (images relative, tables inline)
+  report.md                   the same text and tables in markdown
+  runs.csv                    every run folder found: env, agent, seed, start area, budget, final success
+  success_<env>.png           success-rate curves, one line per agent, all cut to the smallest common budget
+  arm_selections_<env>.png    base placements of the arm selections (successful final trajectories)
+  table2.md, table2.csv       Table II with the counts behind each value and the paper's numbers beside ours
+  failures.md, failures.csv   the failed final-evaluation episodes split by cause (the traces' oracle flags)
+  start_areas.md, .csv        an agent across start areas (the modified model), start_areas_<env>_<agent>.png
+  ablation_<env>.png          progress vs exploration reward, hierarchical vs flat
+  oracle.md, oracle.csv       precision / recall of the arm selections against the oracle, oracle_<env>.png
+
+The main sections use the runs from the paper's main start area (far); Table II, the maps, the
+failures and the oracle agreement use each run's final evaluation, so unfinished runs appear in
+the curves only. A section without its runs says so instead of failing.
+"""
+from __future__ import annotations
+
+import html
+import json
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mmdirector.experiments import metrics, paper, plots
+from mmdirector.experiments.runs import load_runs
+from mmdirector.experiments.tables import Table
+
+MAIN_AREA = "far"
+AGENT_ORDER = ("mmdirector", "director", "dreamerv2", "de", "dg", "no", "flat", "explore", "modified")
+ABLATIONS = (("progress vs exploration reward", "explore"), ("hierarchical vs flat", "flat"))
+
+
+@dataclass(frozen=True)
+class ReportOptions:
+    dir: str = field(default="runs/sweep", metadata={"help": "sweep folder, or any folder holding run folders"})
+    out: str = field(default="", metadata={"help": "output folder; default <dir>/report"})
+    near: float = field(default=paper.NEAR_GOAL_M, metadata={"help": "base-goal 2-D distance [m] of a near arm selection"})
+    few: int = field(default=20, metadata={"help": "mark a share computed from fewer arm selections than this"})
+    maps: bool = field(default=True, metadata={"help": "compute the oracle's reachability map of an environment whose "
+                                                        "runs have none (tens of seconds each; cached in the report)"})
+
+
+@dataclass
+class Section:
+    title: str
+    text: list = field(default_factory=list)    # paragraphs
+    images: list = field(default_factory=list)  # file names in the report folder
+    tables: list = field(default_factory=list)  # Table
+
+
+def _agent_key(agent):
+    return (AGENT_ORDER.index(agent), "") if agent in AGENT_ORDER else (len(AGENT_ORDER), agent)
+
+
+def _group(runs, key) -> dict:
+    out = {}
+    for r in runs:
+        out.setdefault(key(r), []).append(r)
+    return out
+
+
+def by_env_agent(runs) -> dict:
+    """{env: {agent: [runs]}}, agents in the paper's order."""
+    out = {}
+    for env, rs in sorted(_group(runs, lambda r: r.env).items()):
+        agents = _group(rs, lambda r: r.agent)
+        out[env] = {a: agents[a] for a in sorted(agents, key=_agent_key)}
+    return out
+
+
+def _done(runs):
+    return [r for r in runs if r.final is not None and r.trace is not None]
+
+
+def _title(agent):
+    return paper.AGENT_TITLES.get(agent, agent)
+
+
+# ------------------------------------------------------------------------------------ sections
+def runs_section(root, runs) -> Section:
+    s = Section("Runs")
+    rows = [[r.name, r.env, r.agent, r.seed, r.start_area, r.budget,
+             (len(r.trace["success"]) if r.trace is not None else "?") if r.final else "unfinished",
+             r.final.get("success_rate") if r.final else None] for r in runs]
+    s.tables.append(Table(["run", "env", "agent", "seed", "start area", "evaluated steps", "final episodes",
+                           "final success"], rows))
+    unfinished = [r.name for r in runs if r.final is None]
+    s.text.append(f"{len(runs)} run folders below {root}; {len(runs) - len(unfinished)} with a final evaluation."
+                  + (f" Unfinished (curves only): {', '.join(unfinished)}." if unfinished else ""))
+    try:
+        with open(os.path.join(root, "status.json")) as f:
+            status = json.load(f)
+        for name in status.get("failed", []):
+            e = status["runs"].get(name, {})
+            s.text.append(f"Sweep status: {name} FAILED (exit {e.get('returncode')}); log {e.get('log')}; last line: "
+                          f"{(e.get('error') or ['?'])[-1]}")
+        if status.get("pending"):
+            s.text.append(f"Sweep status: pending {', '.join(status['pending'])}.")
+    except (OSError, ValueError):
+        pass
+    return s
+
+
+def curves_section(out, main) -> Section:
+    s = Section("Success-rate curves")
+    for env, agents in by_env_agent(main).items():
+        budget, note = metrics.common_budget([r for rs in agents.values() for r in rs])
+        curves = {a: c for a, rs in agents.items() if (c := metrics.mean_curve(rs, budget)) is not None}
+        if not curves:
+            s.text.append(f"{plots.title(env)}: no evaluations yet.")
+            continue
+        name = f"success_{env}.png"
+        plots.success_curves(os.path.join(out, name), env, curves, budget)
+        s.images.append(name)
+        s.text.append(f"{plots.title(env)}: {note}.")
+    return s
+
+
+def reachability_map(out, env, runs, compute: bool):
+    """The oracle's map from a run folder, else from the report's cache, else computed (compute)."""
+    rmap = next((r.rmap for r in runs if r.rmap is not None), None)
+    path = os.path.join(out, f"reachability_{env}.npz")
+    if rmap is None and os.path.exists(path):
+        with np.load(path) as d:
+            rmap = {k: d[k] for k in d.files}
+    if rmap is None and compute:
+        from mmdirector.sim.env import MMDirectorEnv
+        env_ = MMDirectorEnv(env, resolution=16, mode="eval")
+        try:
+            rmap = env_.reachability_map()
+        finally:
+            env_.close()
+        np.savez_compressed(path, **rmap)
+    return rmap
+
+
+def maps_section(out, main, compute_maps: bool) -> Section:
+    s = Section("Arm selections over the reachability map")
+    s.text.append("Base placements where the arm was selected, in the successful trajectories of the final "
+                  "evaluations (all seeds pooled), over the oracle's map (green: reachable with an arm path, "
+                  "orange: end pose only, grey: the base collides). Selections are the selector's mask, or the "
+                  "chosen action's embodiment for agents without a selector.")
+    for env, agents in by_env_agent(_done(main)).items():
+        maps = {a: (*metrics.arm_poses(rs), sum(len(r.trace["success"]) for r in rs)) for a, rs in agents.items()}
+        rmap = reachability_map(out, env, [r for rs in agents.values() for r in rs], compute_maps)
+        name = f"arm_selections_{env}.png"
+        plots.arm_selection_maps(os.path.join(out, name), env, maps, rmap)
+        s.images.append(name)
+    if not s.images:
+        s.text.append("No finished run with final-evaluation traces yet.")
+    return s
+
+
+def table2_section(out, main, opts) -> Section:
+    s = Section("Table II: selection of arm motion")
+    rows, csv_rows = [], []
+    for env, agents in by_env_agent(_done(main)).items():
+        for agent, rs in agents.items():
+            st = metrics.selection_stats(rs, opts.near)
+            p_share, p_ratio = paper.share(agent, env), paper.ratio(agent, env)
+            few = st["arm_selections"] < opts.few
+            steps = sorted({r.final.get("env_steps") for r in rs})
+            steps_text = str(steps[0]) if len(steps) == 1 else f"{steps[0]}..{steps[-1]}"
+            rows.append([plots.title(env), _title(agent), st["runs"], steps_text, st["trajectories"], st["success_rate"],
+                         st["arm_selections"], f"{st['arm_near_share']:.3f}{' *' if few else ''}"
+                         if st["arm_selections"] else None, p_share,
+                         st["first_arm_ratio"], st["first_arm_trajectories"],
+                         f"{p_ratio[0]:.3f} ({p_ratio[1]})" if p_ratio else None])
+            csv_rows.append([env, agent, st["runs"], steps_text, st["trajectories"], st["success_rate"],
+                             st["arm_selections"], st["arm_near"], st["arm_near_share"], p_share, few,
+                             st["first_arm_ratio"], st["first_arm_trajectories"],
+                             p_ratio[0] if p_ratio else None, p_ratio[1] if p_ratio else None])
+    if not rows:
+        s.text.append("No finished run with final-evaluation traces yet.")
+        return s
+    table = Table(["env", "agent", "seeds", "env steps", "trajectories", "success rate", "arm selections",
+                   f"near share (< {opts.near} m)", "paper near share", "first-arm ratio", "trajectories with arm",
+                   "paper first-arm ratio (trajectories)"], rows,
+                  csv_header=["env", "agent", "runs", "env_steps", "trajectories", "success_rate", "arm_selections",
+                              "arm_near", "arm_near_share", "paper_arm_near_share", "few_arm_selections",
+                              "first_arm_ratio", "first_arm_trajectories", "paper_first_arm_ratio",
+                              "paper_first_arm_trajectories"], csv_rows=csv_rows)
+    s.tables.append(table)
+    s.text.append(f"Over the pooled final-evaluation trajectories of all seeds. Near share: arm selections with a "
+                  f"2-D base-goal distance below {opts.near} m over all arm selections (* fewer than {opts.few} "
+                  f"arm selections: read it with its count). First-arm ratio: the index of the first arm "
+                  f"selection over the trajectory length, averaged over the trajectories that select the arm "
+                  f"(the paper's brackets count them). The paper's numbers: its Table II (3 seeds).")
+    table.write_csv(os.path.join(out, "table2.csv"))
+    _write_md(os.path.join(out, "table2.md"), s)
+    return s
+
+
+def failures_section(out, main) -> Section:
+    s = Section("Failure breakdown")
+    rows, keys = [], []
+    for env, agents in by_env_agent(_done(main)).items():
+        for agent, rs in agents.items():
+            f = metrics.failure_breakdown(rs)
+            keys.append((env, agent))
+            rows.append([plots.title(env), _title(agent), f["episodes"], f["failures"], *(f[k] for k in metrics.FAILURE_KINDS),
+                         f["collisions"]])
+    s.text.append("Failed final-evaluation episodes, each counted once under the first cause that applies: "
+                  + "; ".join(f"{k}: {v}" for k, v in metrics.FAILURE_KINDS.items())
+                  + ". Reachability is the ground-truth oracle at the base pose of each decision.")
+    p = paper.FAILURES[("mmdirector", "empty")]
+    s.text.append(f"Paper (Empty, MMDirector, after 2M steps): {p['failures']} failures, {p['arm_failed']} arm failed "
+                  f"after a correct selection, {p['base_failed']} base never reached a suitable position, "
+                  f"{p['wrong_selection']} incorrect arm selections.")
+    if not rows:
+        s.text.append("No finished run with final-evaluation traces yet.")
+        return s
+    table = Table(["env", "agent", "episodes", "failures", *metrics.FAILURE_KINDS, "ended in collision"], rows,
+                  csv_header=["env", "agent", "episodes", "failures", *metrics.FAILURE_KINDS, "collisions"],
+                  csv_rows=[[env, agent, *row[2:]] for (env, agent), row in zip(keys, rows)])
+    s.tables.append(table)
+    table.write_csv(os.path.join(out, "failures.csv"))
+    _write_md(os.path.join(out, "failures.md"), s)
+    return s
+
+
+def start_areas_section(out, runs) -> Section:
+    s = Section("Start areas (the modified model)")
+    groups = {(env, agent): rs for env, agents in by_env_agent(runs).items() for agent, rs in agents.items()
+              if len({r.start_area for r in rs}) > 1}
+    if "modified" not in {r.agent for r in runs}:
+        s.text.append("No runs of the modified model (agent=modified) in this folder.")
+    if not groups:
+        s.text.append("No agent has runs in more than one start area, so there is nothing to compare; the paper's "
+                      "study is `mmdirector sweep agents=modified start_areas=near,mid,far ...`.")
+        _write_md(os.path.join(out, "start_areas.md"), s)
+        return s
+    rows = []
+    for (env, agent), rs in sorted(groups.items(), key=lambda kv: (kv[0][0], _agent_key(kv[0][1]))):
+        areas = _group(rs, lambda r: r.start_area)
+        budget, note = metrics.common_budget(rs)
+        curves = {a: c for a in ("near", "mid", "far") if a in areas
+                  and (c := metrics.mean_curve(areas[a], budget)) is not None}
+        director = [r for r in _done(runs) if r.env == env and r.agent == "director" and r.start_area == MAIN_AREA]
+        reference = None
+        if director and agent != "director":
+            reference = ("Director, far (final)", metrics.selection_stats(director, paper.NEAR_GOAL_M)["success_rate"])
+        name = f"start_areas_{env}_{agent}.png"
+        plots.start_areas(os.path.join(out, name), env, agent, curves, budget, reference)
+        s.images.append(name)
+        s.text.append(f"{plots.title(env)}, {_title(agent)}: {note}.")
+        for area in sorted(areas, key=lambda a: ("near", "mid", "far").index(a) if a in ("near", "mid", "far") else 3):
+            st = metrics.selection_stats(_done(areas[area]), paper.NEAR_GOAL_M)
+            rows.append([env, agent, area, len(areas[area]), st["runs"], st["trajectories"], st["success_rate"]])
+    table = Table(["env", "agent", "start area", "runs", "finished", "final trajectories", "final success rate"], rows)
+    s.tables.append(table)
+    table.write_csv(os.path.join(out, "start_areas.csv"))
+    _write_md(os.path.join(out, "start_areas.md"), s)
+    return s
+
+
+def ablations_section(out, main) -> Section:
+    s = Section("Ablations")
+    for env, agents in by_env_agent(main).items():
+        groups = []
+        for name, other in ABLATIONS:
+            if "mmdirector" not in agents or other not in agents:
+                s.text.append(f"{plots.title(env)}, {name}: needs runs of mmdirector and {other}; "
+                              f"{'none of ' + other if other not in agents else 'none of mmdirector'} here.")
+                continue
+            pair = {"mmdirector": agents["mmdirector"], other: agents[other]}
+            budget, note = metrics.common_budget([r for rs in pair.values() for r in rs])
+            curves = {a: c for a, rs in pair.items() if (c := metrics.mean_curve(rs, budget)) is not None}
+            if curves:
+                groups.append((name, curves, budget))
+                s.text.append(f"{plots.title(env)}, {name}: {note}.")
+        if groups:
+            fname = f"ablation_{env}.png"
+            plots.panels(os.path.join(out, fname), env, groups)
+            s.images.append(fname)
+    return s
+
+
+def oracle_section(out, main) -> Section:
+    s = Section("Oracle agreement")
+    rows, keys = [], []
+    for env, agents in by_env_agent(_done(main)).items():
+        agreement = {a: metrics.oracle_agreement(rs) for a, rs in agents.items()}
+        for a, g in agreement.items():
+            keys.append((env, a))
+            rows.append([plots.title(env), _title(a), g["decisions"], g["arm_selections"], g["reachable"], g["both"], g["precision"],
+                         g["recall"]])
+        name = f"oracle_{env}.png"
+        plots.oracle_bars(os.path.join(out, name), env, agreement)
+        s.images.append(name)
+    s.text.append("Each decision of the final evaluations: precision = arm selected and reachable / arm selected; "
+                  "recall = arm selected and reachable / reachable (the oracle at the base pose).")
+    if not rows:
+        s.text.append("No finished run with final-evaluation traces yet.")
+        return s
+    table = Table(["env", "agent", "decisions", "arm selections", "reachable decisions", "both", "precision", "recall"],
+                  rows, csv_header=["env", "agent", "decisions", "arm_selections", "reachable_decisions", "both",
+                                    "precision", "recall"],
+                  csv_rows=[[env, agent, *row[2:]] for (env, agent), row in zip(keys, rows)])
+    s.tables.append(table)
+    table.write_csv(os.path.join(out, "oracle.csv"))
+    _write_md(os.path.join(out, "oracle.md"), s)
+    return s
+
+
+# -------------------------------------------------------------------------------------- output
+def _markdown(s: Section, level="##") -> str:
+    parts = [f"{level} {s.title}\n"]
+    parts += [t + "\n" for t in s.text]
+    parts += [f"![{img}]({img})\n" for img in s.images]
+    parts += [t.markdown() for t in s.tables]
+    return "\n".join(parts)
+
+
+def _write_md(path, s: Section):
+    with open(path, "w") as f:
+        f.write(_markdown(s, "#"))
+
+
+_CSS = ("body{font-family:sans-serif;max-width:1200px;margin:2em auto;color:#222}"
+        "table{border-collapse:collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 7px}"
+        "th{background:#f0f0f0}img{max-width:100%;margin:0.5em 0;display:block}p{font-size:14px}")
+
+
+def write_html(path, root, sections):
+    body = [f"<h1>MMDirector report: {html.escape(os.path.abspath(root))}</h1><ul>"]
+    body += [f'<li><a href="#s{i}">{html.escape(s.title)}</a></li>' for i, s in enumerate(sections)]
+    body.append("</ul>")
+    for i, s in enumerate(sections):
+        body.append(f'<h2 id="s{i}">{html.escape(s.title)}</h2>')
+        body += [f"<p>{html.escape(t)}</p>" for t in s.text]
+        body += [f'<img src="{html.escape(img)}" alt="{html.escape(img)}">' for img in s.images]
+        body += [t.html() for t in s.tables]
+    with open(path, "w") as f:
+        f.write(f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>MMDirector report</title>"
+                f"<style>{_CSS}</style></head><body>{''.join(body)}</body></html>\n")
+
+
+def write_report(opts: ReportOptions) -> list:
+    """Write every file of the report; returns the sections."""
+    from mmdirector.config import ConfigError
+    root = opts.dir
+    if not os.path.isdir(root):
+        raise ConfigError(f"option 'dir': no folder {root}")
+    out = opts.out or os.path.join(root, "report")
+    os.makedirs(out, exist_ok=True)
+    runs = load_runs(root)
+    if not runs:
+        raise ConfigError(f"option 'dir': no run folders (with config.json) below {root}")
+    main = [r for r in runs if r.start_area == MAIN_AREA]
+    sections = [runs_section(root, runs), curves_section(out, main), maps_section(out, main, opts.maps),
+                table2_section(out, main, opts), failures_section(out, main), start_areas_section(out, runs),
+                ablations_section(out, main), oracle_section(out, main)]
+    sections[0].tables[0].write_csv(os.path.join(out, "runs.csv"))
+    with open(os.path.join(out, "report.md"), "w") as f:
+        f.write(f"# MMDirector report: {os.path.abspath(root)}\n\n" + "\n".join(_markdown(s) for s in sections))
+    write_html(os.path.join(out, "index.html"), root, sections)
+    return sections
+
+
+def report_command(opts: ReportOptions) -> int:
+    write_report(opts)
+    out = opts.out or os.path.join(opts.dir, "report")
+    print(f"report: {os.path.join(out, 'index.html')} ({len(os.listdir(out))} files)")
+    return 0

@@ -1,0 +1,140 @@
+"""Reading train run folders for reports (plain JSON and npz; no torch, no simulator).
+
+A run folder is any folder holding config.json (found at any depth below the report's folder,
+never inside another run). What a report reads from it:
+
+  config.json                       env, agent, seed, start_area, steps
+  eval.jsonl                        one row per evaluation (env_steps, tag, episodes, success_rate, ...)
+  final_eval.json                   present once the run finished
+  eval_traces/final_<steps>.npz     per decision: episode, base_pose (n, 3), selected, goal_distance_2d,
+                                    reachable; per episode: success, collision, length
+  reachability_map.npz              the oracle's map (xs, ys, free, reachable, path_reachable)
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+SKIP_DIRS = {"report", "demos", "episodes", "eval_traces"}
+CURVE_TAGS = ("pretrained", "periodic", "final")  # the training run's own evaluations (not `mmdirector eval`)
+
+
+@dataclass
+class RunData:
+    name: str                 # the folder relative to the report's root
+    folder: str
+    config: dict
+    evals: list               # rows of eval.jsonl in file order
+    final: dict | None        # final_eval.json
+    trace: dict | None        # the last final evaluation's traces, arrays
+    trace_file: str | None
+    rmap: dict | None = field(default=None, repr=False)
+
+    @property
+    def env(self) -> str:
+        return self.config.get("env", "?")
+
+    @property
+    def agent(self) -> str:
+        return self.config.get("agent", "?")
+
+    @property
+    def seed(self) -> int:
+        return self.config.get("seed", 0)
+
+    @property
+    def start_area(self) -> str:
+        return self.config.get("start_area", "far")
+
+    @property
+    def curve(self) -> list:
+        """The eval.jsonl rows of the run's own evaluations."""
+        return [r for r in self.evals if r.get("tag", "periodic") in CURVE_TAGS]
+
+    @property
+    def budget(self) -> int:
+        """The environment steps its evaluations reach."""
+        return max((r["env_steps"] for r in self.curve), default=0)
+
+
+def _json(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
+
+
+def _jsonl(path):
+    rows = []
+    try:
+        with open(path) as f:
+            for line in f:
+                line = line.strip()
+                if line:
+                    try:
+                        rows.append(json.loads(line))
+                    except ValueError:  # a line cut by a kill
+                        pass
+    except OSError:
+        pass
+    return rows
+
+
+def _npz(path):
+    try:
+        with np.load(path) as d:
+            return {k: d[k] for k in d.files}
+    except (OSError, ValueError):
+        return None
+
+
+def final_trace_file(folder: str) -> str | None:
+    """The final evaluation's traces with the most environment steps."""
+    d = os.path.join(folder, "eval_traces")
+    if not os.path.isdir(d):
+        return None
+    files = sorted(f for f in os.listdir(d) if f.startswith("final_") and f.endswith(".npz"))
+    return os.path.join(d, files[-1]) if files else None
+
+
+def load_run(root: str, folder: str) -> RunData | None:
+    cfg = _json(os.path.join(folder, "config.json"))
+    if not isinstance(cfg, dict):
+        return None
+    trace_file = final_trace_file(folder)
+    return RunData(name=os.path.relpath(folder, root), folder=folder, config=cfg,
+                   evals=_jsonl(os.path.join(folder, "eval.jsonl")), final=_json(os.path.join(folder, "final_eval.json")),
+                   trace=_npz(trace_file) if trace_file else None, trace_file=trace_file,
+                   rmap=_npz(os.path.join(folder, "reachability_map.npz")))
+
+
+def load_runs(root: str) -> list:
+    """Every run folder below root, sorted by name."""
+    runs = []
+    for here, dirs, files in os.walk(root):
+        if "config.json" in files:  # the root itself may be one run folder
+            run = load_run(root, here)
+            if run is not None:
+                runs.append(run)
+            dirs[:] = []  # nothing below a run folder is another run
+            continue
+        dirs[:] = sorted(d for d in dirs if d not in SKIP_DIRS and not d.startswith("."))
+    return sorted(runs, key=lambda r: r.name)
+
+
+def episodes(trace: dict) -> list:
+    """Per-episode views of a trace: [{"selected", "goal_distance_2d", "reachable", "success",
+    "collision", "length"}] (the per-decision arrays cut by the episode index)."""
+    out = []
+    idx = trace["episode"]
+    for i in range(len(trace["success"])):
+        at = idx == i
+        out.append({"selected": trace["selected"][at], "goal_distance_2d": trace["goal_distance_2d"][at],
+                    "reachable": trace["reachable"][at].astype(bool) if "reachable" in trace else None,
+                    "base_pose": trace["base_pose"][at], "success": bool(trace["success"][i]),
+                    "collision": bool(trace["collision"][i]), "length": int(trace["length"][i])})
+    return out

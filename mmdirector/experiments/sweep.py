@@ -1,0 +1,349 @@
+"""`mmdirector sweep`: a grid of agents x environments x seeds (x start areas) of `mmdirector train` runs.
+
+  mmdirector sweep agents=mmdirector,director,dreamerv2 envs=empty seeds=0,1,2 out=runs/sweep_empty \\
+      preset=cpu train.steps=20000 parallel=2
+  mmdirector sweep ... ray_address=HOST:6379 num_cpus=4 num_gpus=1    # the same grid as Ray tasks
+  mmdirector sweep ... only=empty_director_s1                          # one run alone (e.g. a failed one)
+
+Every train option is `train.<option>` (train.steps, train.wm.deter, ...) and reaches each run's
+TrainOptions; the grid sets env, agent, seed, start_area, preset and the run folder. The sweep
+folder:
+
+  <out>/sweep.json                    the options of the last invocation
+  <out>/status.json                   every run: state (finished / failed / pending / running), its
+                                      log, exit code and the last lines of its log when it failed
+  <out>/demos/<env>[_<area>]/         one demonstration set per environment (and start area), seed 0,
+                                      no probes, shared by all agents and seeds (+ <key>.log)
+  <out>/<run>/                        the train run folder (see train/loop.py) and its train.log
+  <out>/.sweep.lock                   held by the sweep running in the folder (one at a time)
+
+Run names are <env>_<agent>_s<seed>, with _<area> before _s<seed> for start areas other than far.
+Rerunning the same command skips the finished runs (final_eval.json at the requested steps) and
+starts the others again, which resumes them from their checkpoints (the train command's resume).
+Local runs each get threads = cores // parallel unless train.threads is set; a Ray run gets
+num_cpus threads.
+"""
+from __future__ import annotations
+
+import dataclasses
+import fcntl
+import json
+import os
+import time
+import typing
+from dataclasses import dataclass, field
+
+from mmdirector import config
+from mmdirector.config import ConfigError
+from mmdirector.experiments.runners import Job, LocalRunner, RayRunner
+
+# TrainOptions fields that the sweep sets per run (and the sweep option that sets each)
+GRID_KEYS = {"env": "envs", "agent": "agents", "seed": "seeds", "start_area": "start_areas", "preset": "preset",
+             "run": "out"}
+MAIN_AREA = "far"  # the paper's main experiments; other areas are marked in the run name
+
+
+def _run_overrides_class():
+    """TrainOptions without the grid's fields: the type of `train.*` (so train.env is an error)."""
+    from mmdirector.train.options import TrainOptions
+    hints = typing.get_type_hints(TrainOptions)
+    fields = []
+    for f in dataclasses.fields(TrainOptions):
+        if f.name in GRID_KEYS:
+            continue
+        kw = {"default": f.default} if f.default is not dataclasses.MISSING else {"default_factory": f.default_factory}
+        fields.append((f.name, hints[f.name], field(metadata=f.metadata, **kw)))
+    cls = dataclasses.make_dataclass("RunOverrides", fields, frozen=True)
+    cls.__module__ = __name__
+    return cls
+
+
+RunOverrides = _run_overrides_class()
+
+
+def _h(default, text):
+    return field(default=default, metadata={"help": text})
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    agents: tuple[str, ...] = _h(("mmdirector", "director", "dreamerv2"), "agents (train's agent=), comma-separated")
+    envs: tuple[str, ...] = _h(("empty",), "environments, comma-separated")
+    seeds: tuple[int, ...] = _h((0, 1, 2), "seeds, comma-separated")
+    start_areas: tuple[str, ...] = _h((MAIN_AREA,), "start areas (near, mid, far), comma-separated")
+    preset: str = _h("cpu", "size preset of every run")
+    out: str = _h("runs/sweep", "sweep folder (run folders, demonstrations, status.json)")
+    only: tuple[str, ...] = _h((), "run only these runs (names as in status.json); empty = the whole grid")
+    parallel: int = _h(1, "local runs at once; each gets threads = cores // parallel unless train.threads is set")
+    cores: int = _h(0, "CPU cores shared by the local runs; 0 = those this process may use")
+    ray_address: str = _h("", "Ray cluster address (HOST:PORT, auto; local = start one here); empty = local processes")
+    num_cpus: float = _h(1.0, "Ray: CPUs per run (also its thread count)")
+    num_gpus: float = _h(0.0, "Ray: GPUs per run (a fraction shares a GPU between runs)")
+    dry_run: bool = _h(False, "print the runs and their commands, run nothing")
+    train: RunOverrides = field(default_factory=RunOverrides, metadata={"help": "options of every run"})
+
+    def validate(self):
+        for name in ("agents", "envs", "seeds", "start_areas"):
+            values = getattr(self, name)
+            if not values:
+                raise ConfigError(f"option {name!r} is empty")
+            if len(set(values)) != len(values):
+                raise ConfigError(f"option {name!r} repeats a value: {','.join(map(str, values))}")
+        if self.parallel < 1 or self.cores < 0:
+            raise ConfigError(f"options 'parallel' must be >= 1 and 'cores' >= 0, got {self.parallel}, {self.cores}")
+        if self.num_cpus <= 0 or self.num_gpus < 0:
+            raise ConfigError(f"options 'num_cpus' must be > 0 and 'num_gpus' >= 0, got {self.num_cpus}, "
+                              f"{self.num_gpus}")
+
+
+# ---------------------------------------------------------------------------------------- plan
+def _flat(d: dict, prefix="") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, prefix + k + "."))
+        else:
+            out[prefix + k] = v
+    return out
+
+
+def _arg(value) -> str:
+    if isinstance(value, bool):
+        return str(value).lower()
+    if value is None:
+        return "none"
+    if isinstance(value, (list, tuple)):
+        return ",".join(map(_arg, value))
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def run_name(env: str, agent: str, seed: int, area: str) -> str:
+    return f"{env}_{agent}_s{seed}" if area == MAIN_AREA else f"{env}_{agent}_{area}_s{seed}"
+
+
+def _cores(opts) -> int:
+    return opts.cores or len(os.sched_getaffinity(0))
+
+
+def threads_per_run(opts) -> int:
+    if opts.train.threads:
+        return opts.train.threads
+    if opts.ray_address:
+        return max(1, int(opts.num_cpus))
+    return max(1, _cores(opts) // opts.parallel)
+
+
+def demos_ready(demos: dict) -> bool:
+    """The sweep's own folder: a finished `mmdirector demos` (metadata is written after the last
+    demonstration); a folder given as train.demos: any episodes, as the train command decides."""
+    folder = demos["folder"]
+    if demos["owned"]:
+        return os.path.exists(os.path.join(folder, "metadata.json"))
+    return os.path.isdir(folder) and any(f.startswith("episode_") and f.endswith(".npz") for f in os.listdir(folder))
+
+
+def plan(opts: SweepOptions):
+    """The grid as ([run dicts], {demo key: demo dict}); every run's TrainOptions is built and
+    validated here, so a bad option fails before anything starts."""
+    from mmdirector.sim.scenes import get_scene
+    from mmdirector.train.options import TrainOptions
+    from mmdirector.worldmodel.presets import resolve
+
+    out = os.path.abspath(opts.out)
+    defaults = _flat(config.to_dict(RunOverrides()))
+    given = {k: v for k, v in _flat(config.to_dict(opts.train)).items() if v != defaults.get(k)}
+    threads = threads_per_run(opts)
+    runs, demos = [], {}
+    for env in opts.envs:
+        try:
+            scene = get_scene(env)
+        except ValueError as e:
+            raise ConfigError(f"option 'envs': {e}") from None
+        for area in opts.start_areas:
+            if area not in scene.start_areas:
+                raise ConfigError(f"option 'start_areas': {env} has no start area {area!r}; valid: "
+                                  f"{', '.join(scene.start_areas)}")
+            key = env if area == MAIN_AREA else f"{env}_{area}"
+            demo_dir = os.path.abspath(opts.train.demos) if opts.train.demos else os.path.join(out, "demos", key)
+            for agent in opts.agents:
+                for seed in opts.seeds:
+                    name = run_name(env, agent, seed, area)
+                    values = {**given, "env": env, "agent": agent, "seed": seed, "start_area": area,
+                              "preset": opts.preset, "run": os.path.join(out, name), "demos": demo_dir,
+                              "threads": threads}
+                    args = [f"{k}={_arg(v)}" for k, v in values.items()]
+                    try:
+                        train = config.override(TrainOptions(), config.parse_args(args))
+                    except ConfigError as e:
+                        raise ConfigError(f"run {name}: {e}") from None
+                    runs.append({"name": name, "env": env, "agent": agent, "seed": seed, "start_area": area,
+                                 "folder": values["run"], "steps": train.steps, "demos": key,
+                                 "command": ["train", *args]})
+            if key in demos:
+                continue
+            if any(d["folder"] == demo_dir for d in demos.values()):
+                raise ConfigError(f"option 'train.demos': one folder {demo_dir} for several environments or "
+                                  f"start areas; leave it empty (the sweep keeps one set per environment)")
+            resolution = resolve(opts.preset, opts.train.wm).resolution
+            owned = not opts.train.demos  # only the sweep's own folder is ever overwritten
+            demos[key] = {"name": f"demos/{key}", "folder": demo_dir, "owned": owned,
+                          "command": ["demos", f"env={env}", f"out={demo_dir}", f"episodes={opts.train.demo_episodes}",
+                                      "probes=0", "seed=0", f"resolution={resolution}", f"start_area={area}",
+                                      f"workers={threads}", f"overwrite={str(owned).lower()}"]}
+    return runs, demos
+
+
+def finished(run: dict) -> bool:
+    """The run holds a final evaluation at (at least) the requested steps."""
+    try:
+        with open(os.path.join(run["folder"], "final_eval.json")) as f:
+            return json.load(f)["env_steps"] >= run["steps"]
+    except (OSError, ValueError, KeyError):
+        return False
+
+
+# -------------------------------------------------------------------------------------- status
+class Status:
+    """status.json: one entry per run and per demonstration set, rewritten after every change."""
+
+    STATES = ("finished", "failed", "running", "pending")
+
+    def __init__(self, out: str):
+        self.path = os.path.join(out, "status.json")
+        try:
+            with open(self.path) as f:
+                old = json.load(f)
+        except (OSError, ValueError):
+            old = {}
+        self.runs, self.demos = old.get("runs", {}), old.get("demos", {})
+
+    def entry(self, name: str) -> dict:
+        table = self.demos if name.startswith("demos/") else self.runs
+        return table.setdefault(name.removeprefix("demos/"), {})
+
+    def set(self, name: str, state: str, **info):
+        e = self.entry(name)
+        e.update(info, state=state)
+        if state != "failed":
+            e.pop("error", None)
+
+    def write(self):
+        names = {s: sorted(n for n, e in self.runs.items() if e.get("state") == s) for s in self.STATES}
+        data = {"updated": time.strftime("%Y-%m-%d %H:%M:%S"), "counts": {s: len(v) for s, v in names.items()},
+                **names, "runs": self.runs, "demos": self.demos}
+        tmp = self.path + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(data, f, indent=2)
+        os.replace(tmp, self.path)
+
+
+def _failure(result: dict) -> dict:
+    lines = result["tail"] or []
+    if result.get("error"):
+        lines = lines + [result["error"]]
+    return {"returncode": result["returncode"], "error": lines, "seconds": result["seconds"], "host": result["host"]}
+
+
+# ----------------------------------------------------------------------------------------- run
+def run_sweep(opts: SweepOptions) -> dict:
+    """Run the grid (or `only`); returns {"finished": [...], "failed": [...], "skipped": [...]}."""
+    runs, demos = plan(opts)
+    names = [r["name"] for r in runs]
+    unknown = [n for n in opts.only if n not in names]
+    if unknown:
+        raise ConfigError(f"option 'only': no run {', '.join(unknown)} in this grid; runs: {', '.join(names)}")
+    selected = [r for r in runs if not opts.only or r["name"] in opts.only]
+    out = os.path.abspath(opts.out)
+    status = Status(out)
+    for r in runs:  # states from the folders: a "running" left by a killed sweep is pending now
+        e = status.entry(r["name"])
+        state = "finished" if finished(r) else ("failed" if e.get("state") == "failed" else "pending")
+        status.set(r["name"], state, env=r["env"], agent=r["agent"], seed=r["seed"], start_area=r["start_area"],
+                   folder=r["folder"], log=os.path.join(r["folder"], "train.log"))
+    skipped = [r["name"] for r in selected if finished(r)]
+    todo = [r for r in selected if not finished(r)]
+    jobs = [Job(d["name"], d["command"], os.path.join(out, "demos", f"{key}.log"), threads_per_run(opts))
+            for key, d in demos.items() if any(r["demos"] == key for r in todo) and not demos_ready(d)]
+    jobs += [Job(r["name"], r["command"], os.path.join(r["folder"], "train.log"), threads_per_run(opts),
+                 after=f"demos/{r['demos']}" if any(j.name == f"demos/{r['demos']}" for j in jobs) else None,
+                 info=r) for r in todo]
+    print(f"sweep: {len(selected)} runs in {out}: {len(skipped)} finished (skipped), {len(todo)} to run"
+          + (f", {len(jobs) - len(todo)} demonstration sets first" if len(jobs) > len(todo) else "")
+          + (f"; on Ray at {opts.ray_address}" if opts.ray_address else
+             f"; {opts.parallel} at a time, {threads_per_run(opts)} threads each"))
+    if opts.dry_run:
+        for j in jobs:
+            print(f"  {j.name}: mmdirector {' '.join(j.command)}")
+        return {"finished": [], "failed": [], "skipped": skipped}
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, ".sweep.lock"), "w") as lock:  # released when this process ends, however
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise ConfigError(f"another sweep is running in {out}; wait for it or use another out=") from None
+        config.save_json(opts, os.path.join(out, "sweep.json"))
+        for j in jobs:
+            status.set(j.name, "pending", log=j.log)
+        status.write()
+        done, failed = _execute(jobs, opts, out, status)
+    print(f"sweep: {len(done)} finished, {len(skipped)} skipped, {len(failed)} failed"
+          + (f" ({', '.join(failed)}); retry one alone with only=<name>, logs in status.json" if failed else ""))
+    return {"finished": done, "failed": failed, "skipped": skipped}
+
+
+def _execute(jobs: list, opts: SweepOptions, out: str, status: Status):
+    runner = RayRunner(opts.ray_address, opts.num_cpus, opts.num_gpus, out) if opts.ray_address \
+        else LocalRunner(opts.parallel)
+    pending, outcome = list(jobs), {}  # name -> True (succeeded) / False
+    done, failed = [], []
+    total = sum(1 for j in jobs if not j.name.startswith("demos/"))
+    try:
+        while pending or runner.running:
+            for job in list(pending):
+                if job.after and job.after not in outcome:
+                    continue
+                if job.after and not outcome[job.after]:
+                    pending.remove(job)
+                    outcome[job.name] = False
+                    failed.append(job.name)
+                    status.set(job.name, "failed", error=[f"its demonstrations failed: see {job.after} in status.json"])
+                    continue
+                if runner.free() <= 0:
+                    break
+                pending.remove(job)
+                runner.start(job)
+                status.set(job.name, "running", started=time.strftime("%Y-%m-%d %H:%M:%S"),
+                           attempts=status.entry(job.name).get("attempts", 0) + 1)
+            status.write()
+            for job, result in runner.wait(timeout=5.0):
+                ok = result["returncode"] == 0 and (not job.info or finished(job.info))
+                if result["returncode"] == 0 and not ok:
+                    result["error"] = "exited 0 without final_eval.json at the requested steps"
+                outcome[job.name] = ok
+                if ok:
+                    status.set(job.name, "finished", seconds=result["seconds"], host=result["host"], returncode=0)
+                else:
+                    status.set(job.name, "failed", **_failure(result))
+                if job.name.startswith("demos/"):
+                    continue
+                (done if ok else failed).append(job.name)
+                line = f"sweep: [{len(done) + len(failed)}/{total}] {job.name} "
+                print(line + (f"finished in {result['seconds']:.0f} s" if ok else
+                              f"FAILED (exit {result['returncode']}); log {job.log}:\n    "
+                              + "\n    ".join(_failure(result)["error"][-5:])), flush=True)
+            status.write()
+    except KeyboardInterrupt:
+        runner.stop()
+        for job in jobs:
+            if status.entry(job.name).get("state") == "running":
+                status.set(job.name, "pending", note="interrupted; rerun the sweep to resume it")
+        status.write()
+        raise
+    finally:
+        runner.close()
+    return done, failed
+
+
+def sweep_command(opts: SweepOptions) -> int:
+    result = run_sweep(opts)
+    return 1 if result["failed"] else 0

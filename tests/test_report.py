@@ -1,0 +1,158 @@
+"""`mmdirector report` on a synthetic sweep folder whose evaluations and traces have known numbers."""
+import csv
+import json
+import os
+import re
+
+import numpy as np
+import pytest
+
+from mmdirector.cli import main
+from mmdirector.experiments import metrics
+from mmdirector.experiments.report import ReportOptions, write_report
+from mmdirector.experiments.runs import load_runs
+
+
+def episode(selected, dist, reach, success, collision=False):
+    return {"selected": selected, "dist": dist, "reach": reach, "success": success, "collision": collision}
+
+
+def fake_run(root, name, env, agent, seed, area="far", curve=((0, 0.0), (50, 0.5), (100, 1.0)), eps=None, rmap=True):
+    """A run folder as train writes it: config, eval rows (steps, success), final evaluation and its
+    traces from `eps` (per decision: selected 0/1, 2-D goal distance, oracle reachable)."""
+    eps = eps or [episode([0, 1], [1.0, 0.5], [0, 1], True)]
+    run = os.path.join(root, name)
+    os.makedirs(os.path.join(run, "eval_traces"))
+    with open(os.path.join(run, "config.json"), "w") as f:
+        json.dump({"env": env, "agent": agent, "seed": seed, "start_area": area, "steps": curve[-1][0]}, f)
+    with open(os.path.join(run, "eval.jsonl"), "w") as f:
+        for i, (steps, rate) in enumerate(curve):
+            tag = "pretrained" if i == 0 else "periodic"
+            f.write(json.dumps({"env_steps": steps, "tag": tag, "episodes": 10, "success_rate": rate}) + "\n")
+        wins = np.mean([e["success"] for e in eps])
+        f.write(json.dumps({"env_steps": curve[-1][0], "tag": "final", "episodes": len(eps), "success_rate": wins}) + "\n")
+    with open(os.path.join(run, "final_eval.json"), "w") as f:
+        json.dump({"env_steps": curve[-1][0], "success_rate": float(wins)}, f)
+    n = [len(e["selected"]) for e in eps]
+    poses = np.concatenate([np.stack([-np.asarray(e["dist"], float), np.zeros(len(e["dist"])), np.zeros(len(e["dist"]))], 1)
+                            for e in eps])
+    np.savez(os.path.join(run, "eval_traces", f"final_{curve[-1][0]:08d}.npz"),
+             episode=np.concatenate([np.full(k, i) for i, k in enumerate(n)]), base_pose=poses,
+             selected=np.concatenate([e["selected"] for e in eps]), action=np.zeros(sum(n), int),
+             goal_distance_2d=np.concatenate([e["dist"] for e in eps]).astype(float),
+             reachable=np.concatenate([e["reach"] for e in eps]).astype(bool),
+             success=np.array([e["success"] for e in eps]), collision=np.array([e["collision"] for e in eps]),
+             length=np.array(n), seed=np.arange(len(eps)))
+    if rmap:
+        xs, ys = np.linspace(-3.5, 1.0, 10), np.linspace(-1.5, 1.5, 8)
+        r = np.hypot(*np.meshgrid(xs, ys)) < 0.8
+        np.savez(os.path.join(run, "reachability_map.npz"), xs=xs, ys=ys, free=np.ones_like(r), reachable=r,
+                 path_reachable=r, yaw=np.zeros(r.shape))
+    return run
+
+
+# MMDirector in Empty, two seeds, numbers worked out by hand:
+#   arm selections 2 + 0 + 2 + 2 = 6, near (< 0.8 m) 2 + 0 + 1 + 1 = 4  -> share 4/6
+#   first-arm ratios 2/4, 3/5, 1/4 over 3 trajectories -> 0.45; success 2 of 4
+#   failures: seed 0 ep 1 never reachable, no arm -> base_failed; seed 1 ep 1 arm at a reachable pose -> arm_failed
+#   oracle: both 5, arm 6, reachable 5 -> precision 5/6, recall 1
+MMD = {0: [episode([0, 0, 1, 1], [2.0, 1.0, 0.5, 0.4], [0, 0, 1, 1], True),
+           episode([0, 0, 0, 0], [2.0, 2.0, 2.0, 2.0], [0, 0, 0, 0], False)],
+       1: [episode([0, 0, 0, 1, 1], [2.0, 1.5, 1.0, 0.7, 0.9], [0, 0, 0, 1, 1], True),
+           episode([0, 1, 1, 0], [1.5, 1.0, 0.6, 0.6], [0, 0, 1, 0], False, collision=True)]}
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    root = str(tmp_path_factory.mktemp("sweep"))
+    for seed in (0, 1):
+        fake_run(root, f"empty_mmdirector_s{seed}", "empty", "mmdirector", seed, eps=MMD[seed])
+        fake_run(root, f"empty_director_s{seed}", "empty", "director", seed,
+                 eps=[episode([1, 1, 0], [2.5, 2.0, 1.0], [0, 0, 0], False)])  # wrong_selection
+        fake_run(root, f"empty_explore_s{seed}", "empty", "explore", seed, curve=((0, 0.0), (50, 0.1), (100, 0.2)))
+        for area in ("near", "mid"):
+            fake_run(root, f"empty_modified_{area}_s{seed}", "empty", "modified", seed, area=area)
+    fake_run(root, "empty_modified_s0", "empty", "modified", 0)
+    with open(os.path.join(root, "empty_mmdirector_s0", "eval.jsonl"), "a") as f:  # `mmdirector eval` later: no curve point
+        f.write(json.dumps({"env_steps": 500, "tag": "eval", "episodes": 50, "success_rate": 0.0}) + "\n")
+    # a longer flat run: every curve of the env must stop at the common 100 steps
+    fake_run(root, "empty_flat_s0", "empty", "flat", 0, curve=((0, 0.0), (100, 0.3), (200, 0.9)))
+    with open(os.path.join(root, "status.json"), "w") as f:
+        json.dump({"failed": ["empty_dg_s0"], "pending": [], "runs": {"empty_dg_s0": {
+            "returncode": 1, "log": "empty_dg_s0/train.log", "error": ["RuntimeError: boom"]}}}, f)
+    write_report(ReportOptions(dir=root, maps=False))
+    return root
+
+
+def _csv(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_every_file_and_the_page(sweep):
+    out = os.path.join(sweep, "report")
+    for name in ("index.html", "report.md", "runs.csv", "success_empty.png", "arm_selections_empty.png", "table2.md",
+                 "table2.csv", "failures.md", "failures.csv", "start_areas.md", "start_areas.csv",
+                 "start_areas_empty_modified.png", "ablation_empty.png", "oracle.md", "oracle.csv", "oracle_empty.png"):
+        assert os.path.getsize(os.path.join(out, name)) > 0, name
+    page = open(os.path.join(out, "index.html")).read()
+    images = re.findall(r'<img src="([^"]+)"', page)
+    assert len(images) == 5 and all(os.path.exists(os.path.join(out, i)) for i in images)  # relative, present
+    assert page.count("<table>") == 5 and "0.843 (300)" in page and "empty_dg_s0 FAILED" in page
+
+
+def test_table2_carries_the_numbers_it_was_given(sweep):
+    rows = {r["agent"]: r for r in _csv(os.path.join(sweep, "report", "table2.csv"))}
+    m = rows["mmdirector"]
+    assert (m["env"], m["runs"], m["trajectories"], m["arm_selections"], m["arm_near"]) == ("empty", "2", "4", "6", "4")
+    assert float(m["arm_near_share"]) == pytest.approx(4 / 6)
+    assert float(m["first_arm_ratio"]) == pytest.approx(0.45) and m["first_arm_trajectories"] == "3"
+    assert float(m["success_rate"]) == pytest.approx(0.5)
+    assert (float(m["paper_arm_near_share"]), float(m["paper_first_arm_ratio"]), m["paper_first_arm_trajectories"]) \
+        == (1.0, 0.843, "300")
+    assert m["few_arm_selections"] == "True"  # 6 < 20: flagged
+    d = rows["director"]
+    assert (d["arm_selections"], float(d["arm_near_share"]), float(d["paper_arm_near_share"])) == ("4", 0.0, 0.485)
+    assert rows["explore"]["paper_arm_near_share"] == ""  # not in the paper
+    assert rows["modified"]["runs"] == "1"  # only its far run: the main tables are the far start area
+    md = open(os.path.join(sweep, "report", "table2.md")).read()
+    assert "| Empty | MMDirector | 2 | 100 | 4 | 0.500 | 6 | 0.667 * | 1.000 | 0.450 | 3 | 0.843 (300) |" in md
+
+
+def test_failures_oracle_start_areas_and_truncation(sweep):
+    out = os.path.join(sweep, "report")
+    f = {r["agent"]: r for r in _csv(os.path.join(out, "failures.csv"))}
+    assert (f["mmdirector"]["failures"], f["mmdirector"]["base_failed"], f["mmdirector"]["arm_failed"],
+            f["mmdirector"]["collisions"]) == ("2", "1", "1", "1")
+    assert (f["director"]["failures"], f["director"]["wrong_selection"]) == ("2", "2")
+    o = {r["agent"]: r for r in _csv(os.path.join(out, "oracle.csv"))}
+    assert float(o["mmdirector"]["precision"]) == pytest.approx(5 / 6) and float(o["mmdirector"]["recall"]) == 1.0
+    areas = [(r["agent"], r["start area"], r["runs"]) for r in _csv(os.path.join(out, "start_areas.csv"))]
+    assert areas == [("modified", "near", "2"), ("modified", "mid", "2"), ("modified", "far", "1")]
+    md = open(os.path.join(out, "report.md")).read()
+    assert "truncated there: empty_flat_s0 (200); the budget is set by 7 runs" in md
+    assert "(500)" not in md  # a later `mmdirector eval` row is no curve point
+    flat = [r for r in load_runs(sweep) if r.agent == "flat"]
+    curve = metrics.mean_curve(flat, metrics.common_budget(load_runs(sweep))[0])
+    assert curve["steps"].max() == 100 and curve["mean"][-1] == pytest.approx(0.3)
+
+
+def test_failure_kinds():
+    e = lambda sel, reach: {"selected": np.array(sel), "reachable": np.array(reach, bool)}  # noqa: E731
+    assert metrics.failure_kind(e([0, 1], [0, 1])) == "arm_failed"
+    assert metrics.failure_kind(e([1, 0], [0, 1])) == "wrong_selection"
+    assert metrics.failure_kind(e([0, 0], [0, 0])) == "base_failed"
+    assert metrics.failure_kind(e([0, 0], [1, 0])) == "missed_selection"
+
+
+def test_missing_sections_are_said_not_failed(tmp_path):
+    fake_run(str(tmp_path), "empty_director_s0", "empty", "director", 0, rmap=False)
+    os.makedirs(tmp_path / "empty_director_s1")  # unfinished: only its config
+    with open(tmp_path / "empty_director_s1" / "config.json", "w") as f:
+        json.dump({"env": "empty", "agent": "director", "seed": 1}, f)
+    assert main(["report", f"dir={tmp_path}", "maps=false"]) == 0
+    md = open(tmp_path / "report" / "report.md").read()
+    assert "No runs of the modified model" in md and "needs runs of mmdirector and explore" in md
+    assert "Unfinished (curves only): empty_director_s1" in md
+    assert os.path.exists(tmp_path / "report" / "arm_selections_empty.png")
+    assert main(["report", f"dir={tmp_path / 'nothing'}"]) == 2

@@ -1,0 +1,139 @@
+"""`mmdirector sweep`: the plan, a tiny sweep through a local Ray cluster, and a local sweep whose
+failed run is reported, retried alone (resuming from its checkpoint) and then skipped with the rest."""
+import fcntl
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+
+import pytest
+
+from mmdirector import config
+from mmdirector.cli import main
+from mmdirector.config import ConfigError
+from mmdirector.experiments import sweep
+from mmdirector.train.options import TrainOptions
+
+TINY = ["preset=tiny", "train.demo_episodes=2", "train.pretrain_updates=2", "train.steps=10", "train.episode_length=10",
+        "train.eval_length=5", "train.train_ratio=2", "train.eval_every=10", "train.eval_episodes=1",
+        "train.final_eval_episodes=1", "train.tensorboard=false", "train.figures=false"]
+
+
+def _opts(*args):
+    return config.override(sweep.SweepOptions(), config.parse_args(args))
+
+
+def _status(out):
+    with open(os.path.join(out, "status.json")) as f:
+        return json.load(f)
+
+
+def test_plan_names_threads_and_train_options():
+    runs, demos = sweep.plan(_opts("agents=mmdirector,flat", "seeds=0,3", "start_areas=far,near", "out=/x/sw",
+                                   "parallel=2", "cores=6", "train.steps=123", "train.beh.horizon=7"))
+    assert [r["name"] for r in runs][:3] == ["empty_mmdirector_s0", "empty_mmdirector_s3", "empty_flat_s0"]
+    assert {r["name"] for r in runs if r["start_area"] == "near"} == {"empty_mmdirector_near_s0", "empty_mmdirector_near_s3",
+                                                                     "empty_flat_near_s0", "empty_flat_near_s3"}
+    assert set(demos) == {"empty", "empty_near"} and demos["empty_near"]["folder"] == "/x/sw/demos/empty_near"
+    train = config.override(TrainOptions(), config.parse_args(runs[1]["command"][1:]))  # what the run will parse
+    assert (train.agent, train.seed, train.steps, train.beh.horizon, train.threads) == ("mmdirector", 3, 123, 7, 3)
+    assert train.run == "/x/sw/empty_mmdirector_s3" and train.demos == "/x/sw/demos/empty"
+    ray_run = sweep.plan(_opts("agents=dg", "seeds=0", "ray_address=auto", "num_cpus=4"))[0][0]
+    assert "threads=4" in ray_run["command"]
+    assert "threads=5" in sweep.plan(_opts("agents=dg", "seeds=0", "parallel=2", "train.threads=5"))[0][0]["command"]
+    with pytest.raises(ConfigError, match="unknown agent"):
+        sweep.plan(_opts("agents=nosuch"))
+    with pytest.raises(ConfigError, match="start area"):
+        sweep.plan(_opts("start_areas=nowhere"))
+    assert main(["sweep", "train.env=room"]) == 2  # the grid sets env: train.env is no option
+
+
+@pytest.fixture
+def ray_cluster():
+    """`ray start --head` as a subprocess of this test (2 CPUs); its address; stopped by its pid."""
+    ray_bin = shutil.which("ray", path=os.path.dirname(sys.executable))
+    if ray_bin is None:
+        pytest.skip("ray is not installed (pip install 'mmdirector[ray]')")
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths live below it
+    proc = subprocess.Popen([ray_bin, "start", "--head", f"--port={port}", "--num-cpus=2", "--num-gpus=0",
+                             "--include-dashboard=false", f"--temp-dir={temp}", "--disable-usage-stats", "--block"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            break
+        except OSError:
+            time.sleep(0.5)
+    try:
+        yield f"127.0.0.1:{port}"
+    finally:
+        proc.send_signal(signal.SIGTERM)  # --block: it stops the processes it started
+        try:
+            proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        shutil.rmtree(temp, ignore_errors=True)
+
+
+def test_sweep_through_local_ray(ray_cluster, tmp_path):
+    out = tmp_path / "sweep"
+    assert main(["sweep", "agents=mmdirector,director", "seeds=0", f"out={out}", f"ray_address={ray_cluster}",
+                 "num_cpus=1", *TINY]) == 0
+    status = _status(out)
+    assert status["finished"] == ["empty_director_s0", "empty_mmdirector_s0"] and status["failed"] == []
+    assert status["demos"]["empty"]["state"] == "finished"  # the shared demonstrations, a Ray task too
+    for agent in ("mmdirector", "director"):
+        run = out / f"empty_{agent}_s0"
+        with open(run / "final_eval.json") as f:
+            assert json.load(f)["env_steps"] == 10
+        with open(run / "config.json") as f:
+            cfg = json.load(f)
+        assert (cfg["agent"], cfg["demos"], cfg["threads"]) == (agent, str(out / "demos" / "empty"), 1)
+        assert "train: done" in (run / "train.log").read_text()
+    assert not (out / ".sweep_token").exists()
+
+
+def test_failed_run_is_reported_retried_alone_then_skipped(tmp_path):
+    out = tmp_path / "sweep"
+    grid = ["sweep", "agents=mmdirector", "seeds=0,1", f"out={out}", "parallel=2", *TINY]
+    s0, s1 = out / "empty_mmdirector_s0", out / "empty_mmdirector_s1"
+    # a file where s1 writes its evaluation traces: s1 dies at its first evaluation, after the
+    # pre-training checkpoint
+    os.makedirs(s1)
+    (s1 / "eval_traces").write_text("in the way")
+    assert main(grid) == 1
+    status = _status(out)
+    assert status["finished"] == ["empty_mmdirector_s0"] and status["failed"] == ["empty_mmdirector_s1"]
+    failed = status["runs"]["empty_mmdirector_s1"]
+    assert failed["returncode"] == 1 and failed["log"] == str(s1 / "train.log")
+    assert any("eval_traces" in line for line in failed["error"])  # the log's last lines name the cause
+    assert (s1 / "checkpoint.pt").exists() and not (s1 / "final_eval.json").exists()
+    log0 = (s0 / "train.log").read_text()
+
+    os.remove(s1 / "eval_traces")
+    assert main(grid + ["only=empty_mmdirector_s1"]) == 0
+    log1 = (s1 / "train.log").read_text()
+    assert "train: resumed" in log1 and "train: done" in log1  # the train command's resume
+    assert (s0 / "train.log").read_text() == log0  # the finished run was not touched
+    status = _status(out)
+    assert status["finished"] == ["empty_mmdirector_s0", "empty_mmdirector_s1"] and status["failed"] == []
+    assert status["runs"]["empty_mmdirector_s1"]["attempts"] == 2 and "error" not in status["runs"]["empty_mmdirector_s1"]
+
+    result = sweep.run_sweep(_opts(*grid[1:]))  # the whole grid again: both finished, nothing starts
+    assert result == {"finished": [], "failed": [], "skipped": ["empty_mmdirector_s0", "empty_mmdirector_s1"]}
+    assert (s1 / "train.log").read_text() == log1
+    assert main(grid + ["only=empty_mmdirector_s7"]) == 2
+    with open(out / ".sweep.lock", "w") as lock:  # another sweep holds the folder
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        with pytest.raises(ConfigError, match="another sweep"):
+            sweep.run_sweep(_opts(*grid[1:]))
