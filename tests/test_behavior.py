@@ -114,7 +114,7 @@ def test_train_step_updates_every_level():
 
 
 def test_selector_q_learns_the_moving_average_target():
-    ac = ActorCritic(4, 1, 2, {"reach": 1.0}, dataclasses.replace(CFG, critic_lr=1e-2, slow_every=1), 1e-3, mode="q")
+    ac = ActorCritic(4, 1, 2, {"reach": 1.0}, dataclasses.replace(CFG, critic_lr=1e-2), 1e-3, mode="q", slow_every=1)
     x = torch.randn(64, 4)
     arm = torch.nn.functional.one_hot(torch.ones(64, dtype=torch.long), 2).float()[:, None]
     for _ in range(300):

@@ -45,9 +45,11 @@ class ReturnNorm(nn.Module):
 
 class ActorCritic(nn.Module):
     def __init__(self, in_dim: int, groups: int, classes: int, critics: dict, cfg, entropy: float,
-                 mode: str = "value"):
-        """critics: {name: scale}; in "q" mode a single entry whose q has `classes` outputs."""
+                 mode: str = "value", slow_every: int | None = None):
+        """critics: {name: scale}; in "q" mode a single entry whose q has `classes` outputs;
+        slow_every: updates between copies into the slow critics (default cfg.slow_every)."""
         super().__init__()
+        self.slow_every = slow_every or cfg.slow_every
         if mode not in ("value", "q"):
             raise ValueError(f"mode must be value or q, got {mode!r}")
         self.groups, self.classes, self.mode = groups, classes, mode
@@ -162,7 +164,7 @@ class ActorCritic(nn.Module):
         nn.utils.clip_grad_norm_(self.critics.parameters(), self.cfg.grad_clip)
         self.critic_opt.step()
         self.updates += 1
-        if int(self.updates) % self.cfg.slow_every == 0:
+        if int(self.updates) % self.slow_every == 0:
             self.slow.load_state_dict(self.critics.state_dict())
 
     def _step_actor(self, loss):

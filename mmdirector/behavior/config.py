@@ -54,6 +54,7 @@ class BehaviorConfig:
     critic_lr: float = _h(1e-4, "critic learning rate (Director)")
     grad_clip: float = _h(100.0, "global-norm gradient clip (Director)")
     slow_every: int = _h(100, "copy critics into their slow targets every N updates (Director)")
+    selector_slow_every: int = _h(1, "(ours) the same for the selector's q: its target mu r + (1 - mu) q_slow is a moving average of r at rate mu per copy, so copying every update makes mu the per-update rate")
     return_norm_decay: float = _h(0.99, "decay of the running return-range estimate")
     return_norm_floor: float = _h(1.0, "(ours) returns are divided by max(floor, range); Director's 0.01 amplifies noise of sparse critics")
     units: int = _h(256, "policy / critic MLP width")
@@ -73,7 +74,7 @@ class BehaviorConfig:
         for name in ("epsilon_selector", "epsilon_worker", "mu_predefined", "discount", "lam"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"option {name!r} must be in [0, 1], got {getattr(self, name)}")
-        if self.units <= 0 or self.layers < 1 or self.slow_every < 1 or self.starts < 0:
+        if self.units <= 0 or self.layers < 1 or self.slow_every < 1 or self.selector_slow_every < 1 or self.starts < 0:
             raise ConfigError("options 'units', 'layers', 'slow_every' must be positive and 'starts' >= 0")
         if self.worker_imitation < 0 or self.manager_imitation < 0:
             raise ConfigError("options 'worker_imitation' and 'manager_imitation' must be >= 0")

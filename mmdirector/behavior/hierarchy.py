@@ -46,7 +46,8 @@ class Hierarchy(nn.Module):
         D, F_ = deter_dim, feat_dim
         self.goal_ae = GoalAutoencoder(D, cfg.code_groups, cfg.code_classes, cfg.units, cfg.layers, cfg.goal_lr,
                                        cfg.goal_kl_scale)
-        self.selector = ActorCritic(F_ + 2 * D, 1, M, {"reach": 1.0}, cfg, cfg.entropy_selector, mode="q")
+        self.selector = ActorCritic(F_ + 2 * D, 1, M, {"reach": 1.0}, cfg, cfg.entropy_selector, mode="q",
+                                    slow_every=cfg.selector_slow_every)
         second = "progress" if cfg.manager_reward == "progress" else "explore"
         make_manager = lambda: ActorCritic(F_ + D + M, cfg.code_groups, cfg.code_classes, {
             "task": cfg.task_scale, "collision": cfg.collision_coef, second: cfg.progress_scale}, cfg, cfg.entropy_manager)
