@@ -14,7 +14,7 @@ BehaviorOverrides.__module__ = __name__
 # Policy sizes per preset (Director: 4 x 512 MLPs; cpu and tiny: sized for 2 cores and for tests).
 BEHAVIOR_PRESETS = {
     "paper": {"units": 512, "layers": 4},
-    "cpu": {"units": 256, "layers": 2},
+    "cpu": {"units": 256, "layers": 2, "starts": 256},  # half of the 16 x 32 posterior states: halves imagination
     "tiny": {"units": 32, "layers": 1, "slow_every": 10},
 }
 
@@ -33,8 +33,8 @@ class TrainOptions:
     demos: str = _h("", "demonstration folder; default data/demos/<env> (generated when missing)")
     demo_episodes: int = _h(100, "episodes to generate when the demo folder is missing")
     start_area: str = _h("far", "start area of training and evaluation episodes: near, mid, far")
-    steps: int = _h(50000, "environment steps of the RL phase")
-    pretrain_updates: int = _h(1000, "updates on the demonstrations alone before RL (paper: pre-training)")
+    steps: int = _h(30000, "environment steps of the RL phase")
+    pretrain_updates: int = _h(600, "updates on the demonstrations alone before RL (paper: pre-training)")
     train_ratio: float = _h(32.0, "replayed steps per environment step in RL (updates = steps * ratio / (B * T))")
     demo_share: float = _h(0.5, "share of each RL batch drawn from the demonstrations")
     capacity: int = _h(1000000, "online replay capacity in steps")
