@@ -37,7 +37,8 @@ class BehaviorConfig:
     mu_predefined: float = _h(0.3, "(ours; the paper gives no value) see docs/behavior.md")
     mu_loss_scale: float = _h(10.0, "the factor on l_rew in mu (paper)")
     # exploration: epsilon-greedy for selector and worker (paper), in imagination and collection
-    epsilon_selector: float = _h(0.1, "(ours) selector epsilon")
+    epsilon_selector: float = _h(0.1, "(ours) selector epsilon in the environment (training-sample mode)")
+    epsilon_selector_imagination: float = _h(0.5, "(ours) selector epsilon at the start of imagined rollouts: q(s, m) keeps data for both embodiments")
     epsilon_worker: float = _h(0.1, "(ours) worker epsilon")
     # reward scales of the critics
     task_scale: float = _h(1.0, "task-reward critic weight")
@@ -71,7 +72,7 @@ class BehaviorConfig:
         if self.horizon <= 0 or self.subgoal_every <= 0 or self.horizon % self.subgoal_every:
             raise ConfigError(f"options 'horizon' ({self.horizon}) must be a positive multiple of "
                               f"'subgoal_every' ({self.subgoal_every})")
-        for name in ("epsilon_selector", "epsilon_worker", "mu_predefined", "discount", "lam"):
+        for name in ("epsilon_selector", "epsilon_selector_imagination", "epsilon_worker", "mu_predefined", "discount", "lam"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"option {name!r} must be in [0, 1], got {getattr(self, name)}")
         if self.units <= 0 or self.layers < 1 or self.slow_every < 1 or self.selector_slow_every < 1 or self.starts < 0:

@@ -119,7 +119,7 @@ class Hierarchy(nn.Module):
         c = self.cfg
         state = start
         feat = wm.rssm.feat(state)
-        mask = self.choose_mask(feat, c.epsilon_selector, False)  # once per rollout
+        mask = self.choose_mask(feat, c.epsilon_selector_imagination, False)  # once per rollout
         feats, deters, acts, codes, goals = [feat], [state["deter"]], [], [], []
         for t in range(c.horizon):
             if t % c.subgoal_every == 0:
