@@ -13,10 +13,6 @@ from dataclasses import dataclass, field
 from mmdirector.config import ConfigError
 
 
-def _h(text):
-    return field(metadata={"help": text})
-
-
 @dataclass(frozen=True)
 class WorldModelConfig:
     # sizes

@@ -69,36 +69,52 @@ class RSSM(nn.Module):
     # ------------------------------------------------------------------------------- steps
     def img_step(self, state: dict, action: torch.Tensor) -> dict:
         """Dynamics model (prior): state with (B, ...) tensors, action (B, A) one-hot -> prior state."""
-        stoch = state["stoch"].flatten(-2).to(action.dtype)  # (B, S*K)
-        x = self.img_in(torch.cat([stoch, action], -1))  # (B, hidden)
-        deter = self.gru(x, state["deter"])  # (B, D)
+        deter = self._deter_step(state, action)  # (B, D)
         logits = self._logits(self.img_out(deter))  # (B, S, K)
         return {"deter": deter, "stoch": self.sample(logits), "logits": logits}
 
     def obs_step(self, state: dict, action: torch.Tensor, embed: torch.Tensor,
                  is_first: torch.Tensor | None = None) -> tuple[dict, dict]:
-        """Representation model: (B, ...) state, action (B, A), embed (B, E), is_first (B,) bool
-        -> (posterior, prior). Where is_first, the state restarts from `initial` with a zero action."""
+        """Representation model: (B, ...) state, action (B, A) = a_{t-1}, embed (B, E), is_first (B,)
+        bool -> (posterior, prior) states. Where is_first, the state restarts from `initial` with a
+        zero action. Both share deter (the GRU step does not see x_t)."""
+        post = self._post_step(state, action, embed, is_first)
+        return post, self.prior(post["deter"])
+
+    def _post_step(self, state, action, embed, is_first=None, initial=None) -> dict:
         if is_first is not None:
-            state, action = self._reset(state, action, is_first)
-        prior = self.img_step(state, action)
-        x = torch.cat([prior["deter"], embed.to(prior["deter"].dtype)], -1)  # (B, D + E)
+            init = self.initial(action.shape[0]) if initial is None else initial
+            state, action = _reset(state, action, is_first, init)
+        deter = self._deter_step(state, action)  # (B, D)
+        x = torch.cat([deter, embed.to(deter.dtype)], -1)  # (B, D + E)
         logits = self._logits(self.obs_out(x))  # (B, S, K)
-        post = {"deter": prior["deter"], "stoch": self.sample(logits), "logits": logits}
-        return post, prior
+        return {"deter": deter, "stoch": self.sample(logits), "logits": logits}
+
+    def prior(self, deter: torch.Tensor) -> dict:
+        """The dynamics model's distribution at given deter states: (..., D) -> prior state (...)."""
+        logits = self._logits(self.img_out(deter))  # (..., S, K)
+        return {"deter": deter, "stoch": self.sample(logits), "logits": logits}
+
+    def _deter_step(self, state: dict, action: torch.Tensor) -> torch.Tensor:
+        stoch = state["stoch"].flatten(-2).to(action.dtype)  # (B, S*K)
+        x = self.img_in(torch.cat([stoch, action], -1))  # (B, hidden)
+        return self.gru(x, state["deter"])  # (B, D)
 
     # --------------------------------------------------------------------------- sequences
     def observe(self, embed: torch.Tensor, action: torch.Tensor, is_first: torch.Tensor,
                 state: dict | None = None) -> tuple[dict, dict]:
-        """embed (B, T, E), action (B, T, A) = a_{t-1}, is_first (B, T) -> post, prior with (B, T, ...)."""
-        if state is None:
-            state = self.initial(embed.shape[0])
-        posts, priors = [], []
+        """embed (B, T, E), action (B, T, A) = a_{t-1}, is_first (B, T) -> post, prior with (B, T, ...).
+
+        The prior's deter equals the posterior's; its logits are computed for all steps at once
+        after the loop (one big matmul instead of T small ones)."""
+        init = self.initial(embed.shape[0])
+        state = init if state is None else state
+        posts = []
         for t in range(embed.shape[1]):
-            state, prior = self.obs_step(state, action[:, t], embed[:, t], is_first[:, t])
+            state = self._post_step(state, action[:, t], embed[:, t], is_first[:, t], init)
             posts.append(state)
-            priors.append(prior)
-        return stack_states(posts), stack_states(priors)
+        post = stack_states(posts)
+        return post, self.prior(post["deter"])
 
     def imagine(self, state: dict, actions: torch.Tensor) -> dict:
         """Open-loop prior rollout: state (B, ...), actions (B, H, A) -> states (B, H, ...), where
@@ -118,7 +134,7 @@ class RSSM(nn.Module):
         gumbel = -torch.empty_like(logits).exponential_().log()  # (..., S, K)
         index = (logits.detach() + gumbel).argmax(-1)  # (..., S)
         onehot = F.one_hot(index, self.classes).to(probs.dtype)  # (..., S, K)
-        return onehot + probs - probs.detach()
+        return onehot + (probs - probs.detach())  # exactly one-hot forward
 
     def _logits(self, x: torch.Tensor) -> torch.Tensor:
         """(..., S*K) -> (..., S, K) float32 log-probabilities, mixed with 'unimix' uniform."""
@@ -128,11 +144,6 @@ class RSSM(nn.Module):
             return probs.log()
         return logits.log_softmax(-1)
 
-    def _reset(self, state: dict, action: torch.Tensor, is_first: torch.Tensor):
-        keep = (~is_first.bool()).to(action.dtype)  # (B,)
-        init = self.initial(action.shape[0])
-        state = {k: _blend(state[k], init[k], is_first.bool()) for k in init}
-        return state, action * keep[:, None]
 
 
 def kl_balance(post_logits: torch.Tensor, prior_logits: torch.Tensor, balance: float = 0.8,
@@ -160,6 +171,14 @@ def categorical_kl(p_logits: torch.Tensor, q_logits: torch.Tensor) -> torch.Tens
 def stack_states(states: list[dict], dim: int = 1) -> dict:
     """List over time of states with (B, ...) tensors -> one state with (B, T, ...) tensors."""
     return {k: torch.stack([s[k] for s in states], dim) for k in states[0]}
+
+
+def _reset(state: dict, action: torch.Tensor, is_first: torch.Tensor, init: dict):
+    """Where is_first (B,): the initial state and a zero action."""
+    is_first = is_first.bool()
+    keep = (~is_first).to(action.dtype)  # (B,)
+    state = {k: _blend(state[k], init[k], is_first) for k in init}
+    return state, action * keep[:, None]
 
 
 def _blend(x, init, is_first):

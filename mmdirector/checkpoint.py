@@ -1,0 +1,76 @@
+"""Atomic, safe checkpoints: a nested tree of tensors and plain values in one torch file.
+
+`save_checkpoint` writes to a temporary file in the same folder, fsyncs it and renames it over
+the target, so a kill at any moment leaves either the old or the new checkpoint, never half of
+one. Only tensors, numbers, strings, None and dicts / lists / tuples of them are accepted (the
+tree is checked before writing), which is exactly what `torch.load(weights_only=True)` reads
+back: loading a checkpoint never executes code from the file. A file that cannot be read raises
+`CheckpointError` naming it.
+"""
+from __future__ import annotations
+
+import os
+
+import torch
+
+FORMAT = "mmdirector-checkpoint/1"
+_PLAIN = (bool, int, float, str, type(None))
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint file that is missing, truncated, corrupted or of another format."""
+
+
+def save_checkpoint(path: str, tree: dict):
+    """Write `tree` (nested dicts / lists of tensors and plain values) to `path` atomically."""
+    _check_tree(tree, "tree")
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    tmp = f"{path}.tmp{os.getpid()}"
+    try:
+        with open(tmp, "wb") as f:
+            torch.save({"format": FORMAT, "tree": tree}, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    try:  # make the rename itself durable
+        fd = os.open(folder, os.O_RDONLY)
+        os.fsync(fd)
+        os.close(fd)
+    except OSError:
+        pass
+
+
+def load_checkpoint(path: str, map_location="cpu") -> dict:
+    """Read a checkpoint written by save_checkpoint (weights_only=True); raises CheckpointError."""
+    if not os.path.isfile(path):
+        raise CheckpointError(f"{path}: no such checkpoint file")
+    try:
+        data = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as e:  # torch raises many types for damaged files (RuntimeError, EOFError, ...)
+        raise CheckpointError(f"{path}: corrupted or unreadable checkpoint ({type(e).__name__}: "
+                              f"{str(e).splitlines()[0] if str(e) else ''}); delete it to start "
+                              f"the run over") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT or "tree" not in data:
+        raise CheckpointError(f"{path}: not an mmdirector checkpoint (expected format {FORMAT!r})")
+    return data["tree"]
+
+
+def _check_tree(x, where):
+    if isinstance(x, torch.Tensor) or isinstance(x, _PLAIN):
+        return
+    if isinstance(x, dict):
+        for k, v in x.items():
+            if not isinstance(k, (str, int)):
+                raise TypeError(f"checkpoint key {where}[{k!r}] must be a str or int")
+            _check_tree(v, f"{where}[{k!r}]")
+        return
+    if isinstance(x, (list, tuple)):
+        for i, v in enumerate(x):
+            _check_tree(v, f"{where}[{i}]")
+        return
+    raise TypeError(f"checkpoint value {where} has type {type(x).__name__}; only tensors, numbers, "
+                    f"strings, None and dicts / lists of them can be saved safely")

@@ -1,0 +1,76 @@
+"""Run metrics: one JSON line per logged step in metrics.jsonl, plus TensorBoard scalars.
+
+A resumed run passes `resume_step`: lines and events logged after that step by the interrupted
+run are dropped, so a curve never holds two values for one step. TensorBoard is optional: without
+the `tensorboard` package only metrics.jsonl is written (and a note says so).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+
+
+class Logger:
+    def __init__(self, directory: str, tensorboard: bool = True, resume_step: int | None = None):
+        os.makedirs(directory, exist_ok=True)
+        self.path = os.path.join(directory, "metrics.jsonl")
+        if resume_step is not None:
+            self._truncate(resume_step)
+        self.writer = None
+        if tensorboard:
+            try:
+                from torch.utils.tensorboard import SummaryWriter
+            except ImportError:
+                print("logger: tensorboard is not installed; writing metrics.jsonl only")
+            else:
+                purge = None if resume_step is None else resume_step + 1
+                self.writer = SummaryWriter(directory, purge_step=purge)
+
+    def log(self, step: int, metrics: dict, prefix: str = ""):
+        """Write scalars {name: number} for `step`; names get `prefix/` when given."""
+        row = {"step": int(step), "time": round(time.time(), 3)}
+        for k, v in metrics.items():
+            name = f"{prefix}/{k}" if prefix else k
+            v = float(v)
+            row[name] = v if math.isfinite(v) else str(v)
+            if self.writer is not None:
+                self.writer.add_scalar(name, v, step)
+        with open(self.path, "a") as f:
+            f.write(json.dumps(row) + "\n")
+
+    def image(self, step: int, name: str, image):
+        """An (H, W, 3) uint8 image to TensorBoard (figures go to PNG files separately)."""
+        if self.writer is not None:
+            self.writer.add_image(name, image, step, dataformats="HWC")
+
+    def flush(self):
+        if self.writer is not None:
+            self.writer.flush()
+
+    def close(self):
+        if self.writer is not None:
+            self.writer.close()
+
+    def _truncate(self, resume_step):
+        if not os.path.exists(self.path):
+            return
+        keep = []
+        with open(self.path) as f:
+            for line in f:
+                try:
+                    if json.loads(line)["step"] <= resume_step:
+                        keep.append(line)
+                except (json.JSONDecodeError, KeyError, TypeError):
+                    continue  # a line cut short by a kill
+        tmp = self.path + ".tmp"
+        with open(tmp, "w") as f:
+            f.writelines(keep)
+        os.replace(tmp, self.path)
+
+
+def read_metrics(path: str) -> list:
+    """The rows of a metrics.jsonl file."""
+    with open(path) as f:
+        return [json.loads(line) for line in f if line.strip()]

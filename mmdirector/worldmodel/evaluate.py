@@ -1,0 +1,154 @@
+"""How well the world model predicts: reward / collision detection quality and open-loop figures.
+
+Detection at the paper's thresholds (success: r_hat > 0.7, collision: c_hat >= 0.3, i.e. not
+below 0.3), counted per step with a tolerance of one step:
+  precision = predicted-positive steps within 1 step of a true event step / predicted-positive steps
+  recall    = true event steps with a predicted-positive step within 1 step / true event steps
+Two modes: `posterior` (states from the representation model over the whole episode) and
+`openloop` (the prior imagined for H = 18 steps under the episode's actions from a posterior start
+state). Open-loop windows start H steps before the first step of each event run; an episode
+without events contributes windows every 6 steps, so false alarms count too.
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+REWARD_THRESHOLD = 0.7
+COLLISION_THRESHOLD = 0.3
+HORIZON = 18
+CONTEXT = 5
+STRIDE = 6
+
+
+def detection_counts(pred: np.ndarray, truth: np.ndarray, tolerance: int = 1) -> np.ndarray:
+    """pred, truth (L,) bool -> [true-positive predictions, predictions, found events, events]."""
+    pos, true = np.flatnonzero(pred), np.flatnonzero(truth)
+    if len(pos) and len(true):
+        dist = np.abs(pos[:, None] - true[None, :])  # (npos, ntrue)
+        tp, found = int((dist.min(1) <= tolerance).sum()), int((dist.min(0) <= tolerance).sum())
+    else:
+        tp = found = 0
+    return np.array([tp, len(pos), found, len(true)])
+
+
+def summarize(counts: np.ndarray) -> dict:
+    tp, npred, found, ntrue = (int(v) for v in counts)
+    return {"precision": tp / npred if npred else float("nan"),
+            "recall": found / ntrue if ntrue else float("nan"),
+            "predicted_steps": npred, "true_steps": ntrue}
+
+
+@torch.no_grad()
+def predictions(wm, episodes: list) -> list:
+    """Posterior states and predictions per episode: dicts of post (L, ...) tensors plus
+    'reward' (L,) and 'collision' (L,) numpy arrays."""
+    out = []
+    for post, ep in zip(wm.observe_episodes(episodes), episodes):
+        with wm._autocast():
+            reward, collision = wm.predict(wm.rssm.feat(post))  # (L,) each
+        out.append({"post": post, "reward": reward.cpu().numpy(), "collision": collision.cpu().numpy()})
+    return out
+
+
+def event_windows(truth: np.ndarray, horizon: int = HORIZON, stride: int = STRIDE) -> list:
+    """Start indices of open-loop windows (start + horizon <= L - 1) for one episode's events (L,)."""
+    last = len(truth) - 1 - horizon
+    if last < 0:
+        return []
+    onsets = [t for t in np.flatnonzero(truth) if t == 0 or not truth[t - 1]]
+    if onsets:
+        return sorted({int(np.clip(t - horizon, 0, last)) for t in onsets})
+    return list(range(0, last + 1, stride))
+
+
+@torch.no_grad()
+def openloop(wm, post: dict, episode: dict, starts: list, horizon: int = HORIZON) -> dict:
+    """Imagine from post[start] under the episode's actions a_{start+1 .. start+H}.
+
+    -> states (W, H, ...) and predicted reward, collision (W, H) numpy for steps start+1 .. start+H."""
+    idx = torch.as_tensor(starts)
+    state = {k: v[idx] for k, v in post.items()}  # (W, ...)
+    act = np.stack([episode["action"][s + 1:s + 1 + horizon] for s in starts])  # (W, H, A)
+    states = wm.imagine(state, torch.as_tensor(act))  # (W, H, ...)
+    with wm._autocast():
+        reward, collision = wm.predict(wm.rssm.feat(states))  # (W, H)
+    return {"states": states, "reward": reward.cpu().numpy(), "collision": collision.cpu().numpy()}
+
+
+def detection_report(wm, episodes: list, preds: list, key: str, threshold: float) -> dict:
+    """Precision / recall of predictor `key` ('reward' or 'collision') in both modes."""
+    post_counts, ol_counts = np.zeros(4, int), np.zeros(4, int)
+    for ep, p in zip(episodes, preds):
+        truth = np.asarray(ep[key]) > 0.5  # (L,)
+        post_counts += detection_counts(_positive(p[key], key, threshold), truth)
+        starts = event_windows(truth)
+        if starts:
+            ol = openloop(wm, p["post"], ep, starts)
+            for w, s in enumerate(starts):
+                window_truth = truth[s + 1:s + 1 + HORIZON]
+                ol_counts += detection_counts(_positive(ol[key][w], key, threshold), window_truth)
+    return {"posterior": summarize(post_counts), "openloop": summarize(ol_counts), "threshold": threshold}
+
+
+def near_miss_report(probes: list, preds: list, goal=None) -> dict:
+    """Predicted rewards on probe episodes: the maximum over each episode and, when privileged
+    fingertip positions and the goal are known, the value at the closest approach."""
+    rows = []
+    for ep, p in zip(probes, preds):
+        row = {"max_pred": float(p["reward"].max()), "true_success_steps": int((ep["reward"] > 0.5).sum())}
+        if goal is not None and "priv_ee_position" in ep and np.any(ep["priv_ee_position"]):
+            dist = np.linalg.norm(ep["priv_ee_position"] - np.asarray(goal), axis=-1)
+            t = int(dist.argmin())
+            row.update(closest_distance=float(dist[t]), pred_at_closest=float(p["reward"][t]))
+        rows.append(row)
+    values = np.array([r["max_pred"] for r in rows]) if rows else np.zeros(0)
+    return {"episodes": len(rows), "max_pred_quantiles": _quantiles(values),
+            "above_threshold": int((values > REWARD_THRESHOLD).sum()), "per_episode": rows}
+
+
+def _positive(values, key, threshold):
+    return values > threshold if key == "reward" else values >= threshold
+
+
+def _quantiles(v):
+    if not len(v):
+        return {}
+    return {f"q{int(q * 100)}": float(np.quantile(v, q)) for q in (0.0, 0.5, 0.9, 1.0)}
+
+
+# ------------------------------------------------------------------------------- figures
+@torch.no_grad()
+def openloop_figure(wm, episodes: list, preds: list, context: int = CONTEXT, horizon: int = HORIZON) -> np.ndarray:
+    """Rows truth / prediction / error (RGB, then depth) per episode: `context` posterior frames,
+    then `horizon` imagined frames under the episode's actions, ending at its last step.
+
+    -> (rows * R, (context + horizon) * R, 3) uint8."""
+    blocks = []
+    for ep, p in zip(episodes, preds):
+        length = len(ep["reward"])
+        if length < context + horizon:
+            continue
+        c0 = length - context - horizon
+        post = {k: v[c0:c0 + context] for k, v in p["post"].items()}  # (context, ...)
+        ol = openloop(wm, p["post"], ep, [c0 + context - 1], horizon)["states"]
+        ol = {k: v[0] for k, v in ol.items()}  # (H, ...)
+        feat = torch.cat([wm.rssm.feat(post), wm.rssm.feat(ol)])  # (context + H, F)
+        with wm._autocast():
+            dec = wm.decode(feat)
+        steps = slice(c0, c0 + context + horizon)
+        truth = torch.as_tensor(ep["image"][steps]).permute(0, 3, 1, 2).float() / 255  # (n, 3, H, W)
+        depth = torch.as_tensor(ep["depth"][steps]).permute(0, 3, 1, 2).float() / 255  # (n, 1, H, W)
+        r = wm.cfg.resolution
+        truth = torch.nn.functional.interpolate(truth, size=(r, r), mode="area").permute(0, 2, 3, 1)
+        depth = torch.nn.functional.interpolate(depth, size=(r, r), mode="area").permute(0, 2, 3, 1)
+        pred_img, pred_depth = dec["image"].cpu(), dec["depth"].cpu()  # (n, R, R, 3), (n, R, R, 1)
+        rows = [truth, pred_img, (pred_img - truth).abs(),
+                depth.expand(-1, -1, -1, 3), pred_depth.expand(-1, -1, -1, 3),
+                (pred_depth - depth).abs().expand(-1, -1, -1, 3)]
+        for row in rows:
+            blocks.append(torch.cat(list(row), 1))  # (R, n * R, 3)
+        blocks.append(torch.ones(2, blocks[-1].shape[1], 3))  # separator
+    if not blocks:
+        return np.zeros((8, 8, 3), np.uint8)
+    return (torch.cat(blocks[:-1], 0).clamp(0, 1).numpy() * 255).astype(np.uint8)
