@@ -29,7 +29,7 @@ class Scene:
     start_areas: dict = field(default_factory=dict)  # name -> ((x, y, yaw) low, (x, y, yaw) high)
     bounds: tuple = ((-3.8, 1.0), (-1.6, 1.6))  # (x range, y range) of the reachability map / planner
     rays: bool = False  # the 2-D laser is on by default where obstacles exist
-    train_length: int = 80  # fixed length of training-collection episodes
+    train_length: int = 80  # fixed length of training-collection episodes (~1.5x the longest demo)
     eval_length: int = 80  # time limit of evaluation episodes
     overview_eye: tuple = (-4.6, -2.6, 3.0)
     overview_target: tuple = (-1.4, 0.0, 0.3)
@@ -71,7 +71,7 @@ _FRONT_AREAS = {
 
 EMPTY = Scene(
     name="empty", env_id="mmdirector/Empty-v0", goal=(0.0, 0.0, GOAL_Z),
-    start_areas=_FRONT_AREAS, train_length=80, eval_length=80,
+    start_areas=_FRONT_AREAS, train_length=95, eval_length=95,  # longest demo 62
 )
 
 OBSTACLE_BASE = Scene(
@@ -84,7 +84,7 @@ OBSTACLE_BASE = Scene(
         "mid": ((-2.5, -0.5, -0.35), (-2.1, 0.5, 0.35)),
         "near": ((-1.2, -0.5, -0.35), (-0.9, 0.5, 0.35)),
     },
-    rays=True, train_length=110, eval_length=110,
+    rays=True, train_length=125, eval_length=125,  # longest demo 83
 )
 
 OBSTACLE_ARM = Scene(
@@ -97,7 +97,7 @@ OBSTACLE_ARM = Scene(
         # arm would reach the goal in the empty scene, some by the end pose, some by the path).
         _stick((-0.26, 0.30, 0.0), (-0.13, 0.17, 0.95), 0.03, (0.9, 0.75, 0.1, 1.0)),
     ),
-    start_areas=_FRONT_AREAS, rays=True, train_length=90, eval_length=90,
+    start_areas=_FRONT_AREAS, rays=True, train_length=85, eval_length=85,  # longest demo 56
 )
 
 _WALL = (0.85, 0.8, 0.7, 1.0)
@@ -122,7 +122,7 @@ ROOM = Scene(
         "mid": ((-2.3, -0.5, 0.0), (-1.9, 0.3, 0.5)),
         "near": ((-1.3, -0.3, 0.0), (-1.0, 0.3, 0.5)),
     },
-    bounds=((-4.0, 1.2), (-2.2, 2.2)), rays=True, train_length=110, eval_length=110,
+    bounds=((-4.0, 1.2), (-2.2, 2.2)), rays=True, train_length=85, eval_length=85,  # longest demo 56
     overview_eye=(-4.9, -3.2, 3.4), overview_target=(-1.3, 0.2, 0.2),
 )
 
