@@ -77,3 +77,25 @@ def test_variant_settings_follow_the_paper():
     agent.beh.stg2.fill_(2.0)
     goals = agent.beh.manager_goal(torch.tensor([[1.0, 0.0], [0.0, 1.0]]))
     assert torch.all(goals[0] == 1.0) and torch.all(goals[1] == 2.0)
+
+
+@pytest.mark.parametrize("on", ["arm", "all"])
+def test_worker_imitation_rows_follow_worker_imitation_on(on):
+    """arm: only the demos' arm actions are imitated (the paper's modified model); all: base too.
+    With separate base / arm worker networks the per-part imitation metrics show which rows."""
+    torch.manual_seed(0)
+    opts = TrainOptions(env="empty", agent="modified", preset="tiny")
+    beh = dataclasses.replace(resolve_behavior(opts), worker_imitation_on=on)
+    wm = resolve("tiny")
+    env = mmdirector.make_env("empty", resolution=wm.resolution)
+    agent = Agent(wm, beh, env.num_rays)
+    metrics = agent.train_step(synthetic_batch(wm, env.num_rays, np.random.default_rng(0)))
+    assert "worker/arm_imitation_loss" in metrics
+    assert ("worker/base_imitation_loss" in metrics) == (on == "all")
+
+
+def test_worker_imitation_on_is_validated():
+    from mmdirector.behavior.config import BehaviorConfig
+    from mmdirector.config import ConfigError
+    with pytest.raises(ConfigError, match="worker_imitation_on"):
+        BehaviorConfig(worker_imitation_on="base").validate()

@@ -22,6 +22,7 @@ class BehaviorConfig:
     stage_goal_by_selection: bool = _h(False, "modified: the manager's stage goal is stg1 while the base is selected, stg2 for the arm")
     separate_networks: bool = _h(False, "modified: fully separate base and arm networks at manager and worker level")
     worker_imitation: float = _h(0.0, "modified: weight of the imitation loss on the demos' arm actions (worker)")
+    worker_imitation_on: str = _h("arm", "which demo actions the worker imitates: arm (paper's modified model) or all (ours: base actions too, for short CPU budgets)")
     manager_imitation: float = _h(0.0, "ObstacleBase protocol: weight of the manager's imitation loss on demo subgoal codes")
     # imagination (paper: H = 18, K = 6)
     horizon: int = _h(18, "imagination horizon H (paper)")
@@ -67,6 +68,8 @@ class BehaviorConfig:
     goal_lr: float = _h(1e-4, "goal autoencoder learning rate (Director)")
 
     def validate(self):
+        if self.worker_imitation_on not in ("arm", "all"):
+            raise ConfigError(f"option 'worker_imitation_on' must be arm or all, got {self.worker_imitation_on!r}")
         if self.manager_reward not in ("progress", "explore"):
             raise ConfigError(f"option 'manager_reward' must be progress or explore, got {self.manager_reward!r}")
         if self.horizon <= 0 or self.subgoal_every <= 0 or self.horizon % self.subgoal_every:

@@ -202,7 +202,7 @@ class Hierarchy(nn.Module):
         tensors. At step t the demo's next action is action[t + 1] (index t + 1 holds a_t); the
         subgoal target is the posterior deter K steps ahead, clipped at the end of the episode
         segment inside the sequence. Worker: the demos' arm actions; manager: the goal code of
-        that target state."""
+        that target state. With worker_imitation_on=all the worker imitates the base actions too."""
         c = self.cfg
         B, T = feat.shape[:2]
         demo = batch["is_demo"].bool()[:, :-1] & ~batch["is_first"].bool()[:, 1:]  # (B, T-1) a_t known
@@ -218,10 +218,10 @@ class Hierarchy(nn.Module):
         f = feat[:, :-1]
         metrics = {}
         if c.worker_imitation > 0:
-            arm = demo & (mask[..., 1] > 0.5)
-            if arm.any():
-                inp = torch.cat([f[arm], goal[arm], mask[arm]], -1)
-                m = self.worker.imitate(inp, action[arm][:, None], c.worker_imitation, self.allowed(mask[arm]))
+            rows = demo & (mask[..., 1] > 0.5) if c.worker_imitation_on == "arm" else demo
+            if rows.any():
+                inp = torch.cat([f[rows], goal[rows], mask[rows]], -1)
+                m = self.worker.imitate(inp, action[rows][:, None], c.worker_imitation, self.allowed(mask[rows]))
                 metrics.update({f"worker/{k}": v for k, v in m.items()})
         if c.manager_imitation > 0 and c.manager:
             code = torch.nn.functional.one_hot(self.goal_ae.encode(goal[demo]).argmax(-1), c.code_classes).float()
