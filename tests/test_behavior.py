@@ -123,6 +123,28 @@ def test_selector_q_learns_the_moving_average_target():
     assert torch.allclose(q_arm, torch.full_like(q_arm, 2.0), atol=0.2)
 
 
+@pytest.mark.parametrize("baseline", [True, False])
+def test_saturated_selector_recovers_only_with_the_baseline(baseline):
+    """After q(s, arm) flips from +2 to -1, a selector whose policy had saturated on the arm
+    follows the critic back to the base only with the baseline: its epsilon samples of the base
+    then carry advantage +1, while without it their weight sg(q(s, base)) = 0 and the arm samples'
+    ln pi gradient has vanished (the degenerate case of the issue)."""
+    torch.manual_seed(0)
+    cfg = dataclasses.replace(CFG, critic_lr=1e-2, actor_lr=1e-2, selector_baseline=baseline)
+    ac = ActorCritic(4, 1, 2, {"reach": 1.0}, cfg, 0.0, mode="q", slow_every=1)
+    x = torch.randn(64, 4)
+    onehot = lambda idx: torch.nn.functional.one_hot(idx, 2).float()[:, None]
+    arm_rows = torch.ones(64, dtype=torch.long)
+    for _ in range(400):  # the arm looks reachable everywhere: q(s, arm) -> 2, pi(arm) -> 1
+        ac.update_q(x, onehot(arm_rows), torch.full((64,), 2.0), mu=0.5)
+    pi_base = lambda: ac.logits(x)[:, 0, 0].exp().mean().item()
+    assert pi_base() < 0.01
+    eps_rows = (torch.arange(64) % 10 != 0).long()  # 10 % of the samples pick the base (epsilon)
+    for _ in range(300):  # now the arm fails: reward -1 for arm, 0 for base
+        ac.update_q(x, onehot(eps_rows), torch.where(eps_rows == 1, -1.0, 0.0), mu=0.5)
+    assert (pi_base() > 0.9) == baseline
+
+
 def test_config_validation():
     with pytest.raises(ConfigError, match="horizon"):
         dataclasses.replace(BehaviorConfig(), horizon=17).validate()

@@ -145,7 +145,10 @@ class ActorCritic(nn.Module):
         logits = self.logits(inputs)  # (N, 1, C)
         logp = (logits * actions).sum((-2, -1))  # (N,)
         ent = -(logits.exp() * logits).sum((-2, -1))  # (N,)
-        actor_loss = -(logp * q.detach()).mean() - self.entropy_scale * ent.mean()
+        weight = q.detach()  # the paper: -ln pi(m|s) sg(q(s, m)) - eta H
+        if self.cfg.selector_baseline:  # minus sg(sum_m pi(m|s) q(s, m)): same expected gradient
+            weight = weight - (logits.detach().exp()[:, 0] * q_all.detach()).sum(-1)
+        actor_loss = -(logp * weight).mean() - self.entropy_scale * ent.mean()
         self._step_actor(actor_loss)
         return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "entropy": ent.mean().item(),
                 "q_mean": q_all.mean(0).tolist(), "target_mean": target.mean().item()}

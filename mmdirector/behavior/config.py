@@ -40,6 +40,7 @@ class BehaviorConfig:
     # exploration: epsilon-greedy for selector and worker (paper), in imagination and collection
     epsilon_selector: float = _h(0.1, "(ours) selector epsilon in the environment (training-sample mode)")
     epsilon_selector_imagination: float = _h(0.5, "(ours) selector epsilon at the start of imagined rollouts: q(s, m) keeps data for both embodiments")
+    selector_baseline: bool = _h(True, "(ours) the selector actor's weight is q(s, m) minus the policy's expected q: without it a saturated policy never recovers (see docs/behavior.md)")
     epsilon_worker: float = _h(0.1, "(ours) worker epsilon")
     # reward scales of the critics
     task_scale: float = _h(1.0, "task-reward critic weight")
