@@ -68,6 +68,7 @@ def main():
     ap.add_argument("--out", default="results")
     args = ap.parse_args()
     rows = {}
+    load_before = os.getloadavg()[0]
     for name in SCENES:
         rate, render_ms = single(name, args.steps, args.repeats)
         vec = vectorised(name, args.steps * 2, args.workers)
@@ -76,12 +77,13 @@ def main():
         print(name, rows[name], flush=True)
     meta = {"command": "python benchmarks/env_speed.py " + f"--steps {args.steps} --repeats {args.repeats} --workers {args.workers}",
             "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
-            "resolution": 64, "target": ">= 500 steps/s per core in empty and obstacle scenes"}
+            "resolution": 64, "target": ">= 500 steps/s per core in empty and obstacle scenes",
+            "load_average_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)]}
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "env_speed.json"), "w") as f:
         json.dump({"meta": meta, "results": rows}, f, indent=2)
     with open(os.path.join(args.out, "env_speed.md"), "w") as f:
-        f.write(f"# Environment speed\n\n`{meta['command']}` on {meta['machine']}, 64 x 64 RGB-D, random actions.\n\n")
+        f.write(f"# Environment speed\n\n`{meta['command']}` on {meta['machine']}, 64 x 64 RGB-D, random actions. 1-minute load average before / after: {meta['load_average_1min']} (other jobs on the machine slow every figure).\n\n")
         f.write(f"| env | steps/s, 1 process (median of {args.repeats}) | render ms (median) | steps/s, AsyncVectorEnv x{args.workers} |\n|---|---|---|---|\n")
         for n, r in rows.items():
             f.write(f"| {n} | {r['steps_per_s_single']} | {r['render_ms_median']} | {r[f'steps_per_s_async_{args.workers}_workers']} |\n")
