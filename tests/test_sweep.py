@@ -54,8 +54,11 @@ def test_plan_names_threads_and_train_options():
 
 
 @pytest.fixture
-def ray_cluster():
-    """`ray start --head` as a subprocess of this test (2 CPUs); its address; stopped by its pid."""
+def ray_cluster(monkeypatch):
+    """`ray start --head` as a subprocess of this test (2 CPUs); its address; stopped by its pid.
+    A throwaway local cluster: token authentication (on by default in recent Ray) is disabled for
+    it and for this client."""
+    monkeypatch.setenv("RAY_AUTH_MODE", "disabled")
     ray_bin = shutil.which("ray", path=os.path.dirname(sys.executable))
     if ray_bin is None:
         pytest.skip("ray is not installed (pip install 'mmdirector[ray]')")
@@ -66,7 +69,7 @@ def ray_cluster():
     temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths live below it
     proc = subprocess.Popen([ray_bin, "start", "--head", f"--port={port}", "--num-cpus=2", "--num-gpus=0",
                              "--include-dashboard=false", f"--temp-dir={temp}", "--disable-usage-stats", "--block"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=dict(os.environ))
     deadline = time.time() + 60
     while time.time() < deadline:
         try:

@@ -14,7 +14,13 @@ BehaviorOverrides.__module__ = __name__
 # Policy sizes per preset (Director: 4 x 512 MLPs; cpu and tiny: sized for 2 cores and for tests).
 BEHAVIOR_PRESETS = {
     "paper": {"units": 512, "layers": 4},
-    "cpu": {"units": 256, "layers": 2, "starts": 256},  # half of the 16 x 32 posterior states: halves imagination
+    # cpu: half of the 16 x 32 posterior states as imagination starts (halves imagination), and the
+    # "cpu protocol" (ours, docs/behavior.md): imitation of the demos' subgoal codes (manager) and
+    # of all their actions (worker) with a 3x higher actor learning rate, because a 2-core run has
+    # ~2k updates where the paper has 2M environment steps; without them the base does not learn
+    # to approach the goal within that budget (results/empty_mmdirector_default/).
+    "cpu": {"units": 256, "layers": 2, "starts": 256, "manager_imitation": 1.0, "worker_imitation": 1.0,
+            "worker_imitation_on": "all", "actor_lr": 3e-4},
     "tiny": {"units": 32, "layers": 1, "slow_every": 10},
 }
 
@@ -34,7 +40,7 @@ class TrainOptions:
     demo_episodes: int = _h(100, "episodes to generate when the demo folder is missing")
     start_area: str = _h("far", "start area of training and evaluation episodes: near, mid, far")
     steps: int = _h(30000, "environment steps of the RL phase")
-    pretrain_updates: int = _h(600, "updates on the demonstrations alone before RL (paper: pre-training)")
+    pretrain_updates: int = _h(300, "updates on the demonstrations alone before RL (paper: pre-training)")
     train_ratio: float = _h(32.0, "replayed steps per environment step in RL (updates = steps * ratio / (B * T))")
     demo_share: float = _h(0.5, "share of each RL batch drawn from the demonstrations")
     capacity: int = _h(1000000, "online replay capacity in steps")
