@@ -42,21 +42,13 @@ def _axes(ax, budget):
 
 def success_curves(path: str, env: str, curves: dict, budget: int):
     """One line per agent: {agent: curve}."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(5.5, 3.5))
-    for i, (agent, curve) in enumerate(curves.items()):
-        _curve(ax, AGENT_TITLES.get(agent, agent), curve, color(agent, i))
-    _axes(ax, budget)
-    ax.set_title(f"{title(env)}: success rate (mean, band = min..max over seeds)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    panels(path, env, [("success rate (mean, band = min..max over seeds)", curves, budget)], width=5.5)
 
 
-def panels(path: str, env: str, groups: list):
+def panels(path: str, env: str, groups: list, width: float = 5.0):
     """Side-by-side curve panels: [(panel title, {label: curve}, budget)] (the ablations)."""
     plt = _plt()
-    fig, axes = plt.subplots(1, len(groups), figsize=(5 * len(groups), 3.5), squeeze=False)
+    fig, axes = plt.subplots(1, len(groups), figsize=(width * len(groups), 3.5), squeeze=False)
     for ax, (name, curves, budget) in zip(axes[0], groups):
         for i, (label, curve) in enumerate(curves.items()):
             _curve(ax, AGENT_TITLES.get(label, label), curve, color(label, i))
