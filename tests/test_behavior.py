@@ -123,14 +123,14 @@ def test_selector_q_learns_the_moving_average_target():
     assert torch.allclose(q_arm, torch.full_like(q_arm, 2.0), atol=0.2)
 
 
-@pytest.mark.parametrize("baseline", [True, False])
-def test_saturated_selector_recovers_only_with_the_baseline(baseline):
+@pytest.mark.parametrize("form", ["paper", "baseline", "boltzmann"])
+def test_saturated_selector_recovers_only_with_a_baseline_or_boltzmann(form):
     """After q(s, arm) flips from +2 to -1, a selector whose policy had saturated on the arm
-    follows the critic back to the base only with the baseline: its epsilon samples of the base
-    then carry advantage +1, while without it their weight sg(q(s, base)) = 0 and the arm samples'
-    ln pi gradient has vanished (the degenerate case of the issue)."""
+    follows the critic back to the base only with the baseline or the boltzmann actor: with the
+    paper's form the epsilon samples of the base carry weight sg(q(s, base)) = 0 and the arm
+    samples' ln pi gradient has vanished (the degenerate case of the issue)."""
     torch.manual_seed(0)
-    cfg = dataclasses.replace(CFG, critic_lr=1e-2, actor_lr=1e-2, selector_baseline=baseline)
+    cfg = dataclasses.replace(CFG, critic_lr=1e-2, actor_lr=1e-2, selector_actor=form)
     ac = ActorCritic(4, 1, 2, {"reach": 1.0}, cfg, 0.0, mode="q", slow_every=1)
     x = torch.randn(64, 4)
     onehot = lambda idx: torch.nn.functional.one_hot(idx, 2).float()[:, None]
@@ -142,7 +142,32 @@ def test_saturated_selector_recovers_only_with_the_baseline(baseline):
     eps_rows = (torch.arange(64) % 10 != 0).long()  # 10 % of the samples pick the base (epsilon)
     for _ in range(300):  # now the arm fails: reward -1 for arm, 0 for base
         ac.update_q(x, onehot(eps_rows), torch.where(eps_rows == 1, -1.0, 0.0), mu=0.5)
-    assert (pi_base() > 0.9) == baseline
+    assert (pi_base() > 0.9) == (form != "paper")
+
+
+@pytest.mark.parametrize("form", ["paper", "baseline", "boltzmann"])
+def test_selector_turns_to_the_arm_where_it_becomes_reachable(form):
+    """The case seen in training: for long the arm is unreachable everywhere (q(s, arm) = -1), so the
+    policy saturates on the base while epsilon keeps sampling the arm; then a few states (near the
+    goal, 1 in 8) become reachable. The critic learns q(s, arm) > 0 there in any form, but the
+    score-function actors have pushed the arm's logit far down on the epsilon samples and stay on
+    the base at some of those states; the boltzmann actor agrees with its critic everywhere."""
+    torch.manual_seed(0)
+    cfg = dataclasses.replace(CFG, units=64, layers=2, critic_lr=3e-4, actor_lr=3e-4, selector_actor=form)
+    ac = ActorCritic(4, 1, 2, {"reach": 1.0}, cfg, 3e-3, mode="q", slow_every=1)
+    x = torch.randn(64, 4)
+    near = torch.arange(64) < 8
+    x[near, 0] += 3.0
+    onehot = lambda idx: torch.nn.functional.one_hot(idx, 2).float()[:, None]
+    for phase, updates in ((1, 1000), (2, 500)):
+        for _ in range(updates):
+            arm = (torch.rand(64) < 0.5).long()  # epsilon 0.5 at imagination starts
+            reachable = near & (phase == 2)
+            ac.update_q(x, onehot(arm), torch.where(arm == 1, torch.where(reachable, 2.0, -1.0), 0.0), mu=0.3)
+    q_arm = ac.value("reach", x)[:, 1]
+    p_arm = ac.logits(x)[:, 0, 1].exp()
+    assert (q_arm[near] > 0).all() and (q_arm[~near] < 0).all()  # the critic knows, whatever the actor
+    assert bool(((p_arm > 0.5) == (q_arm > 0)).all()) == (form == "boltzmann")
 
 
 def test_config_validation():

@@ -6,7 +6,8 @@ codes, worker 1 x A actions), optionally masked. Two critic modes:
     return normaliser; the actor's loss is -ln pi(a|s) * sg(sum_k scale_k * adv_k) - eta * H
     (the paper's manager/worker equation, Director's REINFORCE for discrete actions);
   - "q": one state-action critic q(s, m) trained towards Q = mu * r + (1 - mu) * q_slow(s, m),
-    and the actor's loss is -ln pi(m|s) * sg(q(s, m)) - eta * H (the paper's selector).
+    and the actor's loss is -ln pi(m|s) * sg(q(s, m)) - eta * H (the paper's selector), or one of
+    the two forms of cfg.selector_actor that keep the policy following q (docs/behavior.md).
 No gradient flows through the world model: inputs are detached imagined states.
 """
 from __future__ import annotations
@@ -143,12 +144,18 @@ class ActorCritic(nn.Module):
         critic_loss = 0.5 * (q - target).square().mean()
         self._step_critic(critic_loss)
         logits = self.logits(inputs)  # (N, 1, C)
-        logp = (logits * actions).sum((-2, -1))  # (N,)
         ent = -(logits.exp() * logits).sum((-2, -1))  # (N,)
-        weight = q.detach()  # the paper: -ln pi(m|s) sg(q(s, m)) - eta H
-        if self.cfg.selector_baseline:  # minus sg(sum_m pi(m|s) q(s, m)): same expected gradient
-            weight = weight - (logits.detach().exp()[:, 0] * q_all.detach()).sum(-1)
-        actor_loss = -(logp * weight).mean() - self.entropy_scale * ent.mean()
+        form = self.cfg.selector_actor
+        if form == "boltzmann":  # cross-entropy to softmax(q / tau): follows the critic without saturating
+            target_pi = (q_all.detach() / self.cfg.selector_temperature).softmax(-1)  # (N, C)
+            policy_loss = -(target_pi * logits[:, 0]).sum(-1).mean()
+        else:
+            logp = (logits * actions).sum((-2, -1))  # (N,)
+            weight = q.detach()  # the paper: -ln pi(m|s) sg(q(s, m)) - eta H
+            if form == "baseline":  # minus sg(sum_m pi(m|s) q(s, m)): same expected gradient
+                weight = weight - (logits.detach().exp()[:, 0] * q_all.detach()).sum(-1)
+            policy_loss = -(logp * weight).mean()
+        actor_loss = policy_loss - self.entropy_scale * ent.mean()
         self._step_actor(actor_loss)
         return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "entropy": ent.mean().item(),
                 "q_mean": q_all.mean(0).tolist(), "target_mean": target.mean().item()}

@@ -40,7 +40,8 @@ class BehaviorConfig:
     # exploration: epsilon-greedy for selector and worker (paper), in imagination and collection
     epsilon_selector: float = _h(0.1, "(ours) selector epsilon in the environment (training-sample mode)")
     epsilon_selector_imagination: float = _h(0.5, "(ours) selector epsilon at the start of imagined rollouts: q(s, m) keeps data for both embodiments")
-    selector_baseline: bool = _h(True, "(ours) the selector actor's weight is q(s, m) minus the policy's expected q: without it a saturated policy never recovers (see docs/behavior.md)")
+    selector_actor: str = _h("boltzmann", "(ours) the selector actor's loss: paper (-ln pi(m|s) sg(q(s, m)) on the sampled m), baseline (the same minus the policy's expected q) or boltzmann (cross-entropy to softmax(q(s, .) / selector_temperature)); see docs/behavior.md")
+    selector_temperature: float = _h(0.1, "(ours) temperature of the boltzmann selector actor, in units of the reachability reward")
     epsilon_worker: float = _h(0.1, "(ours) worker epsilon")
     # reward scales of the critics
     task_scale: float = _h(1.0, "task-reward critic weight")
@@ -71,6 +72,10 @@ class BehaviorConfig:
     def validate(self):
         if self.worker_imitation_on not in ("arm", "all"):
             raise ConfigError(f"option 'worker_imitation_on' must be arm or all, got {self.worker_imitation_on!r}")
+        if self.selector_actor not in ("paper", "baseline", "boltzmann"):
+            raise ConfigError(f"option 'selector_actor' must be paper, baseline or boltzmann, got {self.selector_actor!r}")
+        if self.selector_temperature <= 0:
+            raise ConfigError(f"option 'selector_temperature' must be > 0, got {self.selector_temperature}")
         if self.manager_reward not in ("progress", "explore"):
             raise ConfigError(f"option 'manager_reward' must be progress or explore, got {self.manager_reward!r}")
         if self.horizon <= 0 or self.subgoal_every <= 0 or self.horizon % self.subgoal_every:

@@ -38,7 +38,7 @@ from mmdirector.train.variants import get_variant
 from mmdirector.worldmodel.presets import resolve
 
 # Options that only change how a run executes or how far it goes: they may differ on resume.
-EXECUTION_KEYS = {"steps", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_minutes",
+EXECUTION_KEYS = {"run", "steps", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_minutes",
                   "device", "threads", "tensorboard", "figures"}
 
 

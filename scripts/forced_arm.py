@@ -1,0 +1,98 @@
+"""Diagnose embodiment selection on a trained run: drive with the run's greedy base policy until
+the ground-truth oracle says the goal is reachable from the base pose, then force the arm.
+
+Prints per episode the real outcome and, along the way, the selector's q(s, base), q(s, arm),
+pi(arm) and the predicted reachability of imagined arm rollouts from the current posterior
+state (32 rollouts). It separates the three parts that must all work for the agent to succeed:
+the critic (q), the actor (pi) and the arm worker (success when forced).
+
+  python scripts/forced_arm.py runs/empty_mmd_v3 [episodes]
+"""
+import dataclasses
+import json
+import os
+import shutil
+import sys
+import tempfile
+
+import numpy as np
+import torch
+
+from mmdirector import config
+from mmdirector.behavior.rewards import predictive_reachability
+from mmdirector.train.loop import Trainer
+from mmdirector.train.options import TrainOptions
+
+
+def main(src, episodes=10, reps=32):
+    tmp = tempfile.mkdtemp()
+    dst = os.path.join(tmp, "run")  # a copy without online episodes: nothing in src changes
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("episodes", "events*", "eval_traces", "*.png", "*.gif"))
+    opts = config.load_json(TrainOptions, os.path.join(dst, "config.json"))
+    tr = Trainer(dataclasses.replace(opts, run=dst, figures=False, tensorboard=False))
+    agent, env, beh, wm = tr.agent, tr.eval_env, tr.agent.beh, tr.agent.wm
+    wm.eval()
+    torch.manual_seed(0)
+    arm_mask = torch.tensor([[0.0, 1.0]])
+    base_mask = torch.tensor([[1.0, 0.0]])
+
+    def imagined_arm(post):
+        start = {k: v.expand(reps, *v.shape[1:]).clone() for k, v in post.items()}
+        choose = beh.choose_mask
+        beh.choose_mask = lambda f, e, g: arm_mask.expand(f.shape[0], 2)
+        try:
+            roll = beh.imagine(wm, start)
+        finally:
+            beh.choose_mask = choose
+        return float(predictive_reachability(roll["reward"], roll["collision"], beh.cfg.reward_threshold,
+                                             beh.cfg.collision_threshold).float().mean())
+
+    results = []
+    print(f"{src}: {tr.counters['env_steps']} env steps, {tr.counters['updates']} updates")
+    for i in range(episodes):
+        obs, info = env.reset(seed=10_000_000 + i)
+        carry, first, t_arm, rows = None, True, None, []
+        for t in range(env.max_steps):
+            if t_arm is None and env.unwrapped.reachable(info["base_pose"]):
+                t_arm = t
+            forced = t_arm is not None
+            state, prev = carry if carry is not None else (wm.rssm.initial(1), torch.zeros(1, beh.action_masks.shape[1]))
+            batch = {k: torch.as_tensor(np.asarray(v))[None, None] for k, v in obs.items()}
+            batch["action"], batch["is_first"] = prev[:, None], torch.tensor([[first]])
+            with torch.no_grad():
+                inp = wm.preprocess(batch)
+                post, _ = wm.rssm.obs_step(state, inp["action"][:, 0], wm.encode(inp["pixels"], inp["vector"])[:, 0],
+                                           inp["is_first"][:, 0])
+                feat = wm.rssm.feat(post).float()
+                sel_in = beh.selector_inputs(feat)
+                q = beh.selector.value("reach", sel_in)[0].tolist()
+                p_arm = float(beh.selector.logits(sel_in)[0, 0, 1].exp())
+                mask = arm_mask if forced else base_mask
+                _, subgoal = beh.choose_subgoal(feat, mask, True)
+                action = beh.choose_action(feat, subgoal, mask, 0.0, True)
+            if t % 5 == 0 or (forced and t - t_arm < 2):
+                rows.append({"t": t, "dist": round(info["goal_distance_2d"], 2), "oracle": t_arm is not None,
+                             "q_base": round(q[0], 2), "q_arm": round(q[1], 2), "pi_arm": round(p_arm, 3),
+                             "imagined_arm_reachable": round(imagined_arm(post), 2)})
+            carry, first = (post, action), False
+            obs, _, terminated, truncated, info = env.step(int(action[0].argmax()))
+            if terminated or truncated:
+                break
+        results.append({"episode": i, "success": bool(info["success"]), "oracle_reachable_at": t_arm,
+                        "length": t + 1, "rows": rows})
+        print(json.dumps({k: v for k, v in results[-1].items() if k != "rows"}))
+        for r in rows:
+            print("   ", json.dumps(r))
+    reached = [r for r in results if r["oracle_reachable_at"] is not None]
+    at_reach = [row for r in reached for row in r["rows"] if row["oracle"]][:]
+    print(f"base reached an oracle-reachable pose in {len(reached)}/{episodes} episodes; forced arm succeeded "
+          f"in {sum(r['success'] for r in results)}/{episodes}")
+    if at_reach:
+        print(f"at oracle-reachable poses: mean q_arm {np.mean([r['q_arm'] for r in at_reach]):.2f}, "
+              f"mean pi_arm {np.mean([r['pi_arm'] for r in at_reach]):.3f}, "
+              f"mean imagined arm reachability {np.mean([r['imagined_arm_reachable'] for r in at_reach]):.2f}")
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 10)
