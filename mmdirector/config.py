@@ -14,6 +14,11 @@ import os
 import typing
 
 
+def option(default, text: str, **kw):
+    """A dataclass field with its help text (shown by `mmdirector COMMAND --help`)."""
+    return dataclasses.field(default=default, metadata={"help": text}, **kw)
+
+
 class ConfigError(ValueError):
     """A bad key or value in a configuration or on the command line."""
 

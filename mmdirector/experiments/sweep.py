@@ -34,7 +34,7 @@ import typing
 from dataclasses import dataclass, field
 
 from mmdirector import config
-from mmdirector.config import ConfigError
+from mmdirector.config import ConfigError, option
 from mmdirector.experiments.runners import Job, LocalRunner, RayRunner
 
 # TrainOptions fields that the sweep sets per run (and the sweep option that sets each)
@@ -61,25 +61,22 @@ def _run_overrides_class():
 RunOverrides = _run_overrides_class()
 
 
-def _h(default, text):
-    return field(default=default, metadata={"help": text})
-
 
 @dataclass(frozen=True)
 class SweepOptions:
-    agents: tuple[str, ...] = _h(("mmdirector", "director", "dreamerv2"), "agents (train's agent=), comma-separated")
-    envs: tuple[str, ...] = _h(("empty",), "environments, comma-separated")
-    seeds: tuple[int, ...] = _h((0, 1, 2), "seeds, comma-separated")
-    start_areas: tuple[str, ...] = _h((MAIN_AREA,), "start areas (near, mid, far), comma-separated")
-    preset: str = _h("cpu", "size preset of every run")
-    out: str = _h("runs/sweep", "sweep folder (run folders, demonstrations, status.json)")
-    only: tuple[str, ...] = _h((), "run only these runs (names as in status.json); empty = the whole grid")
-    parallel: int = _h(1, "local runs at once; each gets threads = cores // parallel unless train.threads is set")
-    cores: int = _h(0, "CPU cores shared by the local runs; 0 = those this process may use")
-    ray_address: str = _h("", "Ray cluster address (HOST:PORT, auto; local = start one here); empty = local processes")
-    num_cpus: float = _h(1.0, "Ray: CPUs per run (also its thread count)")
-    num_gpus: float = _h(0.0, "Ray: GPUs per run (a fraction shares a GPU between runs)")
-    dry_run: bool = _h(False, "print the runs and their commands, run nothing")
+    agents: tuple[str, ...] = option(("mmdirector", "director", "dreamerv2"), "agents (train's agent=), comma-separated")
+    envs: tuple[str, ...] = option(("empty",), "environments, comma-separated")
+    seeds: tuple[int, ...] = option((0, 1, 2), "seeds, comma-separated")
+    start_areas: tuple[str, ...] = option((MAIN_AREA,), "start areas (near, mid, far), comma-separated")
+    preset: str = option("cpu", "size preset of every run")
+    out: str = option("runs/sweep", "sweep folder (run folders, demonstrations, status.json)")
+    only: tuple[str, ...] = option((), "run only these runs (names as in status.json); empty = the whole grid")
+    parallel: int = option(1, "local runs at once; each gets threads = cores // parallel unless train.threads is set")
+    cores: int = option(0, "CPU cores shared by the local runs; 0 = those this process may use")
+    ray_address: str = option("", "Ray cluster address (HOST:PORT, auto; local = start one here); empty = local processes")
+    num_cpus: float = option(1.0, "Ray: CPUs per run (also its thread count)")
+    num_gpus: float = option(0.0, "Ray: GPUs per run (a fraction shares a GPU between runs)")
+    dry_run: bool = option(False, "print the runs and their commands, run nothing")
     train: RunOverrides = field(default_factory=RunOverrides, metadata={"help": "options of every run"})
 
     def validate(self):

@@ -5,7 +5,7 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from mmdirector.behavior.config import BehaviorConfig
-from mmdirector.config import ConfigError
+from mmdirector.config import ConfigError, option
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, _optional_fields
 
 BehaviorOverrides = _optional_fields(BehaviorConfig, "BehaviorOverrides")
@@ -25,37 +25,34 @@ BEHAVIOR_PRESETS = {
 }
 
 
-def _h(default, text, **kw):
-    return field(default=default, metadata={"help": text}, **kw)
-
 
 @dataclass(frozen=True)
 class TrainOptions:
-    env: str = _h("empty", "environment: empty, obstacle_base, obstacle_arm, room")
-    agent: str = _h("mmdirector", "agent configuration: mmdirector, director, dreamerv2, de, dg, no, flat, explore, modified")
-    seed: int = _h(0, "seed of the model, the replay sampling and the episodes")
-    preset: str = _h("cpu", f"size preset: {', '.join(PRESETS)}")
-    run: str = _h("", "run folder; default runs/<env>_<agent>_<preset>_s<seed>; rerunning resumes")
-    demos: str = _h("", "demonstration folder; default data/demos/<env> (generated when missing)")
-    demo_episodes: int = _h(100, "episodes to generate when the demo folder is missing")
-    start_area: str = _h("far", "start area of training and evaluation episodes: near, mid, far")
-    steps: int = _h(30000, "environment steps of the RL phase")
-    pretrain_updates: int = _h(300, "updates on the demonstrations alone before RL (paper: pre-training)")
-    train_ratio: float = _h(32.0, "replayed steps per environment step in RL (updates = steps * ratio / (B * T))")
-    demo_share: float = _h(0.5, "share of each RL batch drawn from the demonstrations")
-    capacity: int = _h(1000000, "online replay capacity in steps")
-    episode_length: int = _h(0, "fixed length of training episodes; 0 = the scene's train_length")
-    eval_length: int = _h(0, "time limit of evaluation episodes; 0 = the scene's eval_length")
-    eval_every: int = _h(5000, "environment steps between evaluations")
-    eval_episodes: int = _h(10, "episodes per periodic evaluation")
-    final_eval_episodes: int = _h(50, "episodes of the final evaluation")
-    stage_goal_every: int = _h(250, "updates between recomputations of stg1 / stg2")
-    log_every: int = _h(25, "updates between metric lines")
-    checkpoint_minutes: float = _h(5.0, "minutes between checkpoints (always also at phase ends)")
-    device: str = _h("auto", "cpu, cuda, cuda:N or auto")
-    threads: int = _h(0, "torch CPU threads (0 = torch's default)")
-    tensorboard: bool = _h(True, "write TensorBoard scalars beside metrics.jsonl")
-    figures: bool = _h(True, "write the figures at each evaluation")
+    env: str = option("empty", "environment: empty, obstacle_base, obstacle_arm, room")
+    agent: str = option("mmdirector", "agent configuration: mmdirector, director, dreamerv2, de, dg, no, flat, explore, modified")
+    seed: int = option(0, "seed of the model, the replay sampling and the episodes")
+    preset: str = option("cpu", f"size preset: {', '.join(PRESETS)}")
+    run: str = option("", "run folder; default runs/<env>_<agent>_<preset>_s<seed>; rerunning resumes")
+    demos: str = option("", "demonstration folder; default data/demos/<env> (generated when missing)")
+    demo_episodes: int = option(100, "episodes to generate when the demo folder is missing")
+    start_area: str = option("far", "start area of training and evaluation episodes: near, mid, far")
+    steps: int = option(30000, "environment steps of the RL phase")
+    pretrain_updates: int = option(300, "updates on the demonstrations alone before RL (paper: pre-training)")
+    train_ratio: float = option(32.0, "replayed steps per environment step in RL (updates = steps * ratio / (B * T))")
+    demo_share: float = option(0.5, "share of each RL batch drawn from the demonstrations")
+    capacity: int = option(1000000, "online replay capacity in steps")
+    episode_length: int = option(0, "fixed length of training episodes; 0 = the scene's train_length")
+    eval_length: int = option(0, "time limit of evaluation episodes; 0 = the scene's eval_length")
+    eval_every: int = option(5000, "environment steps between evaluations")
+    eval_episodes: int = option(10, "episodes per periodic evaluation")
+    final_eval_episodes: int = option(50, "episodes of the final evaluation")
+    stage_goal_every: int = option(250, "updates between recomputations of stg1 / stg2")
+    log_every: int = option(25, "updates between metric lines")
+    checkpoint_minutes: float = option(5.0, "minutes between checkpoints (always also at phase ends)")
+    device: str = option("auto", "cpu, cuda, cuda:N or auto")
+    threads: int = option(0, "torch CPU threads (0 = torch's default)")
+    tensorboard: bool = option(True, "write TensorBoard scalars beside metrics.jsonl")
+    figures: bool = option(True, "write the figures at each evaluation")
     wm: WorldModelOverrides = field(default_factory=WorldModelOverrides, metadata={"help": "world-model overrides"})
     beh: BehaviorOverrides = field(default_factory=BehaviorOverrides, metadata={"help": "behaviour overrides"})
 

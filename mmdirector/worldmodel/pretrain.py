@@ -21,7 +21,7 @@ import torch
 
 from mmdirector import config
 from mmdirector.checkpoint import load_checkpoint, save_checkpoint
-from mmdirector.config import ConfigError
+from mmdirector.config import ConfigError, option
 from mmdirector.data.episodes import EpisodeError, list_episodes, load_episode
 from mmdirector.data.replay import Replay, to_torch
 from mmdirector.logger import Logger
@@ -30,28 +30,25 @@ from mmdirector.worldmodel.model import WorldModel
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, resolve
 
 
-def _h(default, text, **kw):
-    return field(default=default, metadata={"help": text}, **kw)
-
 
 @dataclass(frozen=True)
 class PretrainOptions:
-    env: str = _h("empty", "scene name (for the goal position in the near-miss report)")
-    preset: str = _h("cpu", f"world-model size preset: {', '.join(PRESETS)}")
-    demos: str = _h("data/demos/empty", "demonstration dataset folder")
-    probes: str = _h("auto", "probe episode folder; auto = <demos>/probes if present; none = no probes")
-    run: str = _h("runs/pretrain_empty", "run folder (rerunning with the same folder resumes)")
-    steps: int = _h(3000, "total world-model updates")
-    seed: int = _h(0, "seed of the split, the replay sampling and the model")
-    holdout: float = _h(0.1, "share of the demo episodes held out for evaluation")
-    train_probes: float = _h(0.0, "share of the probe episodes moved into training (e.g. contact probes)")
-    end_share: float = _h(0.0, "share of replay sequences placed to end at an episode's last step")
-    eval_every: int = _h(1000, "updates between evaluations (and one at the end)")
-    log_every: int = _h(25, "updates between metric lines (means over the interval)")
-    save_every: int = _h(250, "updates between checkpoints (and one at the end)")
-    device: str = _h("auto", "cpu, cuda, cuda:N or auto")
-    threads: int = _h(0, "torch CPU threads (0 = torch's default)")
-    tensorboard: bool = _h(True, "write TensorBoard scalars beside metrics.jsonl")
+    env: str = option("empty", "scene name (for the goal position in the near-miss report)")
+    preset: str = option("cpu", f"world-model size preset: {', '.join(PRESETS)}")
+    demos: str = option("data/demos/empty", "demonstration dataset folder")
+    probes: str = option("auto", "probe episode folder; auto = <demos>/probes if present; none = no probes")
+    run: str = option("runs/pretrain_empty", "run folder (rerunning with the same folder resumes)")
+    steps: int = option(3000, "total world-model updates")
+    seed: int = option(0, "seed of the split, the replay sampling and the model")
+    holdout: float = option(0.1, "share of the demo episodes held out for evaluation")
+    train_probes: float = option(0.0, "share of the probe episodes moved into training (e.g. contact probes)")
+    end_share: float = option(0.0, "share of replay sequences placed to end at an episode's last step")
+    eval_every: int = option(1000, "updates between evaluations (and one at the end)")
+    log_every: int = option(25, "updates between metric lines (means over the interval)")
+    save_every: int = option(250, "updates between checkpoints (and one at the end)")
+    device: str = option("auto", "cpu, cuda, cuda:N or auto")
+    threads: int = option(0, "torch CPU threads (0 = torch's default)")
+    tensorboard: bool = option(True, "write TensorBoard scalars beside metrics.jsonl")
     wm: WorldModelOverrides = field(default_factory=WorldModelOverrides,
                                     metadata={"help": "world-model overrides, e.g. wm.deter=256"})
 
