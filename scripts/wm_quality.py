@@ -1,0 +1,60 @@
+"""Reward / collision prediction quality of a training run's world model (after RL) on episodes it
+has not seen: demonstrations and probe episodes generated with another seed.
+
+  mmdirector demos env=empty episodes=20 probes=60 seed=1 out=data/demos/empty_heldout_s1
+  python scripts/wm_quality.py runs/empty_mmd_v3 data/demos/empty_heldout_s1 [out.json]
+
+Same detection rules as `mmdirector pretrain` (mmdirector/worldmodel/evaluate.py): success
+r_hat > 0.7, collision c_hat >= 0.3, one step of tolerance; posterior and 18-step open loop.
+"""
+import json
+import os
+import sys
+
+import torch
+
+from mmdirector import config
+from mmdirector.checkpoint import load_checkpoint
+from mmdirector.data.episodes import load_dataset
+from mmdirector.sim.env import MMDirectorEnv
+from mmdirector.sim.scenes import get_scene
+from mmdirector.train.options import TrainOptions
+from mmdirector.worldmodel import evaluate
+from mmdirector.worldmodel.model import WorldModel
+from mmdirector.worldmodel.presets import resolve
+
+
+def main(run, folder, out=None):
+    opts = config.load_json(TrainOptions, os.path.join(run, "config.json"))
+    cfg = resolve(opts.preset, opts.wm)
+    env = MMDirectorEnv(opts.env, resolution=cfg.resolution)
+    wm = WorldModel(cfg, env.num_rays, "cpu")
+    tree = load_checkpoint(os.path.join(run, "checkpoint.pt"))
+    wm.load_checkpoint_state(tree["agent"]["wm"])
+    wm.eval()
+    demos = load_dataset(folder, demo=True)
+    probes = load_dataset(os.path.join(folder, "probes"), demo=True) if os.path.isdir(os.path.join(folder, "probes")) else []
+    test = demos + probes
+    with torch.no_grad():
+        preds = evaluate.predictions(wm, test)
+        report = {
+            "run": run, "env_steps": int(tree["counters"]["env_steps"]), "updates": int(tree["counters"]["updates"]),
+            "heldout": folder, "demos": len(demos), "probes": len(probes),
+            "reward": evaluate.detection_report(wm, test, preds, "reward", evaluate.REWARD_THRESHOLD),
+            "reward_demos_only": evaluate.detection_report(wm, demos, preds[:len(demos)], "reward", evaluate.REWARD_THRESHOLD),
+            "near_miss": evaluate.near_miss_report(probes, preds[len(demos):], get_scene(opts.env).goal),
+        }
+    text = json.dumps(report, indent=2, default=float)
+    if out:
+        with open(out, "w") as f:
+            f.write(text)
+    r, d, n = report["reward"], report["reward_demos_only"], report["near_miss"]
+    print(f"{run} at {report['env_steps']} env steps: demos only P/R posterior {d['posterior']['precision']:.2f}/"
+          f"{d['posterior']['recall']:.2f}, open loop {d['openloop']['precision']:.2f}/{d['openloop']['recall']:.2f}; "
+          f"demos + {len(probes)} probes posterior {r['posterior']['precision']:.2f}/{r['posterior']['recall']:.2f}, "
+          f"open loop {r['openloop']['precision']:.2f}/{r['openloop']['recall']:.2f}; near misses above 0.7: "
+          f"{n['above_threshold']}/{n['episodes']}, max-pred median {n['max_pred_quantiles'].get('q50', float('nan')):.2f}")
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:4])
