@@ -1,0 +1,63 @@
+"""Per-episode embodiment selections of a final evaluation, as one line of characters per episode.
+
+  A  arm selected            b  base selected where the oracle says the goal is reachable
+  .  base selected, goal not reachable from the base pose
+
+Reads a run's eval_traces/final_<steps>.npz (written by `mmdirector train` and `mmdirector eval`),
+prints the lines of the failed episodes (all with --all) and a summary of the failures by the
+shape of their arm stage: never selected, one arm step then back to the base, or a longer arm
+stage that did not reach the goal.
+
+  python scripts/selection_sequences.py runs/empty_mmdirector_cpu_s0 [--all]
+"""
+import os
+import sys
+
+import numpy as np
+
+from mmdirector.experiments.runs import final_trace_file
+
+
+def sequences(trace: dict) -> list:
+    """[(episode, success, line)] from a trace's per-decision arrays."""
+    out = []
+    for e in range(len(trace["success"])):
+        m = trace["episode"] == e
+        line = "".join("A" if s == 1 else ("b" if r else ".") for s, r in zip(trace["selected"][m], trace["reachable"][m]))
+        out.append((e, bool(trace["success"][e]), line))
+    return out
+
+
+def arm_runs(line: str) -> list:
+    """Lengths of the maximal runs of 'A'."""
+    return [len(r) for r in line.replace("b", ".").split(".") if r]
+
+
+def main(run: str, show_all: bool = False):
+    path = final_trace_file(run)
+    if path is None:
+        sys.exit(f"{run}: no eval_traces/final_*.npz (run `mmdirector eval` or finish the training run)")
+    with np.load(path) as d:
+        trace = {k: d[k] for k in d.files}
+    seqs = sequences(trace)
+    print(f"{os.path.relpath(path)}: {len(seqs)} episodes, {sum(s for _, s, _ in seqs)} successful")
+    summary = {"arm never selected": 0, "one arm step, then the base": 0, "longer arm stage, goal not reached": 0}
+    for e, ok, line in seqs:
+        if show_all or not ok:
+            print(f"{e:3d} {'success' if ok else 'failed '} {len(line):3d} {line}")
+        if not ok:
+            runs = arm_runs(line)
+            key = ("arm never selected" if not runs else
+                   "one arm step, then the base" if max(runs) == 1 else "longer arm stage, goal not reached")
+            summary[key] += 1
+    print("failed episodes:", ", ".join(f"{k}: {v}" for k, v in summary.items()))
+    ok_runs = [max(arm_runs(line)) for _, ok, line in seqs if ok and arm_runs(line)]
+    if ok_runs:
+        print(f"successful episodes: longest arm stage median {int(np.median(ok_runs))} steps (min {min(ok_runs)}, max {max(ok_runs)})")
+
+
+if __name__ == "__main__":
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    if len(args) != 1:
+        sys.exit(__doc__)
+    main(args[0], "--all" in sys.argv)
