@@ -156,3 +156,24 @@ def test_missing_sections_are_said_not_failed(tmp_path):
     assert "Unfinished (curves only): empty_director_s1" in md
     assert os.path.exists(tmp_path / "report" / "arm_selections_empty.png")
     assert main(["report", f"dir={tmp_path / 'nothing'}"]) == 2
+
+
+def test_selection_sequences_script(tmp_path, capsys):
+    """scripts/selection_sequences.py: one character per decision and the failure shapes."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("selection_sequences", os.path.join(
+        os.path.dirname(__file__), "..", "scripts", "selection_sequences.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    eps = [episode([0, 0, 1, 1, 1], [2, 1, .7, .7, .7], [0, 0, 1, 1, 1], True),   # ..AAA
+           episode([0, 1, 0, 0], [2, .7, .7, .7], [0, 1, 1, 0], False),             # .Ab.
+           episode([0, 0, 0], [2, 1, .7], [0, 0, 1], False),                         # ..b
+           episode([1, 1, 0], [.7, .7, .7], [1, 1, 1], False)]                       # AAb
+    fake_run(str(tmp_path), "r", "empty", "mmdirector", 0, eps=eps)
+    with np.load(os.path.join(tmp_path, "r", "eval_traces", os.listdir(os.path.join(tmp_path, "r", "eval_traces"))[0])) as d:
+        trace = {k: d[k] for k in d.files}
+    assert [line for _, _, line in mod.sequences(trace)] == ["..AAA", ".Ab.", "..b", "AAb"]
+    assert mod.arm_runs("AAb.A") == [2, 1]
+    mod.main(os.path.join(tmp_path, "r"))
+    out = capsys.readouterr().out
+    assert "arm never selected: 1, one arm step, then the base: 1, longer arm stage, goal not reached: 1" in out
