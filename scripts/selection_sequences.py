@@ -15,17 +15,13 @@ import sys
 
 import numpy as np
 
-from mmdirector.experiments.runs import final_trace_file
+from mmdirector.experiments.runs import episodes, load_run
 
 
 def sequences(trace: dict) -> list:
     """[(episode, success, line)] from a trace's per-decision arrays."""
-    out = []
-    for e in range(len(trace["success"])):
-        m = trace["episode"] == e
-        line = "".join("A" if s == 1 else ("b" if r else ".") for s, r in zip(trace["selected"][m], trace["reachable"][m]))
-        out.append((e, bool(trace["success"][e]), line))
-    return out
+    return [(e, ep["success"], "".join("A" if s == 1 else ("b" if r else ".") for s, r in zip(ep["selected"], ep["reachable"])))
+            for e, ep in enumerate(episodes(trace))]
 
 
 def arm_runs(line: str) -> list:
@@ -34,13 +30,11 @@ def arm_runs(line: str) -> list:
 
 
 def main(run: str, show_all: bool = False):
-    path = final_trace_file(run)
-    if path is None:
-        sys.exit(f"{run}: no eval_traces/final_*.npz (run `mmdirector eval` or finish the training run)")
-    with np.load(path) as d:
-        trace = {k: d[k] for k in d.files}
-    seqs = sequences(trace)
-    print(f"{os.path.relpath(path)}: {len(seqs)} episodes, {sum(s for _, s, _ in seqs)} successful")
+    data = load_run(run, run)
+    if data is None or data.trace is None:
+        sys.exit(f"{run}: no config.json or no eval_traces/final_*.npz (run `mmdirector eval` or finish the training run)")
+    seqs = sequences(data.trace)
+    print(f"{os.path.relpath(data.trace_file)}: {len(seqs)} episodes, {sum(s for _, s, _ in seqs)} successful")
     summary = {"arm never selected": 0, "one arm step, then the base": 0, "longer arm stage, goal not reached": 0}
     for e, ok, line in seqs:
         if show_all or not ok:

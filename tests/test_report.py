@@ -170,8 +170,7 @@ def test_selection_sequences_script(tmp_path, capsys):
            episode([0, 0, 0], [2, 1, .7], [0, 0, 1], False),                         # ..b
            episode([1, 1, 0], [.7, .7, .7], [1, 1, 1], False)]                       # AAb
     fake_run(str(tmp_path), "r", "empty", "mmdirector", 0, eps=eps)
-    with np.load(os.path.join(tmp_path, "r", "eval_traces", os.listdir(os.path.join(tmp_path, "r", "eval_traces"))[0])) as d:
-        trace = {k: d[k] for k in d.files}
+    trace = load_runs(str(tmp_path))[0].trace
     assert [line for _, _, line in mod.sequences(trace)] == ["..AAA", ".Ab.", "..b", "AAb"]
     assert mod.arm_runs("AAb.A") == [2, 1]
     mod.main(os.path.join(tmp_path, "r"))
