@@ -119,6 +119,28 @@ def test_table2_carries_the_numbers_it_was_given(sweep):
     assert "| Empty | MMDirector | 2 | 100 | 4 | 0.500 | 6 | 0.667 * | 1.000 | 0.450 | 3 | 0.843 (300) |" in md
 
 
+def test_export_carries_a_sweep(sweep, tmp_path, capsys):
+    """export= copies the small files only; the report of the copy carries the same Table II, and
+    a copy into a sweep folder counts as finished there."""
+    run = os.path.join(sweep, "empty_mmdirector_s0")
+    for big in ("checkpoint.pt", os.path.join("episodes", "ep_0.npz")):
+        os.makedirs(os.path.dirname(os.path.join(run, big)), exist_ok=True)
+        open(os.path.join(run, big), "wb").write(b"x" * 100)
+    dest = str(tmp_path / "carried")
+    assert main(["report", f"dir={sweep}", f"out={tmp_path / 'r1'}", "maps=false", f"export={dest}"]) == 0
+    assert os.path.exists(os.path.join(dest, "status.json"))
+    got = os.path.join(dest, "empty_mmdirector_s0")
+    assert sorted(os.listdir(got)) == ["config.json", "eval.jsonl", "eval_traces", "final_eval.json", "reachability_map.npz"]
+    assert os.listdir(os.path.join(got, "eval_traces")) == ["final_00000100.npz"]
+    assert len(load_runs(dest)) == len(load_runs(sweep))
+    write_report(ReportOptions(dir=dest, out=str(tmp_path / "r2"), maps=False))
+    assert _csv(str(tmp_path / "r2" / "table2.csv")) == _csv(str(tmp_path / "r1" / "table2.csv"))
+    from mmdirector.experiments.sweep import finished
+    assert finished({"folder": got, "steps": 100}) and not finished({"folder": got, "steps": 101})
+    assert main(["report", f"dir={dest}", f"out={tmp_path / 'r3'}", "maps=false", f"export={dest}"]) != 0
+    assert "option 'export'" in capsys.readouterr().err and not os.path.exists(tmp_path / "r3")
+
+
 def test_failures_oracle_start_areas_and_truncation(sweep):
     out = os.path.join(sweep, "report")
     f = {r["agent"]: r for r in _csv(os.path.join(out, "failures.csv"))}

@@ -13,6 +13,10 @@ Writes into SWEEP_DIR/report/ (or out=):
   ablation_<env>.png          progress vs exploration reward, hierarchical vs flat
   oracle.md, oracle.csv       precision / recall of the arm selections against the oracle, oracle_<env>.png
 
+With export=DEST it also copies each run folder's small files (runs.export_runs) into DEST: the
+report of DEST is the same, and DEST copied into a sweep folder on another machine makes the
+sweep skip those finished runs. This is how results/ carries a sweep.
+
 The main sections use the runs from the paper's main start area (far); Table II, the maps, the
 failures and the oracle agreement use each run's final evaluation, so unfinished runs appear in
 the curves only. A section without its runs says so instead of failing.
@@ -26,8 +30,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mmdirector.config import ConfigError
 from mmdirector.experiments import metrics, paper, plots
-from mmdirector.experiments.runs import load_runs
+from mmdirector.experiments.runs import export_runs, load_runs
 from mmdirector.experiments.tables import Table
 
 MAIN_AREA = "far"
@@ -43,6 +48,10 @@ class ReportOptions:
     few: int = field(default=20, metadata={"help": "mark a share computed from fewer arm selections than this"})
     maps: bool = field(default=True, metadata={"help": "compute the oracle's reachability map of an environment whose "
                                                         "runs have none (tens of seconds each; cached in the report)"})
+    export: str = field(default="", metadata={"help": "also copy every run's small files (options, evaluations, final "
+                                                      "traces, figures; no checkpoints or episodes) into this folder: "
+                                                      "a report of it is the same, and a sweep folder it is copied "
+                                                      "into skips those runs"})
 
 
 @dataclass
@@ -364,7 +373,12 @@ def write_report(opts: ReportOptions) -> list:
 
 
 def report_command(opts: ReportOptions) -> int:
+    if opts.export and os.path.abspath(opts.export) == os.path.abspath(opts.dir):
+        raise ConfigError(f"option 'export': {opts.export!r} is the sweep folder itself")
     write_report(opts)
     out = opts.out or os.path.join(opts.dir, "report")
     print(f"report: {os.path.join(out, 'index.html')} ({len(os.listdir(out))} files)")
+    if opts.export:
+        copied = export_runs(opts.dir, opts.export)
+        print(f"report: exported {len(copied)} files of the run folders to {opts.export}")
     return 0

@@ -12,13 +12,20 @@ never inside another run). What a report reads from it:
 """
 from __future__ import annotations
 
+import glob
 import json
 import os
+import shutil
 from dataclasses import dataclass, field
 
 import numpy as np
 
 SKIP_DIRS = {"report", "demos", "episodes", "eval_traces"}
+# What `export_runs` copies of a run folder: what a report reads, what a sweep needs to skip the
+# finished run, and the small outputs (options, curves, figures); never checkpoints or episodes.
+EXPORT_FILES = ("config.json", "behavior.json", "worldmodel.json", "eval.jsonl", "final_eval.json", "metrics.jsonl",
+                "episode_lengths.json", "random_policy.json", "reachability_map.npz")
+EXPORT_ROOT_FILES = ("sweep.json", "status.json")
 CURVE_TAGS = ("pretrained", "periodic", "final")  # the training run's own evaluations (not `mmdirector eval`)
 
 
@@ -138,3 +145,33 @@ def episodes(trace: dict) -> list:
                     "base_pose": trace["base_pose"][at], "success": bool(trace["success"][i]),
                     "collision": bool(trace["collision"][i]), "length": int(trace["length"][i])})
     return out
+
+
+def export_runs(root: str, dest: str) -> list:
+    """Copy the small files of every run folder below root (EXPORT_FILES, its PNG figures and the
+    final evaluation's traces) into dest, same layout, plus the sweep's sweep.json / status.json.
+    `mmdirector report dir=<dest>` gives the same report, and copying dest into a sweep folder lets
+    a rerun of the sweep skip these runs (they hold final_eval.json). Returns the copied paths."""
+    if os.path.abspath(dest) == os.path.abspath(root):
+        raise ValueError(f"export folder {dest!r} is the sweep folder itself")
+    copied = []
+
+    def copy(src, rel):
+        out = os.path.join(dest, rel)
+        os.makedirs(os.path.dirname(out) or ".", exist_ok=True)
+        shutil.copy2(src, out)
+        copied.append(out)
+
+    for name in EXPORT_ROOT_FILES:
+        if os.path.isfile(os.path.join(root, name)):
+            copy(os.path.join(root, name), name)
+    for run in load_runs(root):
+        rel = os.path.relpath(run.folder, root)
+        for name in EXPORT_FILES:
+            if os.path.isfile(os.path.join(run.folder, name)):
+                copy(os.path.join(run.folder, name), os.path.join(rel, name))
+        for png in sorted(glob.glob(os.path.join(run.folder, "*.png"))):
+            copy(png, os.path.join(rel, os.path.basename(png)))
+        if run.trace_file:
+            copy(run.trace_file, os.path.join(rel, "eval_traces", os.path.basename(run.trace_file)))
+    return copied
