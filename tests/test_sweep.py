@@ -136,6 +136,20 @@ def test_failed_run_is_reported_retried_alone_then_skipped(tmp_path):
     assert result == {"finished": [], "failed": [], "skipped": ["empty_mmdirector_s0", "empty_mmdirector_s1"]}
     assert (s1 / "train.log").read_text() == log1
     assert main(grid + ["only=empty_mmdirector_s7"]) == 2
+
+    # a finished run carried in from elsewhere (small files only, another demos folder) is adopted;
+    # a finished folder with other options is an error naming it and the key
+    moved = tmp_path / "moved"
+    assert main(["report", f"dir={out}", f"out={tmp_path / 'report'}", "maps=false", f"export={moved}"]) == 0
+    shutil.rmtree(s1)
+    shutil.copytree(moved / "empty_mmdirector_s1", s1)
+    cfg = json.loads((s1 / "config.json").read_text())
+    (s1 / "config.json").write_text(json.dumps({**cfg, "demos": "/elsewhere/demos/empty", "threads": 7}))
+    assert sweep.run_sweep(_opts(*grid[1:]))["skipped"] == ["empty_mmdirector_s0", "empty_mmdirector_s1"]
+    (s1 / "config.json").write_text(json.dumps({**cfg, "train_ratio": 99.0}))
+    with pytest.raises(ConfigError, match=r"empty_mmdirector_s1: train_ratio=99.0 here, 2.0 now"):
+        sweep.run_sweep(_opts(*grid[1:]))
+    (s1 / "config.json").write_text(json.dumps(cfg))
     with open(out / ".sweep.lock", "w") as lock:  # another sweep holds the folder
         fcntl.flock(lock, fcntl.LOCK_EX)
         with pytest.raises(ConfigError, match="another sweep"):

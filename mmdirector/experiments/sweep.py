@@ -20,6 +20,9 @@ folder:
 Run names are <env>_<agent>_s<seed>, with _<area> before _s<seed> for start areas other than far.
 Rerunning the same command skips the finished runs (final_eval.json at the requested steps) and
 starts the others again, which resumes them from their checkpoints (the train command's resume).
+A finished run is skipped only if its config.json matches the grid's options (execution keys and
+the demonstration folder aside): a run trained outside the sweep, or carried from another machine
+with `mmdirector report export=`, joins it by being copied to <out>/<name>.
 Local runs each get threads = cores // parallel unless train.threads is set; a Ray run gets
 num_cpus threads.
 """
@@ -199,6 +202,24 @@ def finished(run: dict) -> bool:
         return False
 
 
+def check_adopted(runs: list):
+    """A finished run is skipped only if its config.json holds the options the grid gives it, apart
+    from how it executed (train's EXECUTION_KEYS) and where its demonstrations lay: so a run
+    trained elsewhere (its folder, or `mmdirector report export=` of it, copied to <out>/<name>)
+    joins the sweep as it is, and a folder from another grid is an error, not a silent skip."""
+    from mmdirector.train.options import EXECUTION_KEYS, TrainOptions, option_differences
+
+    bad = []
+    for r in runs:
+        opts = config.override(TrainOptions(), config.parse_args(r["command"][1:]))
+        diff = option_differences(os.path.join(r["folder"], "config.json"), opts, ignore=EXECUTION_KEYS | {"demos"})
+        if diff:
+            bad.append(f"{r['name']}: {', '.join(diff)}")
+    if bad:
+        raise ConfigError("finished run folders with other options than this sweep gives them (move them away or "
+                          "use the same options):\n  " + "\n  ".join(bad))
+
+
 # -------------------------------------------------------------------------------------- status
 class Status:
     """status.json: one entry per run and per demonstration set, rewritten after every change."""
@@ -258,6 +279,7 @@ def run_sweep(opts: SweepOptions) -> dict:
         status.set(r["name"], state, env=r["env"], agent=r["agent"], seed=r["seed"], start_area=r["start_area"],
                    folder=r["folder"], log=os.path.join(r["folder"], "train.log"))
     skipped = [r["name"] for r in selected if finished(r)]
+    check_adopted([r for r in selected if finished(r)])
     todo = [r for r in selected if not finished(r)]
     jobs = [Job(d["name"], d["command"], os.path.join(out, "demos", f"{key}.log"), threads_per_run(opts))
             for key, d in demos.items() if any(r["demos"] == key for r in todo) and not demos_ready(d)]

@@ -33,14 +33,9 @@ from mmdirector.data.replay import Replay
 from mmdirector.logger import Logger
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.train.episodes import run_episode, save_traces, selection_metrics
-from mmdirector.train.options import TrainOptions, resolve_behavior
+from mmdirector.train.options import TrainOptions, option_differences, resolve_behavior
 from mmdirector.train.variants import get_variant
 from mmdirector.worldmodel.presets import resolve
-
-# Options that only change how a run executes or how far it goes: they may differ on resume.
-EXECUTION_KEYS = {"run", "steps", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_minutes",
-                  "device", "threads", "tensorboard", "figures"}
-
 
 def _device(name):
     if name == "auto":
@@ -55,15 +50,9 @@ def _check_resume(run, opts):
     path = os.path.join(run, "config.json")
     if not os.path.exists(path):
         return
-    old = config.load_json(TrainOptions, path)
-    a, b = config.to_dict(old), config.to_dict(opts)
-    flat = lambda d, p="": {k2: v2 for k, v in d.items() for k2, v2 in
-                            (flat(v, p + k + ".").items() if isinstance(v, dict) else [(p + k, v)])}
-    fa, fb = flat(a), flat(b)
-    diff = sorted(k for k in fa if fa[k] != fb.get(k) and k.split(".")[0] not in EXECUTION_KEYS)
+    diff = option_differences(path, opts)
     if diff:
-        raise ConfigError(f"{path}: the run folder holds a run with other options "
-                          f"({', '.join(f'{k}={fa[k]!r} here, {fb.get(k)!r} now' for k in diff)}); "
+        raise ConfigError(f"{path}: the run folder holds a run with other options ({', '.join(diff)}); "
                           f"use another run= folder or the same options")
 
 

@@ -5,6 +5,7 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from mmdirector.behavior.config import BehaviorConfig
+from mmdirector import config
 from mmdirector.config import ConfigError, option
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, _optional_fields
 
@@ -92,3 +93,18 @@ def resolve_behavior(opts: TrainOptions) -> BehaviorConfig:
     cfg = dataclasses.replace(cfg, **user)
     cfg.validate()
     return cfg
+
+
+# Options that only change how a run executes or how far it goes: they may differ on resume.
+EXECUTION_KEYS = {"run", "steps", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_minutes",
+                  "device", "threads", "tensorboard", "figures"}
+
+
+def option_differences(path: str, opts: TrainOptions, ignore=EXECUTION_KEYS) -> list:
+    """'key=<in path> here, <in opts> now' for every option of the run folder's config.json (path)
+    that differs from opts, except the top-level keys in ignore."""
+    flat = lambda d, p="": {k2: v2 for k, v in d.items() for k2, v2 in
+                            (flat(v, p + k + ".").items() if isinstance(v, dict) else [(p + k, v)])}
+    old, new = flat(config.to_dict(config.load_json(TrainOptions, path))), flat(config.to_dict(opts))
+    return [f"{k}={old[k]!r} here, {new.get(k)!r} now" for k in sorted(old)
+            if old[k] != new.get(k) and k.split(".")[0] not in ignore]
