@@ -198,3 +198,23 @@ def test_selection_sequences_script(tmp_path, capsys):
     mod.main(os.path.join(tmp_path, "r"))
     out = capsys.readouterr().out
     assert "arm never selected: 1, one arm step, then the base: 1, longer arm stage, goal not reached: 1" in out
+
+
+def test_compare_runs_script(tmp_path, capsys):
+    """scripts/compare_runs.py: one curve per run, the final evaluation marked, a clear error for a
+    folder that is not a run."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("compare_runs", os.path.join(
+        os.path.dirname(__file__), "..", "scripts", "compare_runs.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    a = fake_run(str(tmp_path), "a", "empty", "mmdirector", 0, curve=((0, 0.0), (50, 0.3), (100, 0.6)))
+    b = fake_run(str(tmp_path), "b", "empty", "mmdirector", 1, curve=((0, 0.0), (100, 0.9)),
+                 eps=[episode([0, 1], [1.0, 0.5], [0, 1], False)])
+    out = str(tmp_path / "cmp.png")
+    mod.main(out, [f"{a}=first", b])
+    printed = capsys.readouterr().out
+    assert "first: 0:0.00 50:0.30 100:0.60 100:1.00" in printed and f"{b}: 0:0.00 100:0.90 100:0.00" in printed
+    assert os.path.getsize(out) > 0
+    with pytest.raises(SystemExit, match="not a run folder"):
+        mod.main(out, [str(tmp_path / "missing")])
