@@ -81,6 +81,15 @@ def test_resume_with_other_options_is_an_error(tmp_path, demos):
     loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))
     with pytest.raises(ConfigError, match="seed"):
         loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0, seed=5))
+    # a preset default that changed since the run started (here: its resolved file edited) is
+    # named, not taken over silently
+    path = tmp_path / "run" / "worldmodel.json"
+    saved = json.loads(path.read_text())
+    path.write_text(json.dumps({**saved, "reward_scale": 3.0}))
+    with pytest.raises(ConfigError, match=r"wm.reward_scale=3.0 here, 1.0 now \(resolved, worldmodel.json\)"):
+        loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))
+    path.write_text(json.dumps(saved))
+    loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0, eval_every=7))  # execution keys may differ
 
 
 def test_unknown_and_ill_typed_options_are_named():

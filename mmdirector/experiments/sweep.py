@@ -212,7 +212,7 @@ def check_adopted(runs: list):
     bad = []
     for r in runs:
         opts = config.override(TrainOptions(), config.parse_args(r["command"][1:]))
-        diff = option_differences(os.path.join(r["folder"], "config.json"), opts, ignore=EXECUTION_KEYS | {"demos"})
+        diff = option_differences(r["folder"], opts, ignore=EXECUTION_KEYS | {"demos"})
         if diff:
             bad.append(f"{r['name']}: {', '.join(diff)}")
     if bad:

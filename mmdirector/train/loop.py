@@ -50,7 +50,7 @@ def _check_resume(run, opts):
     path = os.path.join(run, "config.json")
     if not os.path.exists(path):
         return
-    diff = option_differences(path, opts)
+    diff = option_differences(run, opts)
     if diff:
         raise ConfigError(f"{path}: the run folder holds a run with other options ({', '.join(diff)}); "
                           f"use another run= folder or the same options")

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass, field
 
 from mmdirector.behavior.config import BehaviorConfig
@@ -100,11 +101,32 @@ EXECUTION_KEYS = {"run", "steps", "eval_every", "eval_episodes", "final_eval_epi
                   "device", "threads", "tensorboard", "figures"}
 
 
-def option_differences(path: str, opts: TrainOptions, ignore=EXECUTION_KEYS) -> list:
-    """'key=<in path> here, <in opts> now' for every option of the run folder's config.json (path)
-    that differs from opts, except the top-level keys in ignore."""
-    flat = lambda d, p="": {k2: v2 for k, v in d.items() for k2, v2 in
-                            (flat(v, p + k + ".").items() if isinstance(v, dict) else [(p + k, v)])}
-    old, new = flat(config.to_dict(config.load_json(TrainOptions, path))), flat(config.to_dict(opts))
-    return [f"{k}={old[k]!r} here, {new.get(k)!r} now" for k in sorted(old)
+def _flat(d: dict, prefix="") -> dict:
+    return {k2: v2 for k, v in d.items() for k2, v2 in
+            (_flat(v, prefix + k + ".").items() if isinstance(v, dict) else [(prefix + k, v)])}
+
+
+def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS) -> list:
+    """'key=<in the folder> here, <in opts> now' for every option of the run folder that differs
+    from opts, except the top-level keys in ignore: the options as given (config.json) and, so that
+    a preset or variant default changed since the run started is not taken over silently, the
+    resolved world-model and behaviour options (worldmodel.json, behavior.json) where present."""
+    import json
+
+    from mmdirector.worldmodel.presets import resolve
+    old = _flat(config.to_dict(config.load_json(TrainOptions, os.path.join(folder, "config.json"))))
+    new = _flat(config.to_dict(opts))
+    diff = [f"{k}={old[k]!r} here, {new.get(k)!r} now" for k in sorted(old)
             if old[k] != new.get(k) and k.split(".")[0] not in ignore]
+    given = {d.split("=")[0] for d in diff}
+    for name, prefix, resolved in (("worldmodel.json", "wm", lambda: resolve(opts.preset, opts.wm)),
+                                   ("behavior.json", "beh", lambda: resolve_behavior(opts))):
+        path = os.path.join(folder, name)
+        if prefix in ignore or not os.path.exists(path):
+            continue
+        with open(path) as f:
+            saved = json.load(f)
+        now = config.to_dict(resolved())
+        diff += [f"{prefix}.{k}={saved[k]!r} here, {now[k]!r} now (resolved, {name})" for k in sorted(saved)
+                 if k in now and saved[k] != now[k] and f"{prefix}.{k}" not in given]
+    return diff
