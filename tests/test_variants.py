@@ -99,3 +99,29 @@ def test_worker_imitation_on_is_validated():
     from mmdirector.config import ConfigError
     with pytest.raises(ConfigError, match="worker_imitation_on"):
         BehaviorConfig(worker_imitation_on="base").validate()
+
+
+@pytest.mark.parametrize("name", ["mmdirector", "director", "dreamerv2", "flat"])
+def test_imitation_uses_the_inputs_the_policies_act_on(name, monkeypatch):
+    """The worker imitates the demos from the inputs it gets in the environment: the demo's
+    embodiment as mask only with a selector (all ones without), stg2 as goal without a manager."""
+    torch.manual_seed(0)
+    opts = TrainOptions(env="empty", agent=name, preset="tiny")
+    beh = dataclasses.replace(resolve_behavior(opts), worker_imitation=1.0, worker_imitation_on="all")
+    wm = resolve("tiny")
+    env = mmdirector.make_env("empty", resolution=wm.resolution)
+    agent = Agent(wm, beh, env.num_rays)
+    agent.beh.stg2.normal_()
+    seen = []
+    imitate = agent.beh.worker.imitate
+    monkeypatch.setattr(agent.beh.worker, "imitate", lambda inp, *a, **k: seen.append(inp) or imitate(inp, *a, **k))
+    agent.train_step(synthetic_batch(wm, env.num_rays, np.random.default_rng(0)))
+    (inp,) = seen
+    D = agent.beh.stg2.shape[-1]
+    mask, goal = inp[:, -2:], inp[:, -2 - D:-2]
+    if beh.selector:  # one-hot: the demo's embodiment, as the selector would choose it
+        assert torch.all(mask.sum(-1) == 1) and 0 < mask[:, 1].sum() < len(mask)
+    else:
+        assert torch.all(mask == 1)
+    assert torch.allclose(goal, agent.beh.stg2.expand_as(goal)) == (not beh.manager)
+    env.close()

@@ -202,7 +202,10 @@ class Hierarchy(nn.Module):
         tensors. At step t the demo's next action is action[t + 1] (index t + 1 holds a_t); the
         subgoal target is the posterior deter K steps ahead, clipped at the end of the episode
         segment inside the sequence. Worker: the demos' arm actions; manager: the goal code of
-        that target state. With worker_imitation_on=all the worker imitates the base actions too."""
+        that target state. With worker_imitation_on=all the worker imitates the base actions too.
+        Each policy sees the inputs it gets in `act`: the demo's embodiment as mask only when there
+        is a selector (else all ones), the K-step target as subgoal only when there is a manager
+        (else stg2)."""
         c = self.cfg
         B, T = feat.shape[:2]
         demo = batch["is_demo"].bool()[:, :-1] & ~batch["is_first"].bool()[:, 1:]  # (B, T-1) a_t known
@@ -215,6 +218,12 @@ class Hierarchy(nn.Module):
         goal = post["deter"].gather(1, target[..., None].expand(-1, -1, post["deter"].shape[-1])).float()
         action = batch["action"][:, 1:].float()  # (B, T-1, A) a_t
         mask = batch["mask"][:, 1:].float()  # (B, T-1, M) its embodiment
+        # The policies imitate from the inputs they get when acting (see act): without a selector
+        # the mask is all ones, without a manager the worker's goal is stg2.
+        if not c.selector:
+            mask = torch.ones_like(mask)
+        if not c.manager:
+            goal = self.stg2.expand_as(goal)
         f = feat[:, :-1]
         metrics = {}
         if c.worker_imitation > 0:
