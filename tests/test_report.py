@@ -218,3 +218,28 @@ def test_compare_runs_script(tmp_path, capsys):
     assert os.path.getsize(out) > 0
     with pytest.raises(SystemExit, match="not a run folder"):
         mod.main(out, [str(tmp_path / "missing")])
+
+
+def test_hold_subgoal_keeps_a_subgoal_for_hold_calls():
+    """scripts/hold_subgoal.py: the wrapped choose_subgoal refreshes every `hold` calls and when the
+    embodiment changes."""
+    import importlib.util
+
+    import torch
+    spec = importlib.util.spec_from_file_location("hold_subgoal", os.path.join(
+        os.path.dirname(__file__), "..", "scripts", "hold_subgoal.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    calls = []
+
+    class Beh:
+        def choose_subgoal(self, feat, mask, greedy):
+            calls.append(len(calls))
+            return None, torch.tensor([float(len(calls))])
+
+    base, arm = torch.tensor([[1.0, 0.0]]), torch.tensor([[0.0, 1.0]])
+    choose, reset = mod.held(Beh(), 3)
+    got = [float(choose(None, m, True)[1]) for m in (base, base, base, base, arm, arm)]
+    assert got == [1, 1, 1, 2, 3, 3]  # new at call 0 and 3, and at the switch to the arm
+    reset()
+    assert float(choose(None, arm, True)[1]) == 4

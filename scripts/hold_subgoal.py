@@ -1,0 +1,72 @@
+"""Diagnose the manager's subgoal refresh in the environment: greedy evaluation episodes of a
+trained run with the subgoal refreshed every step (the paper's protocol) or held for HOLD steps,
+on the same episode seeds.
+
+  python scripts/hold_subgoal.py RUN_DIR [episodes] [hold ...]     e.g. runs/empty_mmd_rs10 20 1 6
+
+Prints per setting the success rate and, over the decisions where the arm was selected, how often
+the arm action repeats the one two steps earlier but not the previous one (a two-step cycle).
+Nothing in RUN_DIR changes (the run is loaded from a temporary copy without its episodes).
+"""
+import dataclasses
+import os
+import shutil
+import sys
+import tempfile
+
+import numpy as np
+import torch
+
+from mmdirector import config
+from mmdirector.train.episodes import run_episode
+from mmdirector.train.loop import Trainer
+from mmdirector.train.options import TrainOptions
+
+
+def held(beh, hold):
+    """Wrap beh.choose_subgoal so that a subgoal chosen in the environment is kept for `hold` calls."""
+    choose, state = beh.choose_subgoal, {"n": 0, "last": None}
+
+    def choose_held(feat, mask, greedy):
+        if state["last"] is None or state["n"] % hold == 0 or state["mask"] != int(mask[0].argmax()):
+            state["last"], state["mask"] = choose(feat, mask, greedy), int(mask[0].argmax())
+        state["n"] += 1
+        return state["last"]
+
+    def reset():
+        state.update(n=0, last=None)
+    return choose_held, reset
+
+
+def main(src, episodes=20, holds=(1, 6)):
+    tmp = tempfile.mkdtemp()
+    dst = os.path.join(tmp, "run")
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("episodes", "events*", "eval_traces", "*.png", "*.gif"))
+    opts = config.load_json(TrainOptions, os.path.join(dst, "config.json"))
+    tr = Trainer(dataclasses.replace(opts, run=dst, figures=False, tensorboard=False))
+    beh, original = tr.agent.beh, tr.agent.beh.choose_subgoal
+    print(f"{src}: {tr.counters['env_steps']} env steps")
+    for hold in holds:
+        torch.manual_seed(0)
+        wins, cycles, arm_steps = 0, 0, 0
+        for i in range(episodes):
+            beh.choose_subgoal, reset = held(beh, hold)
+            reset()
+            ep = run_episode(tr.eval_env, tr.agent, seed=10_000_000 + i, greedy=True)
+            wins += ep["success"]
+            sel, act = np.asarray(ep["trace"]["selected"]), np.asarray(ep["trace"]["action"])
+            arm = np.flatnonzero(sel == 1)
+            arm = arm[arm >= 2]
+            arm_steps += len(arm)
+            cycles += int(np.sum((act[arm] == act[arm - 2]) & (act[arm] != act[arm - 1]) & (sel[arm - 1] == 1)))
+        beh.choose_subgoal = original
+        print(f"subgoal held for {hold} step(s): success {wins}/{episodes}, arm decisions {arm_steps}, "
+              f"two-step cycles {cycles}")
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2:
+        raise SystemExit(__doc__)
+    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 20,
+         tuple(int(h) for h in sys.argv[3:]) or (1, 6))
