@@ -154,6 +154,17 @@ def to_dict(cfg) -> dict:
     return json.loads(json.dumps(dataclasses.asdict(cfg)))
 
 
+def flat_dict(d: dict, prefix="") -> dict:
+    """A nested dict (e.g. to_dict's) with dotted keys: {"wm": {"deter": 1}} -> {"wm.deter": 1}."""
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(flat_dict(v, prefix + k + "."))
+        else:
+            out[prefix + k] = v
+    return out
+
+
 def from_dict(cls, data: dict, prefix=""):
     """Build dataclass `cls` from a (nested) dict, checking every key and type; missing keys keep
     their defaults."""

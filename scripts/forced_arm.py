@@ -8,28 +8,18 @@ the critic (q), the actor (pi) and the arm worker (success when forced).
 
   python scripts/forced_arm.py runs/empty_mmd_v3 [episodes]
 """
-import dataclasses
 import json
-import os
-import shutil
 import sys
-import tempfile
 
 import numpy as np
 import torch
 
-from mmdirector import config
 from mmdirector.behavior.rewards import predictive_reachability
-from mmdirector.train.loop import Trainer
-from mmdirector.train.options import TrainOptions
+from mmdirector.train.loop import trainer_on_copy
 
 
 def main(src, episodes=10, reps=32):
-    tmp = tempfile.mkdtemp()
-    dst = os.path.join(tmp, "run")  # a copy without online episodes: nothing in src changes
-    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("episodes", "events*", "eval_traces", "*.png", "*.gif"))
-    opts = config.load_json(TrainOptions, os.path.join(dst, "config.json"))
-    tr = Trainer(dataclasses.replace(opts, run=dst, figures=False, tensorboard=False))
+    tr = trainer_on_copy(src)  # nothing in src changes
     agent, env, beh, wm = tr.agent, tr.eval_env, tr.agent.beh, tr.agent.wm
     wm.eval()
     torch.manual_seed(0)
@@ -91,7 +81,6 @@ def main(src, episodes=10, reps=32):
         print(f"at oracle-reachable poses: mean q_arm {np.mean([r['q_arm'] for r in at_reach]):.2f}, "
               f"mean pi_arm {np.mean([r['pi_arm'] for r in at_reach]):.3f}, "
               f"mean imagined arm reachability {np.mean([r['imagined_arm_reachable'] for r in at_reach]):.2f}")
-    shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -8,19 +8,13 @@ Prints per setting the success rate and, over the decisions where the arm was se
 the arm action repeats the one two steps earlier but not the previous one (a two-step cycle).
 Nothing in RUN_DIR changes (the run is loaded from a temporary copy without its episodes).
 """
-import dataclasses
-import os
-import shutil
 import sys
-import tempfile
 
 import numpy as np
 import torch
 
-from mmdirector import config
 from mmdirector.train.episodes import run_episode
-from mmdirector.train.loop import Trainer
-from mmdirector.train.options import TrainOptions
+from mmdirector.train.loop import trainer_on_copy
 
 
 def held(beh, hold):
@@ -39,11 +33,7 @@ def held(beh, hold):
 
 
 def main(src, episodes=20, holds=(1, 6)):
-    tmp = tempfile.mkdtemp()
-    dst = os.path.join(tmp, "run")
-    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("episodes", "events*", "eval_traces", "*.png", "*.gif"))
-    opts = config.load_json(TrainOptions, os.path.join(dst, "config.json"))
-    tr = Trainer(dataclasses.replace(opts, run=dst, figures=False, tensorboard=False))
+    tr = trainer_on_copy(src)
     beh, original = tr.agent.beh, tr.agent.beh.choose_subgoal
     print(f"{src}: {tr.counters['env_steps']} env steps")
     for hold in holds:
@@ -62,7 +52,6 @@ def main(src, episodes=20, holds=(1, 6)):
         beh.choose_subgoal = original
         print(f"subgoal held for {hold} step(s): success {wins}/{episodes}, arm decisions {arm_steps}, "
               f"two-step cycles {cycles}")
-    shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -152,8 +152,6 @@ def export_runs(root: str, dest: str) -> list:
     final evaluation's traces) into dest, same layout, plus the sweep's sweep.json / status.json.
     `mmdirector report dir=<dest>` gives the same report, and copying dest into a sweep folder lets
     a rerun of the sweep skip these runs (they hold final_eval.json). Returns the copied paths."""
-    if os.path.abspath(dest) == os.path.abspath(root):
-        raise ValueError(f"export folder {dest!r} is the sweep folder itself")
     copied = []
 
     def copy(src, rel):

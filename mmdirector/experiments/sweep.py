@@ -97,16 +97,6 @@ class SweepOptions:
 
 
 # ---------------------------------------------------------------------------------------- plan
-def _flat(d: dict, prefix="") -> dict:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, prefix + k + "."))
-        else:
-            out[prefix + k] = v
-    return out
-
-
 def _arg(value) -> str:
     if isinstance(value, bool):
         return str(value).lower()
@@ -150,8 +140,8 @@ def plan(opts: SweepOptions):
     from mmdirector.worldmodel.presets import resolve
 
     out = os.path.abspath(opts.out)
-    defaults = _flat(config.to_dict(RunOverrides()))
-    given = {k: v for k, v in _flat(config.to_dict(opts.train)).items() if v != defaults.get(k)}
+    defaults = config.flat_dict(config.to_dict(RunOverrides()))
+    given = {k: v for k, v in config.flat_dict(config.to_dict(opts.train)).items() if v != defaults.get(k)}
     threads = threads_per_run(opts)
     runs, demos = [], {}
     for env in opts.envs:
@@ -177,7 +167,7 @@ def plan(opts: SweepOptions):
                     except ConfigError as e:
                         raise ConfigError(f"run {name}: {e}") from None
                     runs.append({"name": name, "env": env, "agent": agent, "seed": seed, "start_area": area,
-                                 "folder": values["run"], "steps": train.steps, "demos": key,
+                                 "folder": values["run"], "steps": train.steps, "demos": key, "options": train,
                                  "command": ["train", *args]})
             if key in demos:
                 continue
@@ -207,12 +197,11 @@ def check_adopted(runs: list):
     from how it executed (train's EXECUTION_KEYS) and where its demonstrations lay: so a run
     trained elsewhere (its folder, or `mmdirector report export=` of it, copied to <out>/<name>)
     joins the sweep as it is, and a folder from another grid is an error, not a silent skip."""
-    from mmdirector.train.options import EXECUTION_KEYS, TrainOptions, option_differences
+    from mmdirector.train.options import EXECUTION_KEYS, option_differences
 
     bad = []
     for r in runs:
-        opts = config.override(TrainOptions(), config.parse_args(r["command"][1:]))
-        diff = option_differences(r["folder"], opts, ignore=EXECUTION_KEYS | {"demos"})
+        diff = option_differences(r["folder"], r["options"], ignore=EXECUTION_KEYS | {"demos"})
         if diff:
             bad.append(f"{r['name']}: {', '.join(diff)}")
     if bad:
@@ -273,14 +262,15 @@ def run_sweep(opts: SweepOptions) -> dict:
     selected = [r for r in runs if not opts.only or r["name"] in opts.only]
     out = os.path.abspath(opts.out)
     status = Status(out)
+    done = {r["name"] for r in runs if finished(r)}
     for r in runs:  # states from the folders: a "running" left by a killed sweep is pending now
         e = status.entry(r["name"])
-        state = "finished" if finished(r) else ("failed" if e.get("state") == "failed" else "pending")
+        state = "finished" if r["name"] in done else ("failed" if e.get("state") == "failed" else "pending")
         status.set(r["name"], state, env=r["env"], agent=r["agent"], seed=r["seed"], start_area=r["start_area"],
                    folder=r["folder"], log=os.path.join(r["folder"], "train.log"))
-    skipped = [r["name"] for r in selected if finished(r)]
-    check_adopted([r for r in selected if finished(r)])
-    todo = [r for r in selected if not finished(r)]
+    skipped = [r["name"] for r in selected if r["name"] in done]
+    check_adopted([r for r in selected if r["name"] in done])
+    todo = [r for r in selected if r["name"] not in done]
     jobs = [Job(d["name"], d["command"], os.path.join(out, "demos", f"{key}.log"), threads_per_run(opts))
             for key, d in demos.items() if any(r["demos"] == key for r in todo) and not demos_ready(d)]
     jobs += [Job(r["name"], r["command"], os.path.join(r["folder"], "train.log"), threads_per_run(opts),

@@ -263,6 +263,23 @@ class EvalOptions:
     figures: bool = field(default=True, metadata={"help": "regenerate the figures"})
 
 
+def trainer_on_copy(src: str) -> Trainer:
+    """A Trainer resumed from a temporary copy of the run folder src without its online episodes,
+    event files, traces and figures, for diagnostics (scripts/) that must leave src untouched;
+    the copy is removed when the Trainer is garbage-collected or the process exits."""
+    import dataclasses
+    import shutil
+    import tempfile
+    import weakref
+    tmp = tempfile.mkdtemp()
+    dst = os.path.join(tmp, "run")
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("episodes", "events*", "eval_traces", "*.png", "*.gif"))
+    opts = config.load_json(TrainOptions, os.path.join(dst, "config.json"))
+    trainer = Trainer(dataclasses.replace(opts, run=dst, figures=False, tensorboard=False))
+    weakref.finalize(trainer, shutil.rmtree, tmp, True)
+    return trainer
+
+
 def eval_command(opts: EvalOptions) -> int:
     """Evaluate the latest checkpoint of a run; writes eval.jsonl (tag eval), eval_traces/, figures,
     and prints the metrics."""

@@ -2,13 +2,14 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 from dataclasses import dataclass, field
 
 from mmdirector.behavior.config import BehaviorConfig
 from mmdirector import config
 from mmdirector.config import ConfigError, option
-from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, _optional_fields
+from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, _optional_fields, resolve
 
 BehaviorOverrides = _optional_fields(BehaviorConfig, "BehaviorOverrides")
 BehaviorOverrides.__module__ = __name__
@@ -101,24 +102,15 @@ EXECUTION_KEYS = {"run", "steps", "eval_every", "eval_episodes", "final_eval_epi
                   "device", "threads", "tensorboard", "figures"}
 
 
-def _flat(d: dict, prefix="") -> dict:
-    return {k2: v2 for k, v in d.items() for k2, v2 in
-            (_flat(v, prefix + k + ".").items() if isinstance(v, dict) else [(prefix + k, v)])}
-
-
 def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS) -> list:
     """'key=<in the folder> here, <in opts> now' for every option of the run folder that differs
     from opts, except the top-level keys in ignore: the options as given (config.json) and, so that
     a preset or variant default changed since the run started is not taken over silently, the
     resolved world-model and behaviour options (worldmodel.json, behavior.json) where present."""
-    import json
-
-    from mmdirector.worldmodel.presets import resolve
-    old = _flat(config.to_dict(config.load_json(TrainOptions, os.path.join(folder, "config.json"))))
-    new = _flat(config.to_dict(opts))
-    diff = [f"{k}={old[k]!r} here, {new.get(k)!r} now" for k in sorted(old)
-            if old[k] != new.get(k) and k.split(".")[0] not in ignore]
-    given = {d.split("=")[0] for d in diff}
+    old = config.flat_dict(config.to_dict(config.load_json(TrainOptions, os.path.join(folder, "config.json"))))
+    new = config.flat_dict(config.to_dict(opts))
+    given = [k for k in sorted(old) if old[k] != new.get(k) and k.split(".")[0] not in ignore]
+    diff = [f"{k}={old[k]!r} here, {new.get(k)!r} now" for k in given]
     for name, prefix, resolved in (("worldmodel.json", "wm", lambda: resolve(opts.preset, opts.wm)),
                                    ("behavior.json", "beh", lambda: resolve_behavior(opts))):
         path = os.path.join(folder, name)
