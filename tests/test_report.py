@@ -108,6 +108,8 @@ def test_table2_carries_the_numbers_it_was_given(sweep):
     assert float(m["arm_near_share"]) == pytest.approx(4 / 6)
     assert float(m["first_arm_ratio"]) == pytest.approx(0.45) and m["first_arm_trajectories"] == "3"
     assert float(m["success_rate"]) == pytest.approx(0.5)
+    # Wilson 95 % interval of 2 successes in 4 trajectories (z = 1.96): 0.5 -+ 0.35
+    assert (float(m["success_ci95_lo"]), float(m["success_ci95_hi"])) == pytest.approx((0.1500, 0.8500), abs=1e-4)
     assert (float(m["paper_arm_near_share"]), float(m["paper_first_arm_ratio"]), m["paper_first_arm_trajectories"]) \
         == (1.0, 0.843, "300")
     assert m["few_arm_selections"] == "True"  # 6 < 20: flagged
@@ -116,7 +118,7 @@ def test_table2_carries_the_numbers_it_was_given(sweep):
     assert rows["explore"]["paper_arm_near_share"] == ""  # not in the paper
     assert rows["modified"]["runs"] == "1"  # only its far run: the main tables are the far start area
     md = open(os.path.join(sweep, "report", "table2.md")).read()
-    assert "| Empty | MMDirector | 2 | 100 | 4 | 0.500 | 6 | 0.667 * | 1.000 | 0.450 | 3 | 0.843 (300) |" in md
+    assert "| Empty | MMDirector | 2 | 100 | 4 | 0.50 (0.15-0.85) | 6 | 0.667 * | 1.000 | 0.450 | 3 | 0.843 (300) |" in md
 
 
 def test_export_carries_a_sweep(sweep, tmp_path, capsys):
@@ -243,3 +245,13 @@ def test_hold_subgoal_keeps_a_subgoal_for_hold_calls():
     assert got == [1, 1, 1, 2, 3, 3]  # new at call 0 and 3, and at the switch to the arm
     reset()
     assert float(choose(None, arm, True)[1]) == 4
+
+
+def test_wilson_interval_on_known_values():
+    from mmdirector.experiments.metrics import wilson_interval
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)  # upper z^2/(n+z^2)
+    assert wilson_interval(10, 10) == pytest.approx((0.7225, 1.0), abs=1e-4)
+    assert wilson_interval(37, 50) == pytest.approx((0.6045, 0.8413), abs=1e-4)
+    lo, hi = wilson_interval(370, 500)  # ten times the episodes: about a third of the width
+    assert 0.69 < lo < 0.70 and 0.77 < hi < 0.78
+    assert all(v != v for v in wilson_interval(0, 0))  # nan without episodes

@@ -34,6 +34,8 @@ def test_end_to_end_and_resume(tmp_path, demos):
     for key in ("success_rate", "collision_rate", "episode_length", "arm_near_share", "first_arm_ratio",
                 "oracle_precision", "oracle_recall"):
         assert key in final
+    lo, hi = final["success_ci95"]
+    assert 0.0 <= lo <= final["success_rate"] <= hi <= 1.0 and hi - lo > 0.3  # 2 episodes: a wide interval
     traces = sorted(os.listdir(run / "eval_traces"))
     assert traces[0].startswith("final") and traces[-1].startswith("pretrained")
     with np.load(run / "eval_traces" / traces[0]) as d:

@@ -62,6 +62,17 @@ def mean_curve(runs: list, budget: int) -> dict | None:
     return {"steps": grid, "mean": values.mean(0), "lo": values.min(0), "hi": values.max(0), "seeds": len(curves)}
 
 
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple:
+    """Wilson score interval (95 % for z = 1.96) of a success rate from n Bernoulli episodes:
+    50 episodes at 0.74 give about (0.60, 0.84), so targets like 0.8 need a few hundred."""
+    if n == 0:
+        return (float("nan"), float("nan"))
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
+
+
 # ----------------------------------------------------------------------------------- Table II
 def _pooled(runs: list) -> list:
     return [e for r in runs if r.trace is not None for e in episodes(r.trace)]
@@ -74,13 +85,15 @@ def selection_stats(runs: list, near: float) -> dict:
     eps = _pooled(runs)
     out = {"runs": sum(r.trace is not None for r in runs), "trajectories": len(eps)}
     if not eps:
-        return out | {"success_rate": float("nan"), "arm_selections": 0, "arm_near": 0,
+        return out | {"success_rate": float("nan"), "success_ci95": (float("nan"),) * 2, "arm_selections": 0, "arm_near": 0,
                       "arm_near_share": float("nan"), "first_arm_ratio": float("nan"), "first_arm_trajectories": 0}
     sel = np.concatenate([e["selected"] for e in eps])  # (decisions,)
     dist = np.concatenate([e["goal_distance_2d"] for e in eps])
     arm = sel == 1
     ratios = [int(np.argmax(e["selected"] == 1)) / e["length"] for e in eps if (e["selected"] == 1).any()]
-    return out | {"success_rate": float(np.mean([e["success"] for e in eps])), "arm_selections": int(arm.sum()),
+    wins = int(sum(bool(e["success"]) for e in eps))
+    return out | {"success_rate": wins / len(eps), "success_ci95": wilson_interval(wins, len(eps)),
+                  "arm_selections": int(arm.sum()),
                   "arm_near": int((dist[arm] < near).sum()),
                   "arm_near_share": float((dist[arm] < near).mean()) if arm.any() else float("nan"),
                   "first_arm_ratio": float(np.mean(ratios)) if ratios else float("nan"),

@@ -175,23 +175,25 @@ def table2_section(out, main, opts) -> Section:
             few = st["arm_selections"] < opts.few
             steps = sorted({r.final.get("env_steps") for r in rs})
             steps_text = str(steps[0]) if len(steps) == 1 else f"{steps[0]}..{steps[-1]}"
-            rows.append([plots.title(env), _title(agent), st["runs"], steps_text, st["trajectories"], st["success_rate"],
+            lo, hi = st["success_ci95"]
+            rows.append([plots.title(env), _title(agent), st["runs"], steps_text, st["trajectories"],
+                         f"{st['success_rate']:.2f} ({lo:.2f}-{hi:.2f})" if st["trajectories"] else None,
                          st["arm_selections"], f"{st['arm_near_share']:.3f}{' *' if few else ''}"
                          if st["arm_selections"] else None, p_share,
                          st["first_arm_ratio"], st["first_arm_trajectories"],
                          f"{p_ratio[0]:.3f} ({p_ratio[1]})" if p_ratio else None])
-            csv_rows.append([env, agent, st["runs"], steps_text, st["trajectories"], st["success_rate"],
+            csv_rows.append([env, agent, st["runs"], steps_text, st["trajectories"], st["success_rate"], lo, hi,
                              st["arm_selections"], st["arm_near"], st["arm_near_share"], p_share, few,
                              st["first_arm_ratio"], st["first_arm_trajectories"],
                              p_ratio[0] if p_ratio else None, p_ratio[1] if p_ratio else None])
     if not rows:
         s.text.append("No finished run with final-evaluation traces yet.")
         return s
-    table = Table(["env", "agent", "seeds", "env steps", "trajectories", "success rate", "arm selections",
+    table = Table(["env", "agent", "seeds", "env steps", "trajectories", "success rate (95 % interval)", "arm selections",
                    f"near share (< {opts.near} m)", "paper near share", "first-arm ratio", "trajectories with arm",
                    "paper first-arm ratio (trajectories)"], rows,
-                  csv_header=["env", "agent", "runs", "env_steps", "trajectories", "success_rate", "arm_selections",
-                              "arm_near", "arm_near_share", "paper_arm_near_share", "few_arm_selections",
+                  csv_header=["env", "agent", "runs", "env_steps", "trajectories", "success_rate", "success_ci95_lo",
+                              "success_ci95_hi", "arm_selections", "arm_near", "arm_near_share", "paper_arm_near_share", "few_arm_selections",
                               "first_arm_ratio", "first_arm_trajectories", "paper_first_arm_ratio",
                               "paper_first_arm_trajectories"], csv_rows=csv_rows)
     s.tables.append(table)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mmdirector.experiments.metrics import wilson_interval
 from mmdirector.sim import actions as action_table
 
 A = action_table.NUM_ACTIONS
@@ -63,7 +64,9 @@ def selection_metrics(episodes: list, env=None, near: float = 0.8) -> dict:
     sel = np.concatenate([e["trace"]["selected"] for e in episodes])
     dist = np.concatenate([e["trace"]["goal_distance_2d"] for e in episodes])
     arm = sel == 1
-    out = {"success_rate": float(np.mean([e["success"] for e in episodes])),
+    wins = sum(bool(e["success"]) for e in episodes)
+    out = {"success_rate": wins / len(episodes),
+           "success_ci95": list(wilson_interval(wins, len(episodes))),
            "collision_rate": float(np.mean([e["collision"] for e in episodes])),
            "episode_length": float(np.mean([e["length"] for e in episodes])),
            "arm_selections": int(arm.sum()),

@@ -261,6 +261,7 @@ class EvalOptions:
     run: str = field(default="", metadata={"help": "run folder of `mmdirector train` (required)"})
     episodes: int = field(default=50, metadata={"help": "evaluation episodes (greedy, end at success or collision)"})
     figures: bool = field(default=True, metadata={"help": "regenerate the figures"})
+    threads: int = field(default=0, metadata={"help": "torch CPU threads (0 = the run's own setting)"})
 
 
 def trainer_on_copy(src: str) -> Trainer:
@@ -292,7 +293,8 @@ def eval_command(opts: EvalOptions) -> int:
         raise ConfigError(f"{opts.run}: no checkpoint.pt yet")
     train_opts = config.load_json(TrainOptions, path)
     import dataclasses
-    trainer = Trainer(dataclasses.replace(train_opts, run=opts.run, figures=opts.figures))
+    trainer = Trainer(dataclasses.replace(train_opts, run=opts.run, figures=opts.figures,
+                                          threads=opts.threads or train_opts.threads))
     metrics = trainer.evaluate(opts.episodes, "eval")
     with open(os.path.join(opts.run, "eval_latest.json"), "w") as f:
         json.dump({"env_steps": trainer.counters["env_steps"], "updates": trainer.counters["updates"],
