@@ -3,19 +3,24 @@
   A  arm selected            b  base selected where the oracle says the goal is reachable
   .  base selected, goal not reachable from the base pose
 
-Reads a run's eval_traces/final_<steps>.npz (written by `mmdirector train` and `mmdirector eval`),
-prints the lines of the failed episodes (all with --all) and a summary of the failures by the
-shape of their arm stage: never selected, one arm step then back to the base, or a longer arm
-stage that did not reach the goal.
+Reads a run's eval_traces/final_<steps>.npz (written by `mmdirector train`), or the traces file
+given with --trace=FILE (e.g. one of `mmdirector eval`'s eval_traces/eval_<steps>.npz), prints the
+lines of the failed episodes (all with --all) and a summary of the failures by the shape of their
+arm stage: never selected, one arm step then back to the base, or a longer arm stage that did not
+reach the goal. Per shape (and for the successes) it also prints the first arm action and the
+base-goal distance at the first arm selection: an arm worker that plays one motion whatever the
+distance shows there.
 
-  python scripts/selection_sequences.py runs/empty_mmdirector_cpu_s0 [--all]
+  python scripts/selection_sequences.py runs/empty_mmdirector_cpu_s0 [--all] [--trace=FILE]
 """
+import collections
 import os
 import sys
 
 import numpy as np
 
 from mmdirector.experiments.runs import episodes, load_run
+from mmdirector.sim import actions as action_table
 
 
 def sequences(trace: dict) -> list:
@@ -29,22 +34,49 @@ def arm_runs(line: str) -> list:
     return [len(r) for r in line.replace("b", ".").split(".") if r]
 
 
-def main(run: str, show_all: bool = False):
+def shape(ok: bool, line: str) -> str:
+    runs = arm_runs(line)
+    return ("success" if ok else "arm never selected" if not runs else
+            "one arm step, then the base" if max(runs) == 1 else "longer arm stage, goal not reached")
+
+
+def first_arm_summary(trace: dict) -> dict:
+    """{shape: (episodes, Counter of first arm action names, median base-goal distance at the first
+    arm selection)} over the episodes that select the arm."""
+    groups = collections.defaultdict(list)
+    for ep, (_, ok, line) in zip(episodes(trace), sequences(trace)):
+        arm = np.flatnonzero(ep["selected"] == 1)
+        if len(arm) and ep["action"] is not None:
+            groups[shape(ok, line)].append((action_table.NAMES[int(ep["action"][arm[0]])], float(ep["goal_distance_2d"][arm[0]])))
+    return {k: (len(v), collections.Counter(a for a, _ in v), float(np.median([d for _, d in v])))
+            for k, v in groups.items()}
+
+
+def main(run: str, show_all: bool = False, trace_file: str | None = None):
     data = load_run(run, run)
-    if data is None or data.trace is None:
-        sys.exit(f"{run}: no config.json or no eval_traces/final_*.npz (run `mmdirector eval` or finish the training run)")
-    seqs = sequences(data.trace)
-    print(f"{os.path.relpath(data.trace_file)}: {len(seqs)} episodes, {sum(s for _, s, _ in seqs)} successful")
+    if data is None:
+        sys.exit(f"{run}: no config.json: not a run folder of `mmdirector train`")
+    if trace_file:
+        if not os.path.exists(trace_file):
+            sys.exit(f"{trace_file}: no such traces file")
+        with np.load(trace_file) as f:
+            trace = dict(f)
+    elif data.trace is None:
+        sys.exit(f"{run}: no eval_traces/final_*.npz (finish the training run, or pass --trace=FILE)")
+    else:
+        trace, trace_file = data.trace, data.trace_file
+    seqs = sequences(trace)
+    print(f"{os.path.relpath(trace_file)}: {len(seqs)} episodes, {sum(s for _, s, _ in seqs)} successful")
     summary = {"arm never selected": 0, "one arm step, then the base": 0, "longer arm stage, goal not reached": 0}
     for e, ok, line in seqs:
         if show_all or not ok:
             print(f"{e:3d} {'success' if ok else 'failed '} {len(line):3d} {line}")
         if not ok:
-            runs = arm_runs(line)
-            key = ("arm never selected" if not runs else
-                   "one arm step, then the base" if max(runs) == 1 else "longer arm stage, goal not reached")
-            summary[key] += 1
+            summary[shape(ok, line)] += 1
     print("failed episodes:", ", ".join(f"{k}: {v}" for k, v in summary.items()))
+    for k, (n, firsts, dist) in sorted(first_arm_summary(trace).items()):
+        print(f"first arm selection, {k} ({n} episodes): base-goal distance median {dist:.2f} m; first arm action "
+              + ", ".join(f"{a} {c}" for a, c in firsts.most_common()))
     ok_runs = [max(arm_runs(line)) for _, ok, line in seqs if ok and arm_runs(line)]
     if ok_runs:
         print(f"successful episodes: longest arm stage median {int(np.median(ok_runs))} steps (min {min(ok_runs)}, max {max(ok_runs)})")
@@ -52,6 +84,7 @@ def main(run: str, show_all: bool = False):
 
 if __name__ == "__main__":
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    traces = [a.split("=", 1)[1] for a in sys.argv[1:] if a.startswith("--trace=")]
     if len(args) != 1:
         sys.exit(__doc__)
-    main(args[0], "--all" in sys.argv)
+    main(args[0], "--all" in sys.argv, traces[0] if traces else None)

@@ -175,3 +175,33 @@ def test_config_validation():
         dataclasses.replace(BehaviorConfig(), horizon=17).validate()
     with pytest.raises(ConfigError, match="manager_reward"):
         dataclasses.replace(BehaviorConfig(), manager_reward="curiosity").validate()
+
+
+def test_goal_autoencoder_adapts_its_kl_scale_and_loads_old_checkpoints():
+    """Director's adaptive KL weight: it falls while the code's KL is below the target (here
+    nearly uniform codes, far below 10 nats) and is checkpointed; a checkpoint from before the
+    buffer existed loads with the fixed weight; goal_units / goal_layers size the MLPs."""
+    from mmdirector.behavior.goal_autoencoder import GoalAutoencoder
+    torch.manual_seed(0)
+    x = torch.randn(64, 16)
+    fixed = GoalAutoencoder(16, 4, 4, 32, 2, 1e-3, 1.0)
+    adaptive = GoalAutoencoder(16, 4, 4, 32, 2, 1e-3, 1.0, kl_target=10.0)
+    for _ in range(20):
+        fixed.update(x)
+        m = adaptive.update(x)
+    assert fixed.kl_scale.item() == 1.0
+    assert m["goal_kl"] < 9.0 and adaptive.kl_scale.item() == pytest.approx(1.1 ** -20, rel=1e-4)
+    again = GoalAutoencoder(16, 4, 4, 32, 2, 1e-3, 1.0, kl_target=10.0)
+    again.load_checkpoint_state(adaptive.checkpoint_state())
+    assert again.kl_scale.item() == adaptive.kl_scale.item()
+    old = adaptive.checkpoint_state()
+    old["model"] = {k: v for k, v in old["model"].items() if k != "kl_scale"}
+    fresh = GoalAutoencoder(16, 4, 4, 32, 2, 1e-3, 1.0, kl_target=10.0)
+    fresh.load_checkpoint_state(old)  # strict otherwise: every weight is there
+    assert fresh.kl_scale.item() == 1.0 and torch.equal(fresh.decoder.out.weight, adaptive.decoder.out.weight)
+    cfg = dataclasses.replace(BehaviorConfig(), units=32, layers=1, goal_units=48, goal_layers=3)
+    h = Hierarchy(40, 16, cfg)
+    linears = [m for m in h.goal_ae.encoder.modules() if isinstance(m, torch.nn.Linear)]
+    assert linears[0].out_features == 48 and len(linears) == 4  # 3 hidden layers + the output
+    with pytest.raises(ConfigError, match="goal_units"):
+        dataclasses.replace(BehaviorConfig(), goal_units=-1).validate()

@@ -11,6 +11,10 @@ from mmdirector.cli import main
 from mmdirector.experiments import metrics
 from mmdirector.experiments.report import ReportOptions, write_report
 from mmdirector.experiments.runs import load_runs
+from mmdirector.sim.actions import NAMES
+
+
+ARM_UP = NAMES.index("arm_L+F0W0")  # the arm action of the fake traces
 
 
 def episode(selected, dist, reach, success, collision=False):
@@ -38,7 +42,8 @@ def fake_run(root, name, env, agent, seed, area="far", curve=((0, 0.0), (50, 0.5
                             for e in eps])
     np.savez(os.path.join(run, "eval_traces", f"final_{curve[-1][0]:08d}.npz"),
              episode=np.concatenate([np.full(k, i) for i, k in enumerate(n)]), base_pose=poses,
-             selected=np.concatenate([e["selected"] for e in eps]), action=np.zeros(sum(n), int),
+             selected=np.concatenate([e["selected"] for e in eps]),
+             action=np.concatenate([np.where(np.asarray(e["selected"]) == 1, ARM_UP, 0) for e in eps]),
              goal_distance_2d=np.concatenate([e["dist"] for e in eps]).astype(float),
              reachable=np.concatenate([e["reach"] for e in eps]).astype(bool),
              success=np.array([e["success"] for e in eps]), collision=np.array([e["collision"] for e in eps]),
@@ -200,6 +205,16 @@ def test_selection_sequences_script(tmp_path, capsys):
     mod.main(os.path.join(tmp_path, "r"))
     out = capsys.readouterr().out
     assert "arm never selected: 1, one arm step, then the base: 1, longer arm stage, goal not reached: 1" in out
+    assert "first arm selection, success (1 episodes): base-goal distance median 0.70 m; first arm action arm_L+F0W0 1" in out
+    summary = mod.first_arm_summary(trace)
+    assert summary["one arm step, then the base"][:2] == (1, {"arm_L+F0W0": 1})  # .Ab.
+    assert set(summary) == {"success", "one arm step, then the base", "longer arm stage, goal not reached"}
+    other = tmp_path / "other.npz"
+    np.savez(other, **trace)
+    mod.main(os.path.join(tmp_path, "r"), trace_file=str(other))
+    assert "other.npz: 4 episodes, 1 successful" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="no such traces file"):
+        mod.main(os.path.join(tmp_path, "r"), trace_file=str(tmp_path / "missing.npz"))
 
 
 def test_compare_runs_script(tmp_path, capsys):

@@ -104,7 +104,8 @@ def test_worker_imitation_on_is_validated():
 @pytest.mark.parametrize("name", ["mmdirector", "director", "dreamerv2", "flat"])
 def test_imitation_uses_the_inputs_the_policies_act_on(name, monkeypatch):
     """The worker imitates the demos from the inputs it gets in the environment: the demo's
-    embodiment as mask only with a selector (all ones without), stg2 as goal without a manager."""
+    embodiment as mask only with a selector (all ones without), stg2 as goal without a manager,
+    and with a manager a decoded goal code (acting, the worker never sees a raw deter state)."""
     torch.manual_seed(0)
     opts = TrainOptions(env="empty", agent=name, preset="tiny")
     beh = dataclasses.replace(resolve_behavior(opts), worker_imitation=1.0, worker_imitation_on="all")
@@ -115,6 +116,9 @@ def test_imitation_uses_the_inputs_the_policies_act_on(name, monkeypatch):
     seen = []
     imitate = agent.beh.worker.imitate
     monkeypatch.setattr(agent.beh.worker, "imitate", lambda inp, *a, **k: seen.append(inp) or imitate(inp, *a, **k))
+    decoded = []
+    decode = agent.beh.goal_ae.decode
+    monkeypatch.setattr(agent.beh.goal_ae, "decode", lambda code: decoded.append(out := decode(code)) or out)
     agent.train_step(synthetic_batch(wm, env.num_rays, np.random.default_rng(0)))
     (inp,) = seen
     D = agent.beh.stg2.shape[-1]
@@ -124,4 +128,7 @@ def test_imitation_uses_the_inputs_the_policies_act_on(name, monkeypatch):
     else:
         assert torch.all(mask == 1)
     assert torch.allclose(goal, agent.beh.stg2.expand_as(goal)) == (not beh.manager)
+    if beh.manager:  # every goal row is an output of the goal decoder
+        outputs = torch.cat([d.detach().reshape(-1, D) for d in decoded])
+        assert torch.cdist(goal.detach(), outputs, compute_mode="donot_use_mm_for_euclid_dist").min(-1).values.max() < 1e-5
     env.close()

@@ -63,7 +63,10 @@ class BehaviorConfig:
     # goal autoencoder (Director: 8 x 8 code)
     code_groups: int = option(8, "goal code: number of categorical variables (Director)")
     code_classes: int = option(8, "goal code: classes per variable (Director)")
-    goal_kl_scale: float = option(1.0, "goal autoencoder KL-to-uniform weight")
+    goal_kl_scale: float = option(1.0, "goal autoencoder KL-to-uniform weight (the start value when goal_kl_target > 0)")
+    goal_kl_target: float = option(0.0, "goal autoencoder: adapt the KL weight towards this many nats (Director: 10); 0 = fixed weight")
+    goal_units: int = option(0, "goal autoencoder MLP width (Director: 512); 0 = units")
+    goal_layers: int = option(0, "goal autoencoder MLP depth (Director: 4); 0 = layers")
     goal_lr: float = option(1e-4, "goal autoencoder learning rate (Director)")
 
     def validate(self):
@@ -83,6 +86,8 @@ class BehaviorConfig:
                 raise ConfigError(f"option {name!r} must be in [0, 1], got {getattr(self, name)}")
         if self.units <= 0 or self.layers < 1 or self.slow_every < 1 or self.selector_slow_every < 1 or self.starts < 0:
             raise ConfigError("options 'units', 'layers', 'slow_every' must be positive and 'starts' >= 0")
+        if self.goal_units < 0 or self.goal_layers < 0 or self.goal_kl_target < 0:
+            raise ConfigError("options 'goal_units', 'goal_layers' and 'goal_kl_target' must be >= 0")
         if self.worker_imitation < 0 or self.manager_imitation < 0:
             raise ConfigError("options 'worker_imitation' and 'manager_imitation' must be >= 0")
         if self.stage_goal_by_selection and not (self.selector and self.demos_as_goals):

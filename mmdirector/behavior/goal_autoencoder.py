@@ -2,7 +2,9 @@
 
 The manager chooses codes; the decoder turns them into latent subgoals in deter space. Trained on
 replay posterior deters, independently of the policies: squared reconstruction error (summed over
-D) + kl_scale * KL(q(z | s) || uniform).
+D) + kl_scale * KL(q(z | s) || uniform). With kl_target > 0 the scale adapts as in Director:
+x 1.1 while the KL is more than 10 % above kl_target nats, / 1.1 while more than 10 % below,
+clipped to [1e-5, 1] (a buffer, so it is checkpointed).
 """
 from __future__ import annotations
 
@@ -17,9 +19,10 @@ from mmdirector.worldmodel.networks import MLP
 
 class GoalAutoencoder(nn.Module):
     def __init__(self, deter_dim: int, groups: int, classes: int, units: int, layers: int, lr: float,
-                 kl_scale: float):
+                 kl_scale: float, kl_target: float = 0.0):
         super().__init__()
-        self.groups, self.classes, self.kl_scale = groups, classes, kl_scale
+        self.groups, self.classes, self.kl_target = groups, classes, kl_target
+        self.register_buffer("kl_scale", torch.tensor(float(kl_scale)))
         self.encoder = MLP(deter_dim, groups * classes, layers, units, "elu")
         self.decoder = MLP(groups * classes, deter_dim, layers, units, "elu")
         nn.init.zeros_(self.encoder.out.weight)  # codes start uniform
@@ -46,7 +49,8 @@ class GoalAutoencoder(nn.Module):
         recon = self.decode(self.sample(logits))  # (N, D)
         rec = (recon - deter).square().sum(-1).mean()
         kl = (logits.exp() * (logits + math.log(self.classes))).sum((-2, -1)).mean()
-        return rec + self.kl_scale * kl, {"goal_rec": rec.item(), "goal_kl": kl.item()}
+        return rec + self.kl_scale * kl, {"goal_rec": rec.item(), "goal_kl": kl.item(),
+                                          "goal_kl_scale": self.kl_scale.item()}
 
     def update(self, deter: torch.Tensor) -> dict:
         loss, metrics = self.loss(deter.detach())
@@ -54,6 +58,10 @@ class GoalAutoencoder(nn.Module):
         loss.backward()
         nn.utils.clip_grad_norm_(self.parameters(), 100.0)
         self.opt.step()
+        if self.kl_target > 0:
+            kl, t = metrics["goal_kl"], self.kl_target
+            factor = 1.1 if kl > 1.1 * t else 1 / 1.1 if kl < 0.9 * t else 1.0
+            self.kl_scale.copy_((self.kl_scale * factor).clamp(1e-5, 1.0))
         return metrics
 
     @torch.no_grad()
@@ -66,5 +74,7 @@ class GoalAutoencoder(nn.Module):
         return {"model": self.state_dict(), "opt": self.opt.state_dict()}
 
     def load_checkpoint_state(self, tree: dict):
-        self.load_state_dict(tree["model"])
+        model = dict(tree["model"])
+        model.setdefault("kl_scale", self.kl_scale.clone())  # checkpoints before the adaptive scale: fixed
+        self.load_state_dict(model)
         self.opt.load_state_dict(tree["opt"])

@@ -44,8 +44,8 @@ class Hierarchy(nn.Module):
         self.cfg = cfg
         A = action_table.NUM_ACTIONS
         D, F_ = deter_dim, feat_dim
-        self.goal_ae = GoalAutoencoder(D, cfg.code_groups, cfg.code_classes, cfg.units, cfg.layers, cfg.goal_lr,
-                                       cfg.goal_kl_scale)
+        self.goal_ae = GoalAutoencoder(D, cfg.code_groups, cfg.code_classes, cfg.goal_units or cfg.units,
+                                       cfg.goal_layers or cfg.layers, cfg.goal_lr, cfg.goal_kl_scale, cfg.goal_kl_target)
         self.selector = ActorCritic(F_ + 2 * D, 1, M, {"reach": 1.0}, cfg, cfg.entropy_selector, mode="q",
                                     slow_every=cfg.selector_slow_every)
         second = "progress" if cfg.manager_reward == "progress" else "explore"
@@ -204,8 +204,9 @@ class Hierarchy(nn.Module):
         segment inside the sequence. Worker: the demos' arm actions; manager: the goal code of
         that target state. With worker_imitation_on=all the worker imitates the base actions too.
         Each policy sees the inputs it gets in `act`: the demo's embodiment as mask only when there
-        is a selector (else all ones), the K-step target as subgoal only when there is a manager
-        (else stg2)."""
+        is a selector (else all ones); with a manager, the K-step target as the goal autoencoder
+        passes it on (the decoded most likely code: when acting the worker only ever sees decoded
+        codes, and the raw deter is far from them), without one stg2."""
         c = self.cfg
         B, T = feat.shape[:2]
         demo = batch["is_demo"].bool()[:, :-1] & ~batch["is_first"].bool()[:, 1:]  # (B, T-1) a_t known
@@ -222,20 +223,23 @@ class Hierarchy(nn.Module):
         # the mask is all ones, without a manager the worker's goal is stg2.
         if not c.selector:
             mask = torch.ones_like(mask)
-        if not c.manager:
-            goal = self.stg2.expand_as(goal)
+        if c.manager:
+            with torch.no_grad():  # the code a manager should pick, and what the worker then gets
+                code = torch.nn.functional.one_hot(self.goal_ae.encode(goal).argmax(-1), c.code_classes).float()
+                subgoal = self.goal_ae.decode(code)
+        else:
+            code, subgoal = None, self.stg2.expand_as(goal)
         f = feat[:, :-1]
         metrics = {}
         if c.worker_imitation > 0:
             rows = demo & (mask[..., 1] > 0.5) if c.worker_imitation_on == "arm" else demo
             if rows.any():
-                inp = torch.cat([f[rows], goal[rows], mask[rows]], -1)
+                inp = torch.cat([f[rows], subgoal[rows], mask[rows]], -1)
                 m = self.worker.imitate(inp, action[rows][:, None], c.worker_imitation, self.allowed(mask[rows]))
                 metrics.update({f"worker/{k}": v for k, v in m.items()})
         if c.manager_imitation > 0 and c.manager:
-            code = torch.nn.functional.one_hot(self.goal_ae.encode(goal[demo]).argmax(-1), c.code_classes).float()
             inp = torch.cat([f[demo], self.manager_goal(mask[demo]), mask[demo]], -1)
-            m = self.manager.imitate(inp, code, c.manager_imitation)
+            m = self.manager.imitate(inp, code[demo], c.manager_imitation)
             metrics.update({f"manager/{k}": v for k, v in m.items()})
         return metrics
 

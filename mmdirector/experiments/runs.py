@@ -134,8 +134,9 @@ def load_runs(root: str) -> list:
 
 
 def episodes(trace: dict) -> list:
-    """Per-episode views of a trace: [{"selected", "goal_distance_2d", "reachable", "success",
-    "collision", "length"}] (the per-decision arrays cut by the episode index)."""
+    """Per-episode views of a trace: [{"selected", "goal_distance_2d", "reachable", "base_pose",
+    "action", "success", "collision", "length"}] (the per-decision arrays cut by the episode index;
+    "reachable" and "action" None where the trace has none)."""
     out = []
     idx = trace["episode"]
     for i in range(len(trace["success"])):
@@ -143,6 +144,7 @@ def episodes(trace: dict) -> list:
         out.append({"selected": trace["selected"][at], "goal_distance_2d": trace["goal_distance_2d"][at],
                     "reachable": trace["reachable"][at].astype(bool) if "reachable" in trace else None,
                     "base_pose": trace["base_pose"][at], "success": bool(trace["success"][i]),
+                    "action": trace["action"][at] if "action" in trace else None,
                     "collision": bool(trace["collision"][i]), "length": int(trace["length"][i])})
     return out
 
