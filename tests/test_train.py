@@ -55,6 +55,33 @@ def test_end_to_end_and_resume(tmp_path, demos):
     latest = json.load(open(run / "eval_latest.json"))
     assert latest["env_steps"] == 90 and "success_rate" in latest
     assert main(["eval", f"run={tmp_path / 'nothing'}"]) == 2
+    _check_worker_inputs_script(str(run))
+
+
+def _check_worker_inputs_script(run):
+    """scripts/worker_inputs.py on the tiny run: one row per demo step with a known action, and a
+    worker that always plays the demos' most common action agrees exactly where they play it."""
+    import importlib.util
+
+    import torch
+    from mmdirector.sim import actions
+    spec = importlib.util.spec_from_file_location("worker_inputs", os.path.join(
+        os.path.dirname(__file__), "..", "scripts", "worker_inputs.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    res = mod.main(run)
+    tr = loop.trainer_on_copy(run)
+    demos = tr.demos
+    acts = np.concatenate([np.asarray(d["action"]).argmax(-1)[1:] for d in demos])
+    arm = np.concatenate([np.asarray(d["mask"])[1:, 1] > 0.5 for d in demos])
+    assert (res["rows"], res["arm_rows"]) == (len(acts), int(arm.sum())) and res["arm_rows"] > 0
+    assert all(0.0 <= res[k][0] <= 1.0 for k in mod.KINDS) and res["reconstruction"] > 0
+    common = int(np.bincount(acts).argmax())
+    always = torch.nn.functional.one_hot(torch.tensor(common), actions.NUM_ACTIONS).float()
+    tr.agent.beh.choose_action = lambda feat, *a: always.expand(feat.shape[0], -1)
+    got = mod.agreement(tr.agent, demos)
+    expected = ((acts == common).mean(), (acts[arm] == common).mean())
+    assert 0 < expected[0] < 1 and got["raw"] == pytest.approx(expected) and got["stg2"] == pytest.approx(expected)
 
 
 def test_kill_mid_run_resumes_from_the_last_checkpoint(tmp_path, demos, monkeypatch):
