@@ -205,3 +205,21 @@ def test_goal_autoencoder_adapts_its_kl_scale_and_loads_old_checkpoints():
     assert linears[0].out_features == 48 and len(linears) == 4  # 3 hidden layers + the output
     with pytest.raises(ConfigError, match="goal_units"):
         dataclasses.replace(BehaviorConfig(), goal_units=-1).validate()
+
+
+def test_goal_autoencoder_sizes_script_fits():
+    """scripts/goal_autoencoder_sizes.py: training lowers the held-out relative error of states
+    that lie on a few clusters (which a 2 x 2 code can tell apart)."""
+    import importlib.util
+    import os
+    spec = importlib.util.spec_from_file_location("goal_autoencoder_sizes", os.path.join(
+        os.path.dirname(__file__), "..", "scripts", "goal_autoencoder_sizes.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    torch.manual_seed(0)
+    centres = 3 * torch.randn(4, 16)
+    states = centres[torch.randint(4, (400,))] + 0.05 * torch.randn(400, 16)
+    untrained, _ = mod.fit(states[:300], 32, 2, 0.01, 0, groups=2, classes=2)
+    trained, m = mod.fit(states[:300], 32, 2, 0.01, 500, groups=2, classes=2, batch=64, lr=3e-3)
+    before, after = mod.relative_error(untrained, states[300:]), mod.relative_error(trained, states[300:])
+    assert before > 0.9 and after < 0.5 * before and "goal_kl" in m
