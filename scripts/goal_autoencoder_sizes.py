@@ -11,19 +11,11 @@ import sys
 import time
 
 import torch
-import torch.nn.functional as F
 
 from mmdirector.behavior.goal_autoencoder import GoalAutoencoder
 from mmdirector.train.loop import trainer_on_copy
 
 SETTINGS = ((256, 2, 1.0), (256, 2, 0.1), (512, 4, 1.0), (512, 4, 0.1), (512, 4, 0.01))  # units, layers, KL weight
-
-
-@torch.no_grad()
-def relative_error(ae, states: torch.Tensor) -> float:
-    code = F.one_hot(ae.encode(states).argmax(-1), ae.classes).float()
-    variance = (states - states.mean(0)).square().sum(-1).mean()
-    return float((ae.decode(code) - states).square().sum(-1).mean() / variance)
 
 
 def fit(train: torch.Tensor, units: int, layers: int, kl_scale: float, updates: int, groups=8, classes=8,
@@ -44,11 +36,11 @@ def main(src, updates=2000):
         deters = [p["deter"].float() for p in tr.agent.wm.observe_episodes(tr.demos)]
     train, test = torch.cat(deters[:80]), torch.cat(deters[80:])
     print(f"{src}: {len(train)} train / {len(test)} test states; the run's own goal autoencoder: "
-          f"{relative_error(tr.agent.beh.goal_ae, test):.3f}")
+          f"{tr.agent.beh.goal_ae.relative_error(test):.3f}")
     for units, layers, beta in SETTINGS:
         t = time.time()
         ae, m = fit(train, units, layers, beta, updates)
-        print(f"{layers} x {units}, KL weight {beta}: relative error {relative_error(ae, test):.3f}, "
+        print(f"{layers} x {units}, KL weight {beta}: relative error {ae.relative_error(test):.3f}, "
               f"KL {m['goal_kl']:.1f} nats ({time.time() - t:.0f} s)", flush=True)
 
 

@@ -14,7 +14,6 @@ import sys
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from mmdirector.train.loop import trainer_on_copy
 
@@ -28,7 +27,7 @@ def agreement(agent, demos: list) -> dict:
     wm, beh = agent.wm, agent.beh
     K = beh.cfg.subgoal_every
     hits = {k: [] for k in KINDS}
-    arm, errors, spreads = [], [], []
+    arm, targets = [], []
     for post, ep in zip(wm.observe_episodes(demos), demos):
         feat, deter = wm.rssm.feat(post).float(), post["deter"].float()
         L = feat.shape[0]
@@ -37,22 +36,18 @@ def agreement(agent, demos: list) -> dict:
         action = np.asarray(ep["action"]).argmax(-1)[t + 1]
         mask = torch.as_tensor(np.asarray(ep["mask"])[t + 1], dtype=torch.float32)
         f = feat[t]
-        code = F.one_hot(beh.goal_ae.encode(target).argmax(-1), beh.cfg.code_classes).float()
-        decoded = beh.goal_ae.decode(code)
-        errors.append((decoded - target).square().sum(-1))
-        spreads.append(target)
+        decoded = beh.goal_ae.autoencode(target)[1]
+        targets.append(target)
         goals = {"raw": target, "decoded": decoded, "manager": beh.choose_subgoal(f, mask, greedy=True)[1],
                  "stg2": beh.stg2.expand_as(target)}
         for k, g in goals.items():
             hits[k].append(beh.choose_action(f, g, mask, 0.0, True).argmax(-1).cpu().numpy() == action)
         arm.append(mask[:, 1].numpy() > 0.5)
     arm = np.concatenate(arm)
-    targets = torch.cat(spreads)
     out = {k: (float(np.concatenate(v).mean()), float(np.concatenate(v)[arm].mean()) if arm.any() else float("nan"))
            for k, v in hits.items()}
-    variance = (targets - targets.mean(0)).square().sum(-1).mean()
     return out | {"arm_rows": int(arm.sum()), "rows": int(arm.size),
-                  "reconstruction": float(torch.cat(errors).mean() / variance)}
+                  "reconstruction": beh.goal_ae.relative_error(torch.cat(targets))}
 
 
 def main(src, count=40):

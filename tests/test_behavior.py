@@ -221,5 +221,5 @@ def test_goal_autoencoder_sizes_script_fits():
     states = centres[torch.randint(4, (400,))] + 0.05 * torch.randn(400, 16)
     untrained, _ = mod.fit(states[:300], 32, 2, 0.01, 0, groups=2, classes=2)
     trained, m = mod.fit(states[:300], 32, 2, 0.01, 500, groups=2, classes=2, batch=64, lr=3e-3)
-    before, after = mod.relative_error(untrained, states[300:]), mod.relative_error(trained, states[300:])
+    before, after = untrained.relative_error(states[300:]), trained.relative_error(states[300:])
     assert before > 0.9 and after < 0.5 * before and "goal_kl" in m

@@ -65,10 +65,23 @@ class GoalAutoencoder(nn.Module):
         return metrics
 
     @torch.no_grad()
+    def autoencode(self, deter: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The most likely code (..., G, C) of deter (..., D) and its decoding (..., D): the
+        subgoal a manager that picks this code hands the worker."""
+        code = F.one_hot(self.encode(deter).argmax(-1), self.classes).float()
+        return code, self.decode(code)
+
+    @torch.no_grad()
     def novelty(self, deter: torch.Tensor) -> torch.Tensor:
         """Director's exploration reward: reconstruction error of the most likely code. (..., D) -> (...)."""
-        code = F.one_hot(self.encode(deter).argmax(-1), self.classes).float()
-        return (self.decode(code) - deter).square().mean(-1)
+        return (self.autoencode(deter)[1] - deter).square().mean(-1)
+
+    @torch.no_grad()
+    def relative_error(self, deter: torch.Tensor) -> float:
+        """Squared reconstruction error of the most likely codes of deter (N, D) over the states'
+        variance (both summed over D): 0 perfect, 1 no better than their mean."""
+        variance = (deter - deter.mean(0)).square().sum(-1).mean()
+        return float((self.autoencode(deter)[1] - deter).square().sum(-1).mean() / variance)
 
     def checkpoint_state(self) -> dict:
         return {"model": self.state_dict(), "opt": self.opt.state_dict()}

@@ -224,9 +224,7 @@ class Hierarchy(nn.Module):
         if not c.selector:
             mask = torch.ones_like(mask)
         if c.manager:
-            with torch.no_grad():  # the code a manager should pick, and what the worker then gets
-                code = torch.nn.functional.one_hot(self.goal_ae.encode(goal).argmax(-1), c.code_classes).float()
-                subgoal = self.goal_ae.decode(code)
+            code, subgoal = self.goal_ae.autoencode(goal)  # the code a manager should pick, what the worker then gets
         else:
             code, subgoal = None, self.stg2.expand_as(goal)
         f = feat[:, :-1]
