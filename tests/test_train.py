@@ -121,6 +121,27 @@ def test_resume_with_other_options_is_an_error(tmp_path, demos):
     loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0, eval_every=7))  # execution keys may differ
 
 
+def test_a_run_made_before_a_preset_value_changed_keeps_its_value(tmp_path):
+    """The cpu preset's goal autoencoder became Director's (goal_units etc.); a run folder whose
+    behavior.json predates those keys resumes with the legacy values, and setting them otherwise
+    is named as a difference."""
+    import dataclasses
+    from mmdirector import config
+    from mmdirector.train.options import (LEGACY_BEHAVIOR, BehaviorOverrides, option_differences, resolve_behavior,
+                                          with_legacy_behavior)
+    opts = TrainOptions(preset="cpu", run=str(tmp_path))
+    assert resolve_behavior(opts).goal_units == 512  # the value for new runs
+    old_beh = dataclasses.asdict(resolve_behavior(dataclasses.replace(opts, beh=BehaviorOverrides(**LEGACY_BEHAVIOR))))
+    config.save_json(opts, str(tmp_path / "config.json"))
+    (tmp_path / "behavior.json").write_text(json.dumps({k: v for k, v in old_beh.items() if k not in LEGACY_BEHAVIOR}))
+    assert option_differences(str(tmp_path), opts) == []
+    cfg = resolve_behavior(with_legacy_behavior(str(tmp_path), opts))
+    assert (cfg.goal_units, cfg.goal_layers, cfg.goal_kl_target) == (0, 0, 0.0)
+    other = dataclasses.replace(opts, beh=BehaviorOverrides(goal_units=512))
+    assert any(d.startswith("beh.goal_units=0 here, 512 now") for d in option_differences(str(tmp_path), other))
+    assert with_legacy_behavior(str(tmp_path / "new"), opts) is opts
+
+
 def test_unknown_and_ill_typed_options_are_named():
     with pytest.raises(ConfigError, match="'stepz'"):
         override(TrainOptions(), {"stepz": "1"})

@@ -33,7 +33,7 @@ from mmdirector.data.replay import Replay
 from mmdirector.logger import Logger
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.train.episodes import run_episode, save_traces, selection_metrics
-from mmdirector.train.options import TrainOptions, option_differences, resolve_behavior
+from mmdirector.train.options import TrainOptions, option_differences, resolve_behavior, with_legacy_behavior
 from mmdirector.train.variants import get_variant
 from mmdirector.worldmodel.presets import resolve
 
@@ -74,6 +74,7 @@ def ensure_demos(opts: TrainOptions, resolution: int) -> str:
 class Trainer:
     def __init__(self, opts: TrainOptions):
         opts.validate()
+        opts = with_legacy_behavior(opts.run_dir, opts)  # a run made before a preset value changed
         self.opts = opts
         self.run = opts.run_dir
         self.wm_cfg = resolve(opts.preset, opts.wm)

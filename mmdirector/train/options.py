@@ -16,18 +16,25 @@ BehaviorOverrides.__module__ = __name__
 
 # Policy sizes per preset (Director: 4 x 512 MLPs; cpu and tiny: sized for 2 cores and for tests).
 BEHAVIOR_PRESETS = {
-    "paper": {"units": 512, "layers": 4},
+    # paper, cpu: Director's goal autoencoder (4 x 512 MLPs, KL weight adapted towards 10 nats).
+    # With the policies' 2 x 256 its relative reconstruction error of demo states was 0.5 and the
+    # worker, imitating through it, played the demos' arm action at 43 % of the arm steps; with
+    # Director's shape 0.3 and 99 % (results/sweep_empty30k_v2/README.md).
+    "paper": {"units": 512, "layers": 4, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
     # cpu: half of the 16 x 32 posterior states as imagination starts (halves imagination), and the
     # "cpu protocol" (ours, docs/behavior.md): imitation of the demos' subgoal codes (manager) and
     # of all their actions (worker) with a 3x higher actor learning rate, because a 2-core run has
     # ~2k updates where the paper has 2M environment steps; without them the base does not learn
     # to approach the goal within that budget (results/empty_mmdirector_default/).
     "cpu": {"units": 256, "layers": 2, "starts": 256, "manager_imitation": 1.0, "worker_imitation": 1.0,
-            "worker_imitation_on": "all", "actor_lr": 3e-4},
+            "worker_imitation_on": "all", "actor_lr": 3e-4, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
     "tiny": {"units": 32, "layers": 1, "slow_every": 10},
 }
 
-
+# Behaviour options whose preset values changed after runs were made: the values those runs were
+# made with. A run folder whose behavior.json lacks one of these keys (it was written before the key
+# existed) resumes and evaluates with the value here unless the command sets the key.
+LEGACY_BEHAVIOR = {"goal_units": 0, "goal_layers": 0, "goal_kl_target": 0.0}
 
 @dataclass(frozen=True)
 class TrainOptions:
@@ -102,13 +109,26 @@ EXECUTION_KEYS = {"run", "steps", "eval_every", "eval_episodes", "final_eval_epi
                   "device", "threads", "tensorboard", "figures"}
 
 
+def with_legacy_behavior(folder: str, opts: TrainOptions) -> TrainOptions:
+    """opts with LEGACY_BEHAVIOR's value for each key that the folder's behavior.json lacks and
+    opts.beh does not set (see LEGACY_BEHAVIOR); opts itself for a new folder."""
+    path = os.path.join(folder, "behavior.json")
+    if not os.path.exists(path):
+        return opts
+    with open(path) as f:
+        saved = json.load(f)
+    fill = {k: v for k, v in LEGACY_BEHAVIOR.items() if k not in saved and getattr(opts.beh, k) is None}
+    return dataclasses.replace(opts, beh=dataclasses.replace(opts.beh, **fill)) if fill else opts
+
+
 def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS) -> list:
     """'key=<in the folder> here, <in opts> now' for every option of the run folder that differs
     from opts, except the top-level keys in ignore: the options as given (config.json) and, so that
     a preset or variant default changed since the run started is not taken over silently, the
     resolved world-model and behaviour options (worldmodel.json, behavior.json) where present."""
-    old = config.flat_dict(config.to_dict(config.load_json(TrainOptions, os.path.join(folder, "config.json"))))
-    new = config.flat_dict(config.to_dict(opts))
+    old = with_legacy_behavior(folder, config.load_json(TrainOptions, os.path.join(folder, "config.json")))
+    opts = with_legacy_behavior(folder, opts)
+    old, new = config.flat_dict(config.to_dict(old)), config.flat_dict(config.to_dict(opts))
     given = [k for k in sorted(old) if old[k] != new.get(k) and k.split(".")[0] not in ignore]
     diff = [f"{k}={old[k]!r} here, {new.get(k)!r} now" for k in given]
     for name, prefix, resolved in (("worldmodel.json", "wm", lambda: resolve(opts.preset, opts.wm)),
@@ -119,6 +139,8 @@ def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS) -
         with open(path) as f:
             saved = json.load(f)
         now = config.to_dict(resolved())
+        if prefix == "beh":
+            saved = {**LEGACY_BEHAVIOR, **saved}
         diff += [f"{prefix}.{k}={saved[k]!r} here, {now[k]!r} now (resolved, {name})" for k in sorted(saved)
                  if k in now and saved[k] != now[k] and f"{prefix}.{k}" not in given]
     return diff
