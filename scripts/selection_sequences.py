@@ -23,10 +23,10 @@ from mmdirector.experiments.runs import episodes, load_run
 from mmdirector.sim import actions as action_table
 
 
-def sequences(trace: dict) -> list:
-    """[(episode, success, line)] from a trace's per-decision arrays."""
+def sequences(eps: list) -> list:
+    """[(episode, success, line)] from the episodes of a trace (experiments.runs.episodes)."""
     return [(e, ep["success"], "".join("A" if s == 1 else ("b" if r else ".") for s, r in zip(ep["selected"], ep["reachable"])))
-            for e, ep in enumerate(episodes(trace))]
+            for e, ep in enumerate(eps)]
 
 
 def arm_runs(line: str) -> list:
@@ -40,11 +40,11 @@ def shape(ok: bool, line: str) -> str:
             "one arm step, then the base" if max(runs) == 1 else "longer arm stage, goal not reached")
 
 
-def first_arm_summary(trace: dict) -> dict:
+def first_arm_summary(eps: list) -> dict:
     """{shape: (episodes, Counter of first arm action names, median base-goal distance at the first
     arm selection)} over the episodes that select the arm."""
     groups = collections.defaultdict(list)
-    for ep, (_, ok, line) in zip(episodes(trace), sequences(trace)):
+    for ep, (_, ok, line) in zip(eps, sequences(eps)):
         arm = np.flatnonzero(ep["selected"] == 1)
         if len(arm) and ep["action"] is not None:
             groups[shape(ok, line)].append((action_table.NAMES[int(ep["action"][arm[0]])], float(ep["goal_distance_2d"][arm[0]])))
@@ -65,7 +65,8 @@ def main(run: str, show_all: bool = False, trace_file: str | None = None):
         sys.exit(f"{run}: no eval_traces/final_*.npz (finish the training run, or pass --trace=FILE)")
     else:
         trace, trace_file = data.trace, data.trace_file
-    seqs = sequences(trace)
+    eps = episodes(trace)
+    seqs = sequences(eps)
     print(f"{os.path.relpath(trace_file)}: {len(seqs)} episodes, {sum(s for _, s, _ in seqs)} successful")
     summary = {"arm never selected": 0, "one arm step, then the base": 0, "longer arm stage, goal not reached": 0}
     for e, ok, line in seqs:
@@ -74,7 +75,7 @@ def main(run: str, show_all: bool = False, trace_file: str | None = None):
         if not ok:
             summary[shape(ok, line)] += 1
     print("failed episodes:", ", ".join(f"{k}: {v}" for k, v in summary.items()))
-    for k, (n, firsts, dist) in sorted(first_arm_summary(trace).items()):
+    for k, (n, firsts, dist) in sorted(first_arm_summary(eps).items()):
         print(f"first arm selection, {k} ({n} episodes): base-goal distance median {dist:.2f} m; first arm action "
               + ", ".join(f"{a} {c}" for a, c in firsts.most_common()))
     ok_runs = [max(arm_runs(line)) for _, ok, line in seqs if ok and arm_runs(line)]

@@ -10,7 +10,7 @@ import pytest
 from mmdirector.cli import main
 from mmdirector.experiments import metrics
 from mmdirector.experiments.report import ReportOptions, write_report
-from mmdirector.experiments.runs import load_runs
+from mmdirector.experiments.runs import episodes, load_runs
 from mmdirector.sim.actions import NAMES
 
 
@@ -200,13 +200,13 @@ def test_selection_sequences_script(tmp_path, capsys):
            episode([1, 1, 0], [.7, .7, .7], [1, 1, 1], False)]                       # AAb
     fake_run(str(tmp_path), "r", "empty", "mmdirector", 0, eps=eps)
     trace = load_runs(str(tmp_path))[0].trace
-    assert [line for _, _, line in mod.sequences(trace)] == ["..AAA", ".Ab.", "..b", "AAb"]
+    assert [line for _, _, line in mod.sequences(episodes(trace))] == ["..AAA", ".Ab.", "..b", "AAb"]
     assert mod.arm_runs("AAb.A") == [2, 1]
     mod.main(os.path.join(tmp_path, "r"))
     out = capsys.readouterr().out
     assert "arm never selected: 1, one arm step, then the base: 1, longer arm stage, goal not reached: 1" in out
     assert "first arm selection, success (1 episodes): base-goal distance median 0.70 m; first arm action arm_L+F0W0 1" in out
-    summary = mod.first_arm_summary(trace)
+    summary = mod.first_arm_summary(episodes(trace))
     assert summary["one arm step, then the base"][:2] == (1, {"arm_L+F0W0": 1})  # .Ab.
     assert set(summary) == {"success", "one arm step, then the base", "longer arm stage, goal not reached"}
     other = tmp_path / "other.npz"
@@ -263,7 +263,7 @@ def test_hold_subgoal_keeps_a_subgoal_for_hold_calls():
 
 
 def test_wilson_interval_on_known_values():
-    from mmdirector.experiments.metrics import wilson_interval
+    from mmdirector.train.episodes import wilson_interval
     assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)  # upper z^2/(n+z^2)
     assert wilson_interval(10, 10) == pytest.approx((0.7225, 1.0), abs=1e-4)
     assert wilson_interval(37, 50) == pytest.approx((0.6045, 0.8413), abs=1e-4)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from mmdirector.experiments.runs import episodes
+from mmdirector.train.episodes import wilson_interval
 
 # Failed final-evaluation episodes, in this order of precedence (each failure counted once):
 FAILURE_KINDS = {
@@ -60,17 +61,6 @@ def mean_curve(runs: list, budget: int) -> dict | None:
     grid = np.unique(np.concatenate([s for s, _ in curves]))  # (S,)
     values = np.stack([np.interp(grid, s, v) for s, v in curves])  # (seeds, S)
     return {"steps": grid, "mean": values.mean(0), "lo": values.min(0), "hi": values.max(0), "seeds": len(curves)}
-
-
-def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple:
-    """Wilson score interval (95 % for z = 1.96) of a success rate from n Bernoulli episodes:
-    50 episodes at 0.74 give about (0.60, 0.84), so targets like 0.8 need a few hundred."""
-    if n == 0:
-        return (float("nan"), float("nan"))
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
 
 
 # ----------------------------------------------------------------------------------- Table II

@@ -5,10 +5,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from mmdirector.experiments.metrics import wilson_interval
 from mmdirector.sim import actions as action_table
 
 A = action_table.NUM_ACTIONS
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple:
+    """Wilson score interval (95 % for z = 1.96) of a success rate from n Bernoulli episodes:
+    50 episodes at 0.74 give about (0.60, 0.84), so targets like 0.8 need a few hundred."""
+    if n == 0:
+        return (float("nan"), float("nan"))
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
 
 
 def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False) -> dict:
