@@ -14,7 +14,7 @@ import mmdirector
 from mmdirector.config import ConfigError
 from mmdirector.data.episodes import (SUBGOAL_K, EpisodeError, list_episodes, load_dataset, load_episode,
                                       save_episode, validate)
-from mmdirector.demos import planner
+from mmdirector.demos import expert, planner
 from mmdirector.demos.collect import DemoOptions, collect
 from mmdirector.demos.probes import probe_kinds
 from mmdirector.sim import actions, robot
@@ -110,8 +110,23 @@ def test_metadata_records_the_collection(dataset):
         in_view = sum(ep["priv_goal_in_view"].sum() for ep in episodes)
         assert meta["goal_in_view_fraction"] == round(in_view / sum(len(ep["reward"]) for ep in episodes), 4)
         assert meta["attempts"] == DEMOS + meta["rejected_attempts"]
+        # the expert's hand-over band is recorded; each demo's arm stage starts inside it
+        assert meta["stop_band_m"] == [0.45, 0.775]
+        for ep in episodes:
+            x, y = ep["priv_base_pose"][int(ep["stage_ends"][0]), :2] - get_scene(env).goal[:2]
+            slack = expert.ARRIVE_TOLERANCE + 2 * actions.BASE_STEP  # arrival, then up to two settle moves
+            assert 0.45 - slack <= np.hypot(x, y) <= 0.775 + slack
         assert sum(meta["rejections"].values()) == meta["rejected_attempts"]
         assert [f["file"] for f in meta["files"]] == [os.path.basename(p) for p in list_episodes(os.path.join(out, env))]
+
+
+def test_demos_of_another_expert_band_are_named(tmp_path, dataset):
+    from mmdirector.demos.collect import check_stop_band
+    out, _ = dataset
+    assert check_stop_band(os.path.join(out, "empty")) is None
+    (tmp_path / "metadata.json").write_text(json.dumps({"environment": "empty"}))  # from before the band was recorded
+    note = check_stop_band(str(tmp_path))
+    assert str(tmp_path) in note and "0.45-0.7 m" in note and "0.45-0.775 m" in note
 
 
 @pytest.mark.parametrize("env", ENVS)

@@ -31,7 +31,7 @@ import mmdirector
 from mmdirector.config import ConfigError, to_dict
 from mmdirector.data.episodes import SUBGOAL_K, save_episode
 from mmdirector.demos import planner
-from mmdirector.demos.expert import demo_episode, stop_candidates
+from mmdirector.demos.expert import STOP_RADII, demo_episode, stop_candidates
 from mmdirector.demos.probes import probe_episode, probe_kinds
 from mmdirector.demos.rollout import ExpertFailure, Rollout
 from mmdirector.sim import actions, robot
@@ -146,6 +146,26 @@ def _stats(values):
     return {"min": int(v.min()), "mean": round(float(v.mean()), 2), "max": int(v.max())} if len(v) else None
 
 
+def stop_band() -> list:
+    """[nearest, farthest] base-goal distance [m] at which the expert hands over to the arm."""
+    return [round(float(STOP_RADII.min()), 3), round(float(STOP_RADII.max()), 3)]
+
+
+def check_stop_band(folder: str) -> str | None:
+    """A note when the demos in folder were made by an expert with another hand-over band than
+    this code's (datasets from before the band was recorded count as 0.45-0.70 m), else None."""
+    try:
+        with open(os.path.join(folder, "metadata.json")) as f:
+            band = json.load(f).get("stop_band_m", [0.45, 0.7])
+    except (OSError, json.JSONDecodeError):
+        return None
+    if band != stop_band():
+        return (f"{folder}: demonstrations made by an expert that hands over to the arm at {band[0]}-{band[1]} m "
+                f"from the goal; this code's expert hands over at {stop_band()[0]}-{stop_band()[1]} m "
+                f"(delete the folder to regenerate them)")
+    return None
+
+
 def metadata(env_name, stream, summaries, opts: DemoOptions, seconds: float) -> dict:
     """The dataset's metadata.json content from the episodes' summaries."""
     scene = get_scene(env_name)
@@ -155,7 +175,7 @@ def metadata(env_name, stream, summaries, opts: DemoOptions, seconds: float) -> 
         "environment": scene.name, "env_id": scene.env_id, "kind": stream,
         "robot_version": robot.ROBOT_VERSION, "action_table_version": actions.ACTION_TABLE_VERSION,
         "resolution": opts.resolution, "start_area": opts.start_area, "seed": opts.seed, "subgoal_k": SUBGOAL_K,
-        "env_mode": "train", "env_max_steps": MAX_STEPS,
+        "env_mode": "train", "env_max_steps": MAX_STEPS, "stop_band_m": stop_band(),
         "episodes": len(summaries), "steps": steps,
         "stage_lengths": {"base": _stats([s["base_steps"] for s in summaries]),
                           "arm": _stats([s["arm_steps"] for s in summaries]),

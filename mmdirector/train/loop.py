@@ -58,13 +58,17 @@ def _check_resume(run, opts):
 
 def ensure_demos(opts: TrainOptions, resolution: int) -> str:
     """The demonstration folder, generated with the expert when it is missing."""
+    from mmdirector.demos.collect import DemoOptions, check_stop_band, collect
     folder = opts.demo_dir
     try:
         list_episodes(folder)
-        return folder
     except Exception:
         pass
-    from mmdirector.demos.collect import DemoOptions, collect
+    else:
+        note = check_stop_band(folder)
+        if note:
+            print(f"train: note: {note}")
+        return folder
     print(f"train: no demonstrations in {folder}; generating {opts.demo_episodes} with the expert")
     collect(DemoOptions(env=opts.env, episodes=opts.demo_episodes, out=folder, seed=opts.seed,
                         resolution=resolution, start_area=opts.start_area))
