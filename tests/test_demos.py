@@ -111,11 +111,11 @@ def test_metadata_records_the_collection(dataset):
         assert meta["goal_in_view_fraction"] == round(in_view / sum(len(ep["reward"]) for ep in episodes), 4)
         assert meta["attempts"] == DEMOS + meta["rejected_attempts"]
         # the expert's hand-over band is recorded; each demo's arm stage starts inside it
-        assert meta["stop_band_m"] == [0.45, 0.775]
+        assert meta["stop_band_m"] == [0.45, 0.7]
         for ep in episodes:
             x, y = ep["priv_base_pose"][int(ep["stage_ends"][0]), :2] - get_scene(env).goal[:2]
             slack = expert.ARRIVE_TOLERANCE + 2 * actions.BASE_STEP  # arrival, then up to two settle moves
-            assert 0.45 - slack <= np.hypot(x, y) <= 0.775 + slack
+            assert 0.45 - slack <= np.hypot(x, y) <= 0.7 + slack
         assert sum(meta["rejections"].values()) == meta["rejected_attempts"]
         assert [f["file"] for f in meta["files"]] == [os.path.basename(p) for p in list_episodes(os.path.join(out, env))]
 
@@ -125,8 +125,10 @@ def test_demos_of_another_expert_band_are_named(tmp_path, dataset):
     out, _ = dataset
     assert check_stop_band(os.path.join(out, "empty")) is None
     (tmp_path / "metadata.json").write_text(json.dumps({"environment": "empty"}))  # from before the band was recorded
+    assert check_stop_band(str(tmp_path)) is None  # that expert's band: 0.45-0.70 m
+    (tmp_path / "metadata.json").write_text(json.dumps({"environment": "empty", "stop_band_m": [0.45, 0.775]}))
     note = check_stop_band(str(tmp_path))
-    assert str(tmp_path) in note and "0.45-0.7 m" in note and "0.45-0.775 m" in note
+    assert str(tmp_path) in note and "0.45-0.775 m" in note and "0.45-0.7 m" in note
 
 
 @pytest.mark.parametrize("env", ENVS)

@@ -5,8 +5,8 @@ expert produces that structure directly from privileged simulator state (base po
 obstacles, the reachability oracle), using only the environment's discrete actions.
 
 Base stage (base actions only). The stop position is drawn from `stop_candidates`: positions at
-0.45-0.775 m from the goal (the arm's band up to 0.025 m inside its edge: in Empty, plans with
-margin exist from every direction up to 0.80 m and from none at 0.825 m) whose base clearance is at least
+0.45-0.70 m from the goal (inside the arm's band, not at its edge: in Empty, plans with margin
+exist from every direction up to 0.80 m and from none at 0.825 m) whose base clearance is at least
 STOP_CLEARANCE and from which `oracle.plan_arm(margin=ARM_MARGIN)` succeeds, also when the heading
 is off by half a yaw step (the base can only yaw on a 0.15 rad lattice). Among them the expert
 prefers those nearest the start, drawing uniformly within CHOICE_SLACK of the nearest (seeded),
@@ -29,10 +29,11 @@ from mmdirector.demos.rollout import (BACKWARD, FORWARD, YAW_LEFT, YAW_RIGHT, Ex
 from mmdirector.sim import actions, robot
 from mmdirector.sim.reachability import aim_yaw
 
-# [m] base-goal distances of stop candidates. Up to 0.70 m at first: the learned arm then reached
-# from where the demos showed it (0.51-0.69 m: 10 of 10 forced attempts) but not from the rim that
-# the selector accepts as the base comes in (0.73-0.81 m: 1 of 8; results/sweep_empty30k_v2/).
-STOP_RADII = np.arange(0.45, 0.775 + 1e-9, 0.025)
+# [m] base-goal distances of stop candidates. Plans with margin exist in Empty from every direction
+# up to 0.80 m; a band up to 0.775 m was tried and made things worse (results/sweep_empty30k_r78/:
+# 0.57 success on 200 episodes against 0.69, near share 0.67 against 0.97: the selector took the
+# arm from farther out and kept it), so the expert stays inside the arm's band, not at its edge.
+STOP_RADII = np.arange(0.45, 0.70 + 1e-9, 0.025)
 STOP_ANGLES = np.radians(np.arange(0, 360, 5))  # directions from the goal to the base
 STOP_CLEARANCE = 0.08  # [m] the stopped base does not brush obstacles
 ARM_MARGIN = 0.02  # [m] the arm plan ends this far inside the 0.1 m success radius
