@@ -55,6 +55,16 @@ def test_end_to_end_and_resume(tmp_path, demos):
     latest = json.load(open(run / "eval_latest.json"))
     assert latest["env_steps"] == 90 and "success_rate" in latest
     assert main(["eval", f"run={tmp_path / 'nothing'}"]) == 2
+    # a preset value changed since the run trained (here: its resolved file edited): eval uses the
+    # run's value and leaves its option files as they are (training would refuse, see below)
+    path = run / "worldmodel.json"
+    saved, options = json.loads(path.read_text()), (run / "config.json").read_text()
+    path.write_text(json.dumps({**saved, "reward_scale": 3.0}))
+    assert loop.as_trained(str(run), _opts(tmp_path, demos, steps=90)).wm.reward_scale == 3.0
+    assert any(d.startswith("wm.reward_scale=3.0 here") for d in loop.option_differences(str(run), _opts(tmp_path, demos)))
+    assert main(["eval", f"run={run}", "episodes=1", "figures=false"]) == 0
+    assert json.loads(path.read_text())["reward_scale"] == 3.0 and (run / "config.json").read_text() == options
+    path.write_text(json.dumps(saved))
     _check_worker_inputs_script(str(run))
 
 

@@ -33,7 +33,7 @@ from mmdirector.data.replay import Replay
 from mmdirector.logger import Logger
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.train.episodes import run_episode, save_traces, selection_metrics
-from mmdirector.train.options import TrainOptions, option_differences, resolve_behavior, with_legacy_behavior
+from mmdirector.train.options import TrainOptions, as_trained, option_differences, resolve_behavior, with_legacy_behavior
 from mmdirector.train.variants import get_variant
 from mmdirector.worldmodel.presets import resolve
 
@@ -76,7 +76,9 @@ def ensure_demos(opts: TrainOptions, resolution: int) -> str:
 
 
 class Trainer:
-    def __init__(self, opts: TrainOptions):
+    def __init__(self, opts: TrainOptions, evaluation: bool = False):
+        """evaluation: only to evaluate an existing run (`mmdirector eval`): opts come from
+        as_trained, and the run's option files are neither checked nor rewritten."""
         opts.validate()
         opts = with_legacy_behavior(opts.run_dir, opts)  # a run made before a preset value changed
         self.opts = opts
@@ -88,10 +90,11 @@ class Trainer:
         if opts.threads:
             torch.set_num_threads(opts.threads)
         os.makedirs(self.run, exist_ok=True)
-        _check_resume(self.run, opts)
-        config.save_json(opts, os.path.join(self.run, "config.json"))
-        config.save_json(self.wm_cfg, os.path.join(self.run, "worldmodel.json"))
-        config.save_json(self.beh_cfg, os.path.join(self.run, "behavior.json"))
+        if not evaluation:
+            _check_resume(self.run, opts)
+            config.save_json(opts, os.path.join(self.run, "config.json"))
+            config.save_json(self.wm_cfg, os.path.join(self.run, "worldmodel.json"))
+            config.save_json(self.beh_cfg, os.path.join(self.run, "behavior.json"))
         res = self.wm_cfg.resolution
         self.env = MMDirectorEnv(opts.env, resolution=res, mode="train", start_area=opts.start_area,
                                  max_steps=opts.episode_length or None)
@@ -281,7 +284,8 @@ def trainer_on_copy(src: str) -> Trainer:
     dst = os.path.join(tmp, "run")
     shutil.copytree(src, dst, ignore=shutil.ignore_patterns("episodes", "events*", "eval_traces", "*.png", "*.gif"))
     opts = config.load_json(TrainOptions, os.path.join(dst, "config.json"))
-    trainer = Trainer(dataclasses.replace(opts, run=dst, figures=False, tensorboard=False))
+    opts = dataclasses.replace(opts, run=dst, figures=False, tensorboard=False)
+    trainer = Trainer(as_trained(dst, opts), evaluation=True)
     weakref.finalize(trainer, shutil.rmtree, tmp, True)
     return trainer
 
@@ -298,8 +302,9 @@ def eval_command(opts: EvalOptions) -> int:
         raise ConfigError(f"{opts.run}: no checkpoint.pt yet")
     train_opts = config.load_json(TrainOptions, path)
     import dataclasses
-    trainer = Trainer(dataclasses.replace(train_opts, run=opts.run, figures=opts.figures,
-                                          threads=opts.threads or train_opts.threads))
+    train_opts = dataclasses.replace(train_opts, run=opts.run, figures=opts.figures,
+                                     threads=opts.threads or train_opts.threads)
+    trainer = Trainer(as_trained(opts.run, train_opts), evaluation=True)
     metrics = trainer.evaluate(opts.episodes, "eval")
     with open(os.path.join(opts.run, "eval_latest.json"), "w") as f:
         json.dump({"env_steps": trainer.counters["env_steps"], "updates": trainer.counters["updates"],

@@ -121,6 +121,25 @@ def with_legacy_behavior(folder: str, opts: TrainOptions) -> TrainOptions:
     return dataclasses.replace(opts, beh=dataclasses.replace(opts.beh, **fill)) if fill else opts
 
 
+def as_trained(folder: str, opts: TrainOptions) -> TrainOptions:
+    """opts with wm.* and beh.* set to the folder's resolved values (worldmodel.json,
+    behavior.json) wherever opts resolves them differently now: what `mmdirector eval` evaluates
+    is the model the run trained, whatever the presets say today."""
+    opts = with_legacy_behavior(folder, opts)
+    for name, prefix, resolved in (("worldmodel.json", "wm", lambda o: resolve(o.preset, o.wm)),
+                                   ("behavior.json", "beh", resolve_behavior)):
+        path = os.path.join(folder, name)
+        if not os.path.exists(path):
+            continue
+        with open(path) as f:
+            saved = json.load(f)
+        now = config.to_dict(resolved(opts))
+        fix = {f"{prefix}.{k}": v for k, v in saved.items() if k in now and v != now[k]}
+        if fix:
+            opts = config.override(opts, fix)
+    return opts
+
+
 def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS) -> list:
     """'key=<in the folder> here, <in opts> now' for every option of the run folder that differs
     from opts, except the top-level keys in ignore: the options as given (config.json) and, so that
