@@ -36,6 +36,7 @@ BEHAVIOR_PRESETS = {
 # existed) resumes and evaluates with the value here unless the command sets the key.
 LEGACY_BEHAVIOR = {"goal_units": 0, "goal_layers": 0, "goal_kl_target": 0.0}
 
+
 @dataclass(frozen=True)
 class TrainOptions:
     env: str = option("empty", "environment: empty, obstacle_base, obstacle_arm, room")
