@@ -98,11 +98,12 @@ def test_every_file_and_the_page(sweep):
     out = os.path.join(sweep, "report")
     for name in ("index.html", "report.md", "runs.csv", "success_empty.png", "arm_selections_empty.png", "table2.md",
                  "table2.csv", "failures.md", "failures.csv", "start_areas.md", "start_areas.csv",
-                 "start_areas_empty_modified.png", "ablation_empty.png", "oracle.md", "oracle.csv", "oracle_empty.png"):
+                 "start_areas_empty_modified.png", "ablation_empty.png", "oracle.md", "oracle.csv", "oracle_empty.png",
+                 "first_arm_empty.png"):
         assert os.path.getsize(os.path.join(out, name)) > 0, name
     page = open(os.path.join(out, "index.html")).read()
     images = re.findall(r'<img src="([^"]+)"', page)
-    assert len(images) == 5 and all(os.path.exists(os.path.join(out, i)) for i in images)  # relative, present
+    assert len(images) == 6 and all(os.path.exists(os.path.join(out, i)) for i in images)  # relative, present
     assert page.count("<table>") == 5 and "0.843 (300)" in page and "empty_dg_s0 FAILED" in page
 
 
@@ -156,6 +157,10 @@ def test_failures_oracle_start_areas_and_truncation(sweep):
     assert (f["director"]["failures"], f["director"]["wrong_selection"]) == ("2", "2")
     o = {r["agent"]: r for r in _csv(os.path.join(out, "oracle.csv"))}
     assert float(o["mmdirector"]["precision"]) == pytest.approx(5 / 6) and float(o["mmdirector"]["recall"]) == 1.0
+    # first arm selections (see MMD): successes at 0.5 and 0.7 m, the failure at 1.0 m, one episode without
+    mmd = [r for r in load_runs(sweep) if r.agent == "mmdirector" and r.start_area == "far"]
+    first = metrics.first_arm_distances(mmd)
+    assert sorted(first["success"]) == pytest.approx([0.5, 0.7]) and first["failure"] == pytest.approx([1.0])
     areas = [(r["agent"], r["start area"], r["runs"]) for r in _csv(os.path.join(out, "start_areas.csv"))]
     assert areas == [("modified", "near", "2"), ("modified", "mid", "2"), ("modified", "far", "1")]
     md = open(os.path.join(out, "report.md")).read()

@@ -118,6 +118,18 @@ def failure_breakdown(runs: list) -> dict:
     return out | {k: kinds.count(k) for k in FAILURE_KINDS}
 
 
+def first_arm_distances(runs: list) -> dict:
+    """The 2-D base-goal distance at each pooled final-evaluation episode's first arm selection,
+    {"success": [...], "failure": [...]} (episodes that never select the arm are left out):
+    where an agent hands over to the arm, and whether that worked."""
+    out = {"success": [], "failure": []}
+    for e in _pooled(runs):
+        arm = np.flatnonzero(e["selected"] == 1)
+        if len(arm):
+            out["success" if e["success"] else "failure"].append(float(e["goal_distance_2d"][arm[0]]))
+    return out
+
+
 def oracle_agreement(runs: list) -> dict:
     """Precision and recall of "arm selected" against the oracle's reachability over the pooled
     final-evaluation decisions, with the counts behind them."""

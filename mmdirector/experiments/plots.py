@@ -106,6 +106,29 @@ def arm_selection_maps(path: str, env: str, maps: dict, rmap):
     plt.close(fig)
 
 
+def first_arm_histograms(path: str, env: str, rows: dict, near: float):
+    """Per agent, histograms of the base-goal distance at the first arm selection of successful
+    and failed episodes: {agent: metrics.first_arm_distances(...)}; the near threshold marked."""
+    plt = _plt()
+    agents = list(rows)
+    fig, axes = plt.subplots(1, len(agents), figsize=(2.6 * len(agents) + 0.6, 2.8), sharex=True, squeeze=False)
+    bins = np.arange(0.3, 1.5 + 1e-9, 0.05)
+    for ax, a in zip(axes[0], agents):
+        for kind, colour in (("success", "tab:green"), ("failure", "tab:red")):
+            d = np.clip(rows[a][kind], bins[0], bins[-1])  # beyond the range: in the edge bins
+            ax.hist(d, bins, color=colour, alpha=0.6, label=f"{kind} ({len(d)})")
+        ax.axvline(near, color="k", lw=0.8, ls="--")
+        ax.set_title(AGENT_TITLES.get(a, a), fontsize=8)
+        ax.set_xlabel("distance at first arm selection [m]", fontsize=7)
+        ax.tick_params(labelsize=7)
+        ax.legend(fontsize=6)
+    axes[0][0].set_ylabel("episodes", fontsize=7)
+    fig.suptitle(f"{title(env)}: where the arm is first selected (final evaluation; dashed: {near} m)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def oracle_bars(path: str, env: str, rows: dict):
     """Precision and recall of the arm selections against the oracle, per agent: {agent: agreement}."""
     plt = _plt()

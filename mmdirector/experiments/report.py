@@ -292,7 +292,7 @@ def ablations_section(out, main) -> Section:
     return s
 
 
-def oracle_section(out, main) -> Section:
+def oracle_section(out, main, near: float) -> Section:
     s = Section("Oracle agreement")
     rows, keys = [], []
     for env, agents in by_env_agent(_done(main)).items():
@@ -304,8 +304,14 @@ def oracle_section(out, main) -> Section:
         name = f"oracle_{env}.png"
         plots.oracle_bars(os.path.join(out, name), env, agreement)
         s.images.append(name)
+        name = f"first_arm_{env}.png"
+        plots.first_arm_histograms(os.path.join(out, name), env,
+                                   {a: metrics.first_arm_distances(rs) for a, rs in agents.items()}, near)
+        s.images.append(name)
     s.text.append("Each decision of the final evaluations: precision = arm selected and reachable / arm selected; "
-                  "recall = arm selected and reachable / reachable (the oracle at the base pose).")
+                  "recall = arm selected and reachable / reachable (the oracle at the base pose). "
+                  "first_arm_<env>.png: the base-goal distance at each episode's first arm selection, "
+                  "successful and failed episodes apart (beyond 1.5 m: the last bin).")
     if not rows:
         s.text.append("No finished run with final-evaluation traces yet.")
         return s
@@ -366,7 +372,7 @@ def write_report(opts: ReportOptions) -> list:
     main = [r for r in runs if r.start_area == MAIN_AREA]
     sections = [runs_section(root, runs), curves_section(out, main), maps_section(out, main, opts.maps),
                 table2_section(out, main, opts), failures_section(out, main), start_areas_section(out, runs),
-                ablations_section(out, main), oracle_section(out, main)]
+                ablations_section(out, main), oracle_section(out, main, opts.near)]
     sections[0].tables[0].write_csv(os.path.join(out, "runs.csv"))
     with open(os.path.join(out, "report.md"), "w") as f:
         f.write(f"# MMDirector report: {os.path.abspath(root)}\n\n" + "\n".join(_markdown(s) for s in sections))
