@@ -111,7 +111,7 @@ def first_arm_histograms(path: str, env: str, rows: dict, near: float):
     and failed episodes: {agent: metrics.first_arm_distances(...)}; the near threshold marked."""
     plt = _plt()
     agents = list(rows)
-    fig, axes = plt.subplots(1, len(agents), figsize=(2.6 * len(agents) + 0.6, 2.8), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(1, len(agents), figsize=(max(5.5, 2.6 * len(agents) + 0.6), 2.8), sharex=True, squeeze=False)
     bins = np.arange(0.3, 1.5 + 1e-9, 0.05)
     for ax, a in zip(axes[0], agents):
         for kind, colour in (("success", "tab:green"), ("failure", "tab:red")):
