@@ -146,6 +146,10 @@ def _stats(values):
     return {"min": int(v.min()), "mean": round(float(v.mean()), 2), "max": int(v.max())} if len(v) else None
 
 
+# The band of every dataset made before metadata.json recorded it.
+LEGACY_STOP_BAND = [0.45, 0.7]
+
+
 def stop_band() -> list:
     """[nearest, farthest] base-goal distance [m] at which the expert hands over to the arm."""
     return [round(float(STOP_RADII.min()), 3), round(float(STOP_RADII.max()), 3)]
@@ -153,17 +157,18 @@ def stop_band() -> list:
 
 def check_stop_band(folder: str) -> str | None:
     """A note when the demos in folder were made by an expert with another hand-over band than
-    this code's (datasets from before the band was recorded count as 0.45-0.70 m), else None."""
+    this code's, else None."""
     try:
         with open(os.path.join(folder, "metadata.json")) as f:
-            band = json.load(f).get("stop_band_m", [0.45, 0.7])
+            band = json.load(f).get("stop_band_m", LEGACY_STOP_BAND)
     except (OSError, json.JSONDecodeError):
         return None
-    if band != stop_band():
-        return (f"{folder}: demonstrations made by an expert that hands over to the arm at {band[0]}-{band[1]} m "
-                f"from the goal; this code's expert hands over at {stop_band()[0]}-{stop_band()[1]} m "
-                f"(delete the folder to regenerate them)")
-    return None
+    now = stop_band()
+    if band == now:
+        return None
+    return (f"{folder}: demonstrations made by an expert that hands over to the arm at {band[0]}-{band[1]} m "
+            f"from the goal; this code's expert hands over at {now[0]}-{now[1]} m "
+            f"(a new demo folder regenerates them)")
 
 
 def metadata(env_name, stream, summaries, opts: DemoOptions, seconds: float) -> dict:

@@ -122,45 +122,41 @@ def with_legacy_behavior(folder: str, opts: TrainOptions) -> TrainOptions:
     return dataclasses.replace(opts, beh=dataclasses.replace(opts.beh, **fill)) if fill else opts
 
 
+def _resolved_files(folder: str, opts: TrainOptions):
+    """(prefix, file name, the folder's resolved options, the same options as opts resolves them
+    now) for the folder's worldmodel.json ("wm") and behavior.json ("beh"), where present."""
+    for name, prefix, resolved in (("worldmodel.json", "wm", lambda: resolve(opts.preset, opts.wm)),
+                                   ("behavior.json", "beh", lambda: resolve_behavior(opts))):
+        path = os.path.join(folder, name)
+        if os.path.exists(path):
+            with open(path) as f:
+                saved = json.load(f)
+            yield prefix, name, saved, config.to_dict(resolved())
+
+
 def as_trained(folder: str, opts: TrainOptions) -> TrainOptions:
     """opts with wm.* and beh.* set to the folder's resolved values (worldmodel.json,
     behavior.json) wherever opts resolves them differently now: what `mmdirector eval` evaluates
     is the model the run trained, whatever the presets say today."""
     opts = with_legacy_behavior(folder, opts)
-    for name, prefix, resolved in (("worldmodel.json", "wm", lambda o: resolve(o.preset, o.wm)),
-                                   ("behavior.json", "beh", resolve_behavior)):
-        path = os.path.join(folder, name)
-        if not os.path.exists(path):
-            continue
-        with open(path) as f:
-            saved = json.load(f)
-        now = config.to_dict(resolved(opts))
-        fix = {f"{prefix}.{k}": v for k, v in saved.items() if k in now and v != now[k]}
-        if fix:
-            opts = config.override(opts, fix)
-    return opts
+    fix = {f"{prefix}.{k}": v for prefix, _, saved, now in _resolved_files(folder, opts)
+           for k, v in saved.items() if k in now and v != now[k]}
+    return config.override(opts, fix) if fix else opts
 
 
 def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS) -> list:
     """'key=<in the folder> here, <in opts> now' for every option of the run folder that differs
     from opts, except the top-level keys in ignore: the options as given (config.json) and, so that
     a preset or variant default changed since the run started is not taken over silently, the
-    resolved world-model and behaviour options (worldmodel.json, behavior.json) where present."""
+    resolved world-model and behaviour options (worldmodel.json, behavior.json) where present.
+    Keys a folder predates count with their LEGACY_BEHAVIOR values (with_legacy_behavior)."""
     old = with_legacy_behavior(folder, config.load_json(TrainOptions, os.path.join(folder, "config.json")))
     opts = with_legacy_behavior(folder, opts)
     old, new = config.flat_dict(config.to_dict(old)), config.flat_dict(config.to_dict(opts))
     given = [k for k in sorted(old) if old[k] != new.get(k) and k.split(".")[0] not in ignore]
     diff = [f"{k}={old[k]!r} here, {new.get(k)!r} now" for k in given]
-    for name, prefix, resolved in (("worldmodel.json", "wm", lambda: resolve(opts.preset, opts.wm)),
-                                   ("behavior.json", "beh", lambda: resolve_behavior(opts))):
-        path = os.path.join(folder, name)
-        if prefix in ignore or not os.path.exists(path):
-            continue
-        with open(path) as f:
-            saved = json.load(f)
-        now = config.to_dict(resolved())
-        if prefix == "beh":
-            saved = {**LEGACY_BEHAVIOR, **saved}
-        diff += [f"{prefix}.{k}={saved[k]!r} here, {now[k]!r} now (resolved, {name})" for k in sorted(saved)
-                 if k in now and saved[k] != now[k] and f"{prefix}.{k}" not in given]
+    for prefix, name, saved, now in _resolved_files(folder, opts):
+        if prefix not in ignore:
+            diff += [f"{prefix}.{k}={saved[k]!r} here, {now[k]!r} now (resolved, {name})" for k in sorted(saved)
+                     if k in now and saved[k] != now[k] and f"{prefix}.{k}" not in given]
     return diff
