@@ -70,7 +70,7 @@ def main(src, episodes=20, trace=None, reps=32):
             if terminated or truncated:
                 return bool(info["success"])
 
-    found = 0
+    found = []
     torch.manual_seed(0)
     print(f"{src}: {tr.counters['env_steps']} env steps")
     if trace:
@@ -89,7 +89,6 @@ def main(src, episodes=20, trace=None, reps=32):
             first = False
             arm_now = bool(mask[0, 1] > 0.5)
             if was_arm and not arm_now:
-                found += 1
                 with torch.no_grad():
                     probs = beh.worker.logits(torch.cat([feat, subgoal, base_mask], -1), beh.allowed(base_mask))[0, 0].exp()
                     imag = [round(imagined_arm_after_forward(post, k), 2) for k in range(5)]
@@ -101,6 +100,9 @@ def main(src, episodes=20, trace=None, reps=32):
                 for k in range(5):
                     real.append(replay_and_force(tr, seed, k, observe, continue_greedy))
                 print(f"    real success after k forced forward steps (k=0..4): {real}")
+                found.append({"seed": seed, "distance": float(info["goal_distance_2d"]),
+                              "base_probs": {A.NAMES[j]: float(probs[j]) for j in BASE_ACTIONS},
+                              "imagined_after_forward": imag, "real_after_forward": real})
                 break
             was_arm = arm_now
             prev = action
@@ -108,7 +110,8 @@ def main(src, episodes=20, trace=None, reps=32):
             if terminated or truncated:
                 print(f"episode {i}: {'success' if info['success'] else 'failed'} without a failed arm stage")
                 break
-    print(f"{found} of {len(seeds)} episodes had a failed arm stage")
+    print(f"{len(found)} of {len(seeds)} episodes had a failed arm stage")
+    return found
 
 
 def replay_and_force(tr, seed, k, observe, continue_greedy):

@@ -66,6 +66,42 @@ def test_end_to_end_and_resume(tmp_path, demos):
     assert json.loads(path.read_text())["reward_scale"] == 3.0 and (run / "config.json").read_text() == options
     path.write_text(json.dumps(saved))
     _check_worker_inputs_script(str(run))
+    _check_stuck_base_script(str(run))
+
+
+def _check_stuck_base_script(run):
+    """scripts/stuck_base.py on the tiny run with a selector forced to three arm steps, then the
+    base: the end of the arm stage is found at the fourth decision, with the base policy's
+    probabilities, the imagined arm reachability after 0-4 forced forward steps and the real
+    outcomes."""
+    import importlib.util
+
+    import torch
+    spec = importlib.util.spec_from_file_location("stuck_base", os.path.join(
+        os.path.dirname(__file__), "..", "scripts", "stuck_base.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    tr = loop.trainer_on_copy(run)
+    beh, env, calls = tr.agent.beh, tr.eval_env, {"n": 0}
+    reset = env.reset
+
+    def counted_reset(*a, **k):
+        calls["n"] = 0
+        return reset(*a, **k)
+
+    def scheduled_act(feat, greedy):  # arm for three decisions after each reset, then the base
+        mask = torch.tensor([[0.0, 1.0] if calls["n"] < 3 else [1.0, 0.0]])
+        calls["n"] += 1
+        _, subgoal = beh.choose_subgoal(feat, mask, True)
+        return beh.choose_action(feat, subgoal, mask, 0.0, True), mask, subgoal
+
+    env.reset, beh.act = counted_reset, scheduled_act
+    mod.trainer_on_copy = lambda src: tr
+    (found,) = mod.main(run, episodes=1, reps=4)
+    assert found["seed"] == 10_000_000 and sum(found["base_probs"].values()) == pytest.approx(1.0, abs=1e-4)
+    assert set(found["base_probs"]) == {"base_hold", "forward", "backward", "yaw_left", "yaw_right"}
+    assert len(found["imagined_after_forward"]) == 5 and all(0.0 <= p <= 1.0 for p in found["imagined_after_forward"])
+    assert len(found["real_after_forward"]) == 5 and all(isinstance(r, bool) for r in found["real_after_forward"])
 
 
 def _check_worker_inputs_script(run):
