@@ -28,12 +28,7 @@ def main(src, episodes=10, reps=32):
 
     def imagined_arm(post):
         start = {k: v.expand(reps, *v.shape[1:]).clone() for k, v in post.items()}
-        choose = beh.choose_mask
-        beh.choose_mask = lambda f, e, g: arm_mask.expand(f.shape[0], 2)
-        try:
-            roll = beh.imagine(wm, start)
-        finally:
-            beh.choose_mask = choose
+        roll = beh.imagine(wm, start, mask=arm_mask.expand(reps, 2))
         return float(predictive_reachability(roll["reward"], roll["collision"], beh.cfg.reward_threshold,
                                              beh.cfg.collision_threshold).float().mean())
 

@@ -47,12 +47,7 @@ def main(src, episodes=20, trace=None, reps=32):
         state = {key: v.expand(reps, *v.shape[1:]).clone() for key, v in post.items()}
         for _ in range(k):
             state = wm.rssm.img_step(state, eye[FORWARD].expand(reps, -1))
-        choose = beh.choose_mask
-        beh.choose_mask = lambda f, e, g: arm_mask.expand(f.shape[0], 2)
-        try:
-            roll = beh.imagine(wm, state)
-        finally:
-            beh.choose_mask = choose
+        roll = beh.imagine(wm, state, mask=arm_mask.expand(reps, 2))
         return float(predictive_reachability(roll["reward"], roll["collision"], beh.cfg.reward_threshold,
                                              beh.cfg.collision_threshold).float().mean())
 

@@ -100,6 +100,11 @@ def test_imagination_respects_the_mask_and_shapes():
     emb = roll["mask"].argmax(-1)  # (N,) the selector's choice, fixed for the whole rollout
     groups = torch.as_tensor(actions.GROUP)[roll["action"].argmax(-1)]  # (H, N)
     assert torch.all(groups == emb[None])
+    # a given mask replaces the selector (the diagnostics' "what would the arm do from here")
+    arm = torch.tensor([[0.0, 1.0]]).expand(40, 2)
+    roll = h.imagine(wm, start, mask=arm)
+    assert torch.equal(roll["mask"], arm)
+    assert torch.all(torch.as_tensor(actions.GROUP)[roll["action"].argmax(-1)] == actions.ARM)
 
 
 def test_train_step_updates_every_level():

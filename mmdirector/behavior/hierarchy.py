@@ -112,14 +112,16 @@ class Hierarchy(nn.Module):
 
     # --------------------------------------------------------------------- imagination
     @torch.no_grad()
-    def imagine(self, wm, start: dict) -> dict:
+    def imagine(self, wm, start: dict, mask: torch.Tensor | None = None) -> dict:
         """Roll out H steps from start states (N, ...). Returns feat (H+1, N, F), deter (H+1, N, D),
         action (H, N, A), mask (N, M), code (J, N, G, C) or None, subgoal (J, N, D),
-        reward / collision (H+1, N) predictions."""
+        reward / collision (H+1, N) predictions. mask (N, M) fixes the embodiment instead of the
+        selector (diagnostics: what would the arm do from here)."""
         c = self.cfg
         state = start
         feat = wm.rssm.feat(state)
-        mask = self.choose_mask(feat, c.epsilon_selector_imagination, False)  # once per rollout
+        if mask is None:
+            mask = self.choose_mask(feat, c.epsilon_selector_imagination, False)  # once per rollout
         feats, deters, acts, codes, goals = [feat], [state["deter"]], [], [], []
         for t in range(c.horizon):
             if t % c.subgoal_every == 0:
