@@ -52,6 +52,22 @@ def first_arm_summary(eps: list) -> dict:
             for k, v in groups.items()}
 
 
+def no_arm_summary(eps: list, last: int = 30) -> dict | None:
+    """Over the failed episodes that never select the arm: how many pass the goal (closest
+    base-goal distance under 1 m, final one over 4 m), the range of the closest distances, and
+    the Counter of base actions over their last `last` steps. None without such episodes."""
+    failed = [ep for ep in eps if not ep["success"] and not (ep["selected"] == 1).any() and ep["action"] is not None]
+    if not failed:
+        return None
+    closest = np.array([float(ep["goal_distance_2d"].min()) for ep in failed])
+    final = np.array([float(ep["goal_distance_2d"][-1]) for ep in failed])
+    passed = (closest < 1.0) & (final > 4.0)
+    return {"episodes": len(failed), "passed_the_goal": int(passed.sum()),
+            "closest": (float(closest.min()), float(closest.max())),
+            "final_of_passed": (float(final[passed].min()), float(final[passed].max())) if passed.any() else None,
+            "last_actions": collections.Counter(action_table.NAMES[int(a)] for ep in failed for a in ep["action"][-last:])}
+
+
 def main(run: str, show_all: bool = False, trace_file: str | None = None):
     data = load_run(run, run)
     if data is None:
@@ -78,6 +94,13 @@ def main(run: str, show_all: bool = False, trace_file: str | None = None):
     for k, (n, firsts, dist) in sorted(first_arm_summary(eps).items()):
         print(f"first arm selection, {k} ({n} episodes): base-goal distance median {dist:.2f} m; first arm action "
               + ", ".join(f"{a} {c}" for a, c in firsts.most_common()))
+    no_arm = no_arm_summary(eps)
+    if no_arm:
+        print(f"arm never selected ({no_arm['episodes']} episodes): {no_arm['passed_the_goal']} drive past the goal "
+              "(closest < 1 m, final > 4 m" + (", final {:.2f}-{:.2f} m".format(*no_arm["final_of_passed"]) if no_arm["final_of_passed"] else "")
+              + f"); closest base-goal distance "
+              f"{no_arm['closest'][0]:.2f}-{no_arm['closest'][1]:.2f} m; last 30 actions "
+              + ", ".join(f"{a} {c}" for a, c in no_arm["last_actions"].most_common(5)))
     ok_runs = [max(arm_runs(line)) for _, ok, line in seqs if ok and arm_runs(line)]
     if ok_runs:
         print(f"successful episodes: longest arm stage median {int(np.median(ok_runs))} steps (min {min(ok_runs)}, max {max(ok_runs)})")

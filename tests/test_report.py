@@ -214,6 +214,13 @@ def test_selection_sequences_script(tmp_path, capsys):
     summary = mod.first_arm_summary(episodes(trace))
     assert summary["one arm step, then the base"][:2] == (1, {"arm_L+F0W0": 1})  # .Ab.
     assert set(summary) == {"success", "one arm step, then the base", "longer arm stage, goal not reached"}
+    views = episodes(trace)
+    no_arm = mod.no_arm_summary(views)  # ..b: closest 0.7 m, ends there
+    assert (no_arm["episodes"], no_arm["passed_the_goal"], no_arm["closest"]) == (1, 0, (0.7, 0.7))
+    assert sum(no_arm["last_actions"].values()) == 3 and no_arm["final_of_passed"] is None
+    past = dict(views[2], goal_distance_2d=np.array([2.0, 0.5, 4.5]))  # drives past the goal
+    assert mod.no_arm_summary([past])["passed_the_goal"] == 1 and mod.no_arm_summary(views[:1]) is None
+    assert "arm never selected (1 episodes): 0 drive past the goal" in out
     other = tmp_path / "other.npz"
     np.savez(other, **trace)
     mod.main(os.path.join(tmp_path, "r"), trace_file=str(other))
