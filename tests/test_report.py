@@ -225,6 +225,11 @@ def test_selection_sequences_script(tmp_path, capsys):
     np.savez(other, **trace)
     mod.main(os.path.join(tmp_path, "r"), trace_file=str(other))
     assert "other.npz: 4 episodes, 1 successful" in capsys.readouterr().out
+    spec = importlib.util.spec_from_file_location("failure_counts", os.path.join(
+        os.path.dirname(__file__), "..", "scripts", "failure_counts.py"))
+    fc = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fc)
+    assert fc.counts(str(other)) == {"episodes": 4, "successes": 1, "arm_failed": 2, "missed_selection": 1}
     with pytest.raises(SystemExit, match="no such traces file"):
         mod.main(os.path.join(tmp_path, "r"), trace_file=str(tmp_path / "missing.npz"))
 
