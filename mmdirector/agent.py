@@ -31,9 +31,10 @@ class Agent:
         return None
 
     @torch.no_grad()
-    def act(self, obs: dict, carry, is_first: bool, greedy: bool):
+    def act(self, obs: dict, carry, is_first: bool, greedy: bool, mask: torch.Tensor | None = None):
         """One step in one environment. obs: the env's observation dict (numpy). Returns the action
-        index, the new carry and a dict with the chosen embodiment mask (M,) and subgoal (D,)."""
+        index, the new carry and a dict with the chosen embodiment mask (M,), subgoal (D,) and the
+        posterior features (1, F). mask (1, M) fixes the embodiment (diagnostics)."""
         wm = self.wm
         wm.eval()
         state, prev = carry if carry is not None else (wm.rssm.initial(1), torch.zeros(1, action_table.NUM_ACTIONS))
@@ -45,9 +46,9 @@ class Agent:
             embed = wm.encode(inputs["pixels"], inputs["vector"])[:, 0]  # (1, E)
             post, _ = wm.rssm.obs_step(state, inputs["action"][:, 0], embed, inputs["is_first"][:, 0])
         feat = wm.rssm.feat(post).float()  # (1, F)
-        action, mask, subgoal = self.beh.act(feat, greedy)
+        action, mask, subgoal = self.beh.act(feat, greedy, None if mask is None else mask.to(feat.device))
         index = int(action[0].argmax())
-        return index, (post, action.cpu()), {"mask": mask[0].cpu().numpy(), "subgoal": subgoal[0]}
+        return index, (post, action.cpu()), {"mask": mask[0].cpu().numpy(), "subgoal": subgoal[0], "feat": feat}
 
     # ----------------------------------------------------------------------- training
     def train_step(self, batch: dict) -> dict:

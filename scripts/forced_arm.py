@@ -21,7 +21,6 @@ from mmdirector.train.loop import trainer_on_copy
 def main(src, episodes=10, reps=32):
     tr = trainer_on_copy(src)  # nothing in src changes
     agent, env, beh, wm = tr.agent, tr.eval_env, tr.agent.beh, tr.agent.wm
-    wm.eval()
     torch.manual_seed(0)
     arm_mask = torch.tensor([[0.0, 1.0]])
     base_mask = torch.tensor([[1.0, 0.0]])
@@ -36,31 +35,21 @@ def main(src, episodes=10, reps=32):
     print(f"{src}: {tr.counters['env_steps']} env steps, {tr.counters['updates']} updates")
     for i in range(episodes):
         obs, info = env.reset(seed=10_000_000 + i)
-        carry, first, t_arm, rows = None, True, None, []
+        carry, t_arm, rows = None, None, []
         for t in range(env.max_steps):
             if t_arm is None and env.unwrapped.reachable(info["base_pose"]):
                 t_arm = t
             forced = t_arm is not None
-            state, prev = carry if carry is not None else (wm.rssm.initial(1), torch.zeros(1, beh.action_masks.shape[1]))
-            batch = {k: torch.as_tensor(np.asarray(v))[None, None] for k, v in obs.items()}
-            batch["action"], batch["is_first"] = prev[:, None], torch.tensor([[first]])
-            with torch.no_grad():
-                inp = wm.preprocess(batch)
-                post, _ = wm.rssm.obs_step(state, inp["action"][:, 0], wm.encode(inp["pixels"], inp["vector"])[:, 0],
-                                           inp["is_first"][:, 0])
-                feat = wm.rssm.feat(post).float()
-                sel_in = beh.selector_inputs(feat)
-                q = beh.selector.value("reach", sel_in)[0].tolist()
-                p_arm = float(beh.selector.logits(sel_in)[0, 0, 1].exp())
-                mask = arm_mask if forced else base_mask
-                _, subgoal = beh.choose_subgoal(feat, mask, True)
-                action = beh.choose_action(feat, subgoal, mask, 0.0, True)
+            index, carry, out = agent.act(obs, carry, t == 0, True, mask=arm_mask if forced else base_mask)
             if t % 5 == 0 or (forced and t - t_arm < 2):
-                rows.append({"t": t, "dist": round(info["goal_distance_2d"], 2), "oracle": t_arm is not None,
+                with torch.no_grad():
+                    sel_in = beh.selector_inputs(out["feat"])
+                    q = beh.selector.value("reach", sel_in)[0].tolist()
+                    p_arm = float(beh.selector.logits(sel_in)[0, 0, 1].exp())
+                rows.append({"t": t, "dist": round(info["goal_distance_2d"], 2), "oracle": forced,
                              "q_base": round(q[0], 2), "q_arm": round(q[1], 2), "pi_arm": round(p_arm, 3),
-                             "imagined_arm_reachable": round(imagined_arm(post), 2)})
-            carry, first = (post, action), False
-            obs, _, terminated, truncated, info = env.step(int(action[0].argmax()))
+                             "imagined_arm_reachable": round(imagined_arm(carry[0]), 2)})
+            obs, _, terminated, truncated, info = env.step(index)
             if terminated or truncated:
                 break
         results.append({"episode": i, "success": bool(info["success"]), "oracle_reachable_at": t_arm,
@@ -76,6 +65,7 @@ def main(src, episodes=10, reps=32):
         print(f"at oracle-reachable poses: mean q_arm {np.mean([r['q_arm'] for r in at_reach]):.2f}, "
               f"mean pi_arm {np.mean([r['pi_arm'] for r in at_reach]):.3f}, "
               f"mean imagined arm reachability {np.mean([r['imagined_arm_reachable'] for r in at_reach]):.2f}")
+    return results
 
 
 if __name__ == "__main__":

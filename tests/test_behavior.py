@@ -15,6 +15,7 @@ from mmdirector.config import ConfigError
 from mmdirector.sim import actions
 from mmdirector.worldmodel.model import WorldModel
 from mmdirector.worldmodel.presets import resolve
+from scripts_loader import load_script
 
 CFG = dataclasses.replace(BehaviorConfig(), units=16, layers=1)
 
@@ -215,12 +216,7 @@ def test_goal_autoencoder_adapts_its_kl_scale_and_loads_old_checkpoints():
 def test_goal_autoencoder_sizes_script_fits():
     """scripts/goal_autoencoder_sizes.py: training lowers the held-out relative error of states
     that lie on a few clusters (which a 2 x 2 code can tell apart)."""
-    import importlib.util
-    import os
-    spec = importlib.util.spec_from_file_location("goal_autoencoder_sizes", os.path.join(
-        os.path.dirname(__file__), "..", "scripts", "goal_autoencoder_sizes.py"))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("goal_autoencoder_sizes")
     torch.manual_seed(0)
     centres = 3 * torch.randn(4, 16)
     states = centres[torch.randint(4, (400,))] + 0.05 * torch.randn(400, 16)

@@ -12,6 +12,7 @@ from mmdirector.experiments import metrics
 from mmdirector.experiments.report import ReportOptions, write_report
 from mmdirector.experiments.runs import episodes, load_runs
 from mmdirector.sim.actions import NAMES
+from scripts_loader import load_script
 
 
 ARM_UP = NAMES.index("arm_L+F0W0")  # the arm action of the fake traces
@@ -194,11 +195,7 @@ def test_missing_sections_are_said_not_failed(tmp_path):
 
 def test_selection_sequences_script(tmp_path, capsys):
     """scripts/selection_sequences.py: one character per decision and the failure shapes."""
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("selection_sequences", os.path.join(
-        os.path.dirname(__file__), "..", "scripts", "selection_sequences.py"))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("selection_sequences")
     eps = [episode([0, 0, 1, 1, 1], [2, 1, .7, .7, .7], [0, 0, 1, 1, 1], True),   # ..AAA
            episode([0, 1, 0, 0], [2, .7, .7, .7], [0, 1, 1, 0], False),             # .Ab.
            episode([0, 0, 0], [2, 1, .7], [0, 0, 1], False),                         # ..b
@@ -225,10 +222,7 @@ def test_selection_sequences_script(tmp_path, capsys):
     np.savez(other, **trace)
     mod.main(os.path.join(tmp_path, "r"), trace_file=str(other))
     assert "other.npz: 4 episodes, 1 successful" in capsys.readouterr().out
-    spec = importlib.util.spec_from_file_location("failure_counts", os.path.join(
-        os.path.dirname(__file__), "..", "scripts", "failure_counts.py"))
-    fc = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(fc)
+    fc = load_script("failure_counts")
     assert fc.counts(str(other)) == {"episodes": 4, "successes": 1, "arm_failed": 2, "missed_selection": 1}
     with pytest.raises(SystemExit, match="no such traces file"):
         mod.main(os.path.join(tmp_path, "r"), trace_file=str(tmp_path / "missing.npz"))
@@ -237,11 +231,7 @@ def test_selection_sequences_script(tmp_path, capsys):
 def test_compare_runs_script(tmp_path, capsys):
     """scripts/compare_runs.py: one curve per run, the final evaluation marked, a clear error for a
     folder that is not a run."""
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("compare_runs", os.path.join(
-        os.path.dirname(__file__), "..", "scripts", "compare_runs.py"))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("compare_runs")
     a = fake_run(str(tmp_path), "a", "empty", "mmdirector", 0, curve=((0, 0.0), (50, 0.3), (100, 0.6)))
     b = fake_run(str(tmp_path), "b", "empty", "mmdirector", 1, curve=((0, 0.0), (100, 0.9)),
                  eps=[episode([0, 1], [1.0, 0.5], [0, 1], False)])
@@ -257,13 +247,8 @@ def test_compare_runs_script(tmp_path, capsys):
 def test_hold_subgoal_keeps_a_subgoal_for_hold_calls():
     """scripts/hold_subgoal.py: the wrapped choose_subgoal refreshes every `hold` calls and when the
     embodiment changes."""
-    import importlib.util
-
     import torch
-    spec = importlib.util.spec_from_file_location("hold_subgoal", os.path.join(
-        os.path.dirname(__file__), "..", "scripts", "hold_subgoal.py"))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("hold_subgoal")
     calls = []
 
     class Beh:

@@ -9,6 +9,7 @@ from mmdirector.cli import main
 from mmdirector.config import ConfigError, override
 from mmdirector.train import loop
 from mmdirector.train.options import TrainOptions
+from scripts_loader import load_script
 
 TINY = dict(env="empty", preset="tiny", demo_episodes=2, pretrain_updates=3, steps=60, episode_length=30,
             eval_length=15, train_ratio=2.0, eval_every=60, eval_episodes=1, final_eval_episodes=2,
@@ -67,6 +68,42 @@ def test_end_to_end_and_resume(tmp_path, demos):
     path.write_text(json.dumps(saved))
     _check_worker_inputs_script(str(run))
     _check_stuck_base_script(str(run))
+    _check_forced_arm_script(str(run))
+
+
+def _check_forced_arm_script(run):
+    """scripts/forced_arm.py on the tiny run with an oracle that calls the goal reachable from the
+    third step on: the base drives until then, the arm is forced from there, whatever the selector
+    would choose, and the rows carry the selector's values and the imagined reachability."""
+    import torch
+    mod = load_script("forced_arm")
+    tr = loop.trainer_on_copy(run)
+    beh, env, masks = tr.agent.beh, tr.eval_env, []
+    act, reset, step = beh.act, env.reset, env.step
+    calls = {"n": 0}
+
+    def counted_reset(*a, **k):
+        calls["n"] = 0
+        return reset(*a, **k)
+
+    def counted_step(*a, **k):
+        calls["n"] += 1
+        return step(*a, **k)
+
+    def recorded_act(feat, greedy, mask=None):
+        masks.append(mask.tolist())
+        return act(feat, greedy, mask)
+
+    env.reset, env.step, beh.act = counted_reset, counted_step, recorded_act
+    env.unwrapped.reachable = lambda pose: calls["n"] >= 2
+    mod.trainer_on_copy = lambda src: tr
+    (result,) = mod.main(run, episodes=1, reps=4)
+    assert result["oracle_reachable_at"] == 2 and result["length"] == len(masks)
+    assert masks[:2] == [[[1.0, 0.0]]] * 2 and all(m == [[0.0, 1.0]] for m in masks[2:])
+    rows = {r["t"]: r for r in result["rows"]}
+    assert {0, 2, 3} <= set(rows) and not rows[0]["oracle"] and rows[2]["oracle"] and rows[3]["oracle"]
+    assert all(0.0 <= r["pi_arm"] <= 1.0 and 0.0 <= r["imagined_arm_reachable"] <= 1.0 for r in rows.values())
+    assert torch.isfinite(torch.tensor([r["q_arm"] for r in rows.values()])).all()
 
 
 def _check_stuck_base_script(run):
@@ -74,13 +111,8 @@ def _check_stuck_base_script(run):
     base: the end of the arm stage is found at the fourth decision, with the base policy's
     probabilities, the imagined arm reachability after 0-4 forced forward steps and the real
     outcomes."""
-    import importlib.util
-
     import torch
-    spec = importlib.util.spec_from_file_location("stuck_base", os.path.join(
-        os.path.dirname(__file__), "..", "scripts", "stuck_base.py"))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("stuck_base")
     tr = loop.trainer_on_copy(run)
     beh, env, calls = tr.agent.beh, tr.eval_env, {"n": 0}
     reset = env.reset
@@ -89,7 +121,7 @@ def _check_stuck_base_script(run):
         calls["n"] = 0
         return reset(*a, **k)
 
-    def scheduled_act(feat, greedy):  # arm for three decisions after each reset, then the base
+    def scheduled_act(feat, greedy, mask=None):  # arm for three decisions after each reset, then the base
         mask = torch.tensor([[0.0, 1.0] if calls["n"] < 3 else [1.0, 0.0]])
         calls["n"] += 1
         _, subgoal = beh.choose_subgoal(feat, mask, True)
@@ -107,14 +139,9 @@ def _check_stuck_base_script(run):
 def _check_worker_inputs_script(run):
     """scripts/worker_inputs.py on the tiny run: one row per demo step with a known action, and a
     worker that always plays the demos' most common action agrees exactly where they play it."""
-    import importlib.util
-
     import torch
     from mmdirector.sim import actions
-    spec = importlib.util.spec_from_file_location("worker_inputs", os.path.join(
-        os.path.dirname(__file__), "..", "scripts", "worker_inputs.py"))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("worker_inputs")
     res = mod.main(run)
     tr = loop.trainer_on_copy(run)
     demos = tr.demos

@@ -101,11 +101,13 @@ class Hierarchy(nn.Module):
         return self.worker.sample(torch.cat([feat, subgoal, mask], -1), allowed, epsilon, greedy)[:, 0]
 
     @torch.no_grad()
-    def act(self, feat, greedy: bool):
+    def act(self, feat, greedy: bool, mask: torch.Tensor | None = None):
         """One environment step (selector and manager decide every step, as in the paper).
-        feat (N, F) -> action one-hot (N, A), mask (N, M), subgoal (N, D)."""
+        feat (N, F) -> action one-hot (N, A), mask (N, M), subgoal (N, D). mask (N, M) fixes the
+        embodiment instead of the selector (diagnostics: drive the base, then force the arm)."""
         c = self.cfg
-        mask = self.choose_mask(feat, 0.0 if greedy else c.epsilon_selector, greedy)
+        if mask is None:
+            mask = self.choose_mask(feat, 0.0 if greedy else c.epsilon_selector, greedy)
         _, subgoal = self.choose_subgoal(feat, mask, greedy)
         action = self.choose_action(feat, subgoal, mask, 0.0 if greedy else c.epsilon_worker, greedy)
         return action, mask, subgoal
