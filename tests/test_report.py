@@ -22,6 +22,21 @@ def episode(selected, dist, reach, success, collision=False):
     return {"selected": selected, "dist": dist, "reach": reach, "success": success, "collision": collision}
 
 
+def write_trace(path, eps):
+    """An evaluation's traces file (as train and `mmdirector eval` write it) from `eps`."""
+    n = [len(e["selected"]) for e in eps]
+    poses = np.concatenate([np.stack([-np.asarray(e["dist"], float), np.zeros(len(e["dist"])), np.zeros(len(e["dist"]))], 1)
+                            for e in eps])
+    np.savez(path,
+             episode=np.concatenate([np.full(k, i) for i, k in enumerate(n)]), base_pose=poses,
+             selected=np.concatenate([e["selected"] for e in eps]),
+             action=np.concatenate([np.where(np.asarray(e["selected"]) == 1, ARM_UP, 0) for e in eps]),
+             goal_distance_2d=np.concatenate([e["dist"] for e in eps]).astype(float),
+             reachable=np.concatenate([e["reach"] for e in eps]).astype(bool),
+             success=np.array([e["success"] for e in eps]), collision=np.array([e["collision"] for e in eps]),
+             length=np.array(n), seed=np.arange(len(eps)))
+
+
 def fake_run(root, name, env, agent, seed, area="far", curve=((0, 0.0), (50, 0.5), (100, 1.0)), eps=None, rmap=True):
     """A run folder as train writes it: config, eval rows (steps, success), final evaluation and its
     traces from `eps` (per decision: selected 0/1, 2-D goal distance, oracle reachable)."""
@@ -38,17 +53,7 @@ def fake_run(root, name, env, agent, seed, area="far", curve=((0, 0.0), (50, 0.5
         f.write(json.dumps({"env_steps": curve[-1][0], "tag": "final", "episodes": len(eps), "success_rate": wins}) + "\n")
     with open(os.path.join(run, "final_eval.json"), "w") as f:
         json.dump({"env_steps": curve[-1][0], "success_rate": float(wins)}, f)
-    n = [len(e["selected"]) for e in eps]
-    poses = np.concatenate([np.stack([-np.asarray(e["dist"], float), np.zeros(len(e["dist"])), np.zeros(len(e["dist"]))], 1)
-                            for e in eps])
-    np.savez(os.path.join(run, "eval_traces", f"final_{curve[-1][0]:08d}.npz"),
-             episode=np.concatenate([np.full(k, i) for i, k in enumerate(n)]), base_pose=poses,
-             selected=np.concatenate([e["selected"] for e in eps]),
-             action=np.concatenate([np.where(np.asarray(e["selected"]) == 1, ARM_UP, 0) for e in eps]),
-             goal_distance_2d=np.concatenate([e["dist"] for e in eps]).astype(float),
-             reachable=np.concatenate([e["reach"] for e in eps]).astype(bool),
-             success=np.array([e["success"] for e in eps]), collision=np.array([e["collision"] for e in eps]),
-             length=np.array(n), seed=np.arange(len(eps)))
+    write_trace(os.path.join(run, "eval_traces", f"final_{curve[-1][0]:08d}.npz"), eps)
     if rmap:
         xs, ys = np.linspace(-3.5, 1.0, 10), np.linspace(-1.5, 1.5, 8)
         r = np.hypot(*np.meshgrid(xs, ys)) < 0.8
@@ -148,6 +153,38 @@ def test_export_carries_a_sweep(sweep, tmp_path, capsys):
     assert finished({"folder": got, "steps": 100}) and not finished({"folder": got, "steps": 101})
     assert main(["report", f"dir={dest}", f"out={tmp_path / 'r3'}", "maps=false", f"export={dest}"]) != 0
     assert "option 'export'" in capsys.readouterr().err and not os.path.exists(tmp_path / "r3")
+
+
+def test_report_on_the_latest_mmdirector_eval(tmp_path, capsys):
+    """evaluation=eval: a finished run's latest `mmdirector eval` (eval_latest.json and its traces)
+    stands in for its final evaluation in Table II and the runs table; a run without one keeps its
+    final evaluation; export carries both; an unknown value is a clear error."""
+    root = str(tmp_path / "sweep")
+    mmd = fake_run(root, "empty_mmdirector_s0", "empty", "mmdirector", 0, eps=MMD[0])
+    fake_run(root, "empty_director_s0", "empty", "director", 0)
+    later = [episode([0, 1, 1], [1.0, 0.6, 0.5], [0, 1, 1], True), episode([0, 1], [1.0, 0.7], [0, 1], True),
+             episode([0, 0, 0], [3.0, 3.0, 3.0], [0, 0, 0], False)]  # 2 of 3, 3 arm selections, all near
+    write_trace(os.path.join(mmd, "eval_traces", "eval_00000100.npz"), later)
+    with open(os.path.join(mmd, "eval_latest.json"), "w") as f:
+        json.dump({"env_steps": 100, "episodes": 3, "success_rate": 2 / 3}, f)
+    write_report(ReportOptions(dir=root, out=str(tmp_path / "final"), maps=False))
+    write_report(ReportOptions(dir=root, out=str(tmp_path / "eval"), maps=False, evaluation="eval"))
+    final = {r["agent"]: r for r in _csv(str(tmp_path / "final" / "table2.csv"))}
+    latest = {r["agent"]: r for r in _csv(str(tmp_path / "eval" / "table2.csv"))}
+    assert (final["mmdirector"]["trajectories"], final["mmdirector"]["arm_selections"]) == ("2", "2")
+    assert (latest["mmdirector"]["trajectories"], latest["mmdirector"]["arm_selections"]) == ("3", "3")
+    assert float(latest["mmdirector"]["success_rate"]) == pytest.approx(2 / 3)
+    assert latest["director"] == final["director"]  # no `mmdirector eval`: its final evaluation
+    runs = {r["agent"]: r for r in _csv(str(tmp_path / "eval" / "runs.csv"))}
+    assert (runs["mmdirector"]["evaluation"], runs["mmdirector"]["episodes"]) == ("eval", "3")
+    assert (runs["director"]["evaluation"], runs["director"]["episodes"]) == ("final", "1")
+    dest = str(tmp_path / "carried")
+    assert main(["report", f"dir={root}", f"out={tmp_path / 'r'}", "maps=false", f"export={dest}"]) == 0
+    assert sorted(os.listdir(os.path.join(dest, "empty_mmdirector_s0", "eval_traces"))) == \
+        ["eval_00000100.npz", "final_00000100.npz"]
+    assert load_runs(dest, "eval")[1].evaluation == "eval"
+    assert main(["report", f"dir={root}", "evaluation=latest"]) == 2
+    assert "option 'evaluation': 'latest'; valid: final, eval" in capsys.readouterr().err
 
 
 def test_failures_oracle_start_areas_and_truncation(sweep):

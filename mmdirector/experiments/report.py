@@ -4,7 +4,7 @@ Writes into SWEEP_DIR/report/ (or out=):
 
   index.html                  everything below on one page (images relative, tables inline)
   report.md                   the same text and tables in markdown
-  runs.csv                    every run folder found: env, agent, seed, start area, budget, final success
+  runs.csv                    every run folder found: env, agent, seed, start area, budget, evaluation, success
   success_<env>.png           success-rate curves, one line per agent, all cut to the smallest common budget
   arm_selections_<env>.png    base placements of the arm selections (successful final trajectories)
   table2.md, table2.csv       Table II with the counts behind each value and the paper's numbers beside ours
@@ -18,8 +18,9 @@ report of DEST is the same, and DEST copied into a sweep folder on another machi
 sweep skip those finished runs. This is how results/ carries a sweep.
 
 The main sections use the runs from the paper's main start area (far); Table II, the maps, the
-failures and the oracle agreement use each run's final evaluation, so unfinished runs appear in
-the curves only. A section without its runs says so instead of failing.
+failures and the oracle agreement use each run's final evaluation (with evaluation=eval: its
+latest `mmdirector eval` where it has one), so unfinished runs appear in the curves only. A section
+without its runs says so instead of failing.
 """
 from __future__ import annotations
 
@@ -48,6 +49,10 @@ class ReportOptions:
     few: int = field(default=20, metadata={"help": "mark a share computed from fewer arm selections than this"})
     maps: bool = field(default=True, metadata={"help": "compute the oracle's reachability map of an environment whose "
                                                         "runs have none (tens of seconds each; cached in the report)"})
+    evaluation: str = field(default="final", metadata={"help": "the evaluation behind the tables, maps and failures: "
+                                                                "final (the training run's) or eval (each finished "
+                                                                "run's latest `mmdirector eval`: more episodes, other "
+                                                                "start poses; the final one where a run has none)"})
     export: str = field(default="", metadata={"help": "also copy every run's small files (options, evaluations, final "
                                                       "traces, figures; no checkpoints or episodes) into this folder: "
                                                       "a report of it is the same, and a sweep folder it is copied "
@@ -93,14 +98,18 @@ def _title(agent):
 # ------------------------------------------------------------------------------------ sections
 def runs_section(root, runs) -> Section:
     s = Section("Runs")
-    rows = [[r.name, r.env, r.agent, r.seed, r.start_area, r.budget,
+    rows = [[r.name, r.env, r.agent, r.seed, r.start_area, r.budget, r.evaluation if r.final else None,
              (len(r.trace["success"]) if r.trace is not None else "?") if r.final else "unfinished",
-             r.final.get("success_rate") if r.final else None] for r in runs]
-    s.tables.append(Table(["run", "env", "agent", "seed", "start area", "evaluated steps", "final episodes",
-                           "final success"], rows))
+             r.result.get("success_rate") if r.final else None] for r in runs]
+    s.tables.append(Table(["run", "env", "agent", "seed", "start area", "evaluated steps", "evaluation",
+                           "episodes", "success"], rows))
     unfinished = [r.name for r in runs if r.final is None]
     s.text.append(f"{len(runs)} run folders below {root}; {len(runs) - len(unfinished)} with a final evaluation."
                   + (f" Unfinished (curves only): {', '.join(unfinished)}." if unfinished else ""))
+    if any(r.evaluation == "eval" for r in runs):
+        s.text.append("Tables, maps, failures and oracle agreement read each run's latest `mmdirector eval` where "
+                      "the evaluation column says eval (other start poses than the final evaluation's), the final "
+                      "evaluation elsewhere; the curves are the training runs' own evaluations.")
     try:
         with open(os.path.join(root, "status.json")) as f:
             status = json.load(f)
@@ -173,7 +182,7 @@ def table2_section(out, main, opts) -> Section:
             st = metrics.selection_stats(rs, opts.near)
             p_share, p_ratio = paper.share(agent, env), paper.ratio(agent, env)
             few = st["arm_selections"] < opts.few
-            steps = sorted({r.final.get("env_steps") for r in rs})
+            steps = sorted({r.result.get("env_steps") for r in rs})
             steps_text = str(steps[0]) if len(steps) == 1 else f"{steps[0]}..{steps[-1]}"
             lo, hi = st["success_ci95"]
             rows.append([plots.title(env), _title(agent), st["runs"], steps_text, st["trajectories"],
@@ -263,7 +272,7 @@ def start_areas_section(out, runs) -> Section:
         for area in sorted(areas, key=lambda a: ("near", "mid", "far").index(a) if a in ("near", "mid", "far") else 3):
             st = metrics.selection_stats(_done(areas[area]), paper.NEAR_GOAL_M)
             rows.append([env, agent, area, len(areas[area]), st["runs"], st["trajectories"], st["success_rate"]])
-    table = Table(["env", "agent", "start area", "runs", "finished", "final trajectories", "final success rate"], rows)
+    table = Table(["env", "agent", "start area", "runs", "finished", "evaluated trajectories", "success rate"], rows)
     s.tables.append(table)
     table.write_csv(os.path.join(out, "start_areas.csv"))
     _write_md(os.path.join(out, "start_areas.md"), s)
@@ -366,7 +375,7 @@ def write_report(opts: ReportOptions) -> list:
         raise ConfigError(f"option 'dir': no folder {root}")
     out = opts.out or os.path.join(root, "report")
     os.makedirs(out, exist_ok=True)
-    runs = load_runs(root)
+    runs = load_runs(root, opts.evaluation)
     if not runs:
         raise ConfigError(f"option 'dir': no run folders (with config.json) below {root}")
     main = [r for r in runs if r.start_area == MAIN_AREA]

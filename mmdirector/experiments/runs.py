@@ -8,6 +8,9 @@ never inside another run). What a report reads from it:
   final_eval.json                   present once the run finished
   eval_traces/final_<steps>.npz     per decision: episode, base_pose (n, 3), selected, goal_distance_2d,
                                     reachable; per episode: success, collision, length
+  eval_latest.json, eval_traces/eval_<steps>.npz
+                                    the latest `mmdirector eval` (more episodes, other start poses);
+                                    read in place of the final evaluation with evaluation="eval"
   reachability_map.npz              the oracle's map (xs, ys, free, reachable, path_reachable)
 """
 from __future__ import annotations
@@ -20,11 +23,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mmdirector.config import ConfigError
+
 SKIP_DIRS = {"report", "demos", "episodes", "eval_traces"}
 # What `export_runs` copies of a run folder: what a report reads, what a sweep needs to skip the
 # finished run, and the small outputs (options, curves, figures); never checkpoints or episodes.
-EXPORT_FILES = ("config.json", "behavior.json", "worldmodel.json", "eval.jsonl", "final_eval.json", "metrics.jsonl",
-                "episode_lengths.json", "random_policy.json", "reachability_map.npz")
+EXPORT_FILES = ("config.json", "behavior.json", "worldmodel.json", "eval.jsonl", "final_eval.json", "eval_latest.json",
+                "metrics.jsonl", "episode_lengths.json", "random_policy.json", "reachability_map.npz")
+EVALUATIONS = ("final", "eval")  # which evaluation a report reads: the training run's final one, or `mmdirector eval`'s
 EXPORT_ROOT_FILES = ("sweep.json", "status.json")
 CURVE_TAGS = ("pretrained", "periodic", "final")  # the training run's own evaluations (not `mmdirector eval`)
 
@@ -35,10 +41,12 @@ class RunData:
     folder: str
     config: dict
     evals: list               # rows of eval.jsonl in file order
-    final: dict | None        # final_eval.json
-    trace: dict | None        # the last final evaluation's traces, arrays
+    final: dict | None        # final_eval.json (present once the run finished)
+    trace: dict | None        # the traces of the evaluation read (arrays)
     trace_file: str | None
     rmap: dict | None = field(default=None, repr=False)
+    result: dict | None = None  # the metrics of the evaluation read: final_eval.json or eval_latest.json
+    evaluation: str = "final"   # which one: "final" or "eval"
 
     @property
     def env(self) -> str:
@@ -99,32 +107,50 @@ def _npz(path):
         return None
 
 
-def final_trace_file(folder: str) -> str | None:
-    """The final evaluation's traces with the most environment steps."""
+def final_trace_file(folder: str, tag: str = "final") -> str | None:
+    """The traces of the run's `tag` evaluation (final, eval, periodic) with the most environment steps."""
     d = os.path.join(folder, "eval_traces")
     if not os.path.isdir(d):
         return None
-    files = sorted(f for f in os.listdir(d) if f.startswith("final_") and f.endswith(".npz"))
+    files = sorted(f for f in os.listdir(d) if f.startswith(f"{tag}_") and f.endswith(".npz"))
     return os.path.join(d, files[-1]) if files else None
 
 
-def load_run(root: str, folder: str) -> RunData | None:
+def latest_eval(folder: str):
+    """The latest `mmdirector eval` of a run: (eval_latest.json, its traces' path), or None where
+    either is missing."""
+    latest = _json(os.path.join(folder, "eval_latest.json"))
+    if not isinstance(latest, dict) or "env_steps" not in latest:
+        return None
+    path = os.path.join(folder, "eval_traces", f"eval_{int(latest['env_steps']):08d}.npz")
+    return (latest, path) if os.path.isfile(path) else None
+
+
+def load_run(root: str, folder: str, evaluation: str = "final") -> RunData | None:
+    """One run folder. evaluation="eval" reads a finished run's latest `mmdirector eval` in place
+    of its final evaluation where it has one (the final one otherwise; RunData.evaluation says)."""
     cfg = _json(os.path.join(folder, "config.json"))
     if not isinstance(cfg, dict):
         return None
-    trace_file = final_trace_file(folder)
+    final = _json(os.path.join(folder, "final_eval.json"))
+    result, trace_file, used = final, final_trace_file(folder), "final"
+    latest = latest_eval(folder) if evaluation == "eval" and final is not None else None
+    if latest:
+        (result, trace_file), used = latest, "eval"
     return RunData(name=os.path.relpath(folder, root), folder=folder, config=cfg,
-                   evals=_jsonl(os.path.join(folder, "eval.jsonl")), final=_json(os.path.join(folder, "final_eval.json")),
+                   evals=_jsonl(os.path.join(folder, "eval.jsonl")), final=final,
                    trace=_npz(trace_file) if trace_file else None, trace_file=trace_file,
-                   rmap=_npz(os.path.join(folder, "reachability_map.npz")))
+                   rmap=_npz(os.path.join(folder, "reachability_map.npz")), result=result, evaluation=used)
 
 
-def load_runs(root: str) -> list:
-    """Every run folder below root, sorted by name."""
+def load_runs(root: str, evaluation: str = "final") -> list:
+    """Every run folder below root, sorted by name (evaluation: see load_run)."""
+    if evaluation not in EVALUATIONS:
+        raise ConfigError(f"option 'evaluation': {evaluation!r}; valid: {', '.join(EVALUATIONS)}")
     runs = []
     for here, dirs, files in os.walk(root):
         if "config.json" in files:  # the root itself may be one run folder
-            run = load_run(root, here)
+            run = load_run(root, here, evaluation)
             if run is not None:
                 runs.append(run)
             dirs[:] = []  # nothing below a run folder is another run
@@ -150,8 +176,8 @@ def episodes(trace: dict) -> list:
 
 
 def export_runs(root: str, dest: str) -> list:
-    """Copy the small files of every run folder below root (EXPORT_FILES, its PNG figures and the
-    final evaluation's traces) into dest, same layout, plus the sweep's sweep.json / status.json.
+    """Copy the small files of every run folder below root (EXPORT_FILES, its PNG figures, the
+    final evaluation's traces and those of the latest `mmdirector eval`) into dest, same layout, plus the sweep's sweep.json / status.json.
     `mmdirector report dir=<dest>` gives the same report, and copying dest into a sweep folder lets
     a rerun of the sweep skip these runs (they hold final_eval.json). Returns the copied paths."""
     copied = []
@@ -172,6 +198,7 @@ def export_runs(root: str, dest: str) -> list:
                 copy(os.path.join(run.folder, name), os.path.join(rel, name))
         for png in sorted(glob.glob(os.path.join(run.folder, "*.png"))):
             copy(png, os.path.join(rel, os.path.basename(png)))
-        if run.trace_file:
-            copy(run.trace_file, os.path.join(rel, "eval_traces", os.path.basename(run.trace_file)))
+        latest = latest_eval(run.folder)
+        for trace in {run.trace_file, latest[1] if latest else None} - {None}:
+            copy(trace, os.path.join(rel, "eval_traces", os.path.basename(trace)))
     return copied
