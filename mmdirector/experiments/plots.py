@@ -99,7 +99,7 @@ def arm_selection_maps(path: str, env: str, maps: dict, rmap):
                      f"from {wins} successful of {total} trajectories", fontsize=8)
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
-    fig.suptitle(f"{title(env)}: base placements where the arm was selected (final evaluation, successful "
+    fig.suptitle(f"{title(env)}: base placements where the arm was selected (evaluation, successful "
                  f"trajectories){'' if rmap is not None else ' - no reachability_map.npz in the runs'}", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -123,7 +123,7 @@ def first_arm_histograms(path: str, env: str, rows: dict, near: float):
         ax.tick_params(labelsize=7)
         ax.legend(fontsize=6)
     axes[0][0].set_ylabel("episodes", fontsize=7)
-    fig.suptitle(f"{title(env)}: where the arm is first selected (final evaluation; dashed: {near} m)", fontsize=9)
+    fig.suptitle(f"{title(env)}: where the arm is first selected (evaluation; dashed: {near} m)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -141,7 +141,7 @@ def oracle_bars(path: str, env: str, rows: dict):
     ax.bar(x + 0.2, np.nan_to_num(rec), 0.4, label="recall")
     ax.set_xticks(x, [f"{AGENT_TITLES.get(a, a)}\n({rows[a]['arm_selections']} arm)" for a in agents], fontsize=7)
     ax.set_ylim(0, 1.05)
-    ax.set_title(f"{title(env)}: arm selections vs the oracle (final evaluation)", fontsize=9)
+    ax.set_title(f"{title(env)}: arm selections vs the oracle (evaluation)", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

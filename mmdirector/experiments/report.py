@@ -206,7 +206,7 @@ def table2_section(out, main, opts) -> Section:
                               "first_arm_ratio", "first_arm_trajectories", "paper_first_arm_ratio",
                               "paper_first_arm_trajectories"], csv_rows=csv_rows)
     s.tables.append(table)
-    s.text.append(f"Over the pooled final-evaluation trajectories of all seeds. Near share: arm selections with a "
+    s.text.append(f"Over the pooled evaluation trajectories (the evaluation of the Runs table) of all seeds. Near share: arm selections with a "
                   f"2-D base-goal distance below {opts.near} m over all arm selections (* fewer than {opts.few} "
                   f"arm selections: read it with its count). First-arm ratio: the index of the first arm "
                   f"selection over the trajectory length, averaged over the trajectories that select the arm "
@@ -225,7 +225,7 @@ def failures_section(out, main) -> Section:
             keys.append((env, agent))
             rows.append([plots.title(env), _title(agent), f["episodes"], f["failures"], *(f[k] for k in metrics.FAILURE_KINDS),
                          f["collisions"]])
-    s.text.append("Failed final-evaluation episodes, each counted once under the first cause that applies: "
+    s.text.append("Failed evaluation episodes (the evaluation of the Runs table), each counted once under the first cause that applies: "
                   + "; ".join(f"{k}: {v}" for k, v in metrics.FAILURE_KINDS.items())
                   + ". Reachability is the ground-truth oracle at the base pose of each decision.")
     p = paper.FAILURES[("mmdirector", "empty")]
@@ -317,7 +317,7 @@ def oracle_section(out, main, near: float) -> Section:
         plots.first_arm_histograms(os.path.join(out, name), env,
                                    {a: metrics.first_arm_distances(rs) for a, rs in agents.items()}, near)
         s.images.append(name)
-    s.text.append("Each decision of the final evaluations: precision = arm selected and reachable / arm selected; "
+    s.text.append("Each decision of the evaluations read: precision = arm selected and reachable / arm selected; "
                   "recall = arm selected and reachable / reachable (the oracle at the base pose). "
                   "first_arm_<env>.png: the base-goal distance at each episode's first arm selection, "
                   "successful and failed episodes apart (beyond 1.5 m: the last bin).")
