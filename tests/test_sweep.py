@@ -1,5 +1,6 @@
 """`mmdirector sweep`: the plan, a tiny sweep through a local Ray cluster, and a local sweep whose
 failed run is reported, retried alone (resuming from its checkpoint) and then skipped with the rest."""
+import dataclasses
 import fcntl
 import json
 import os
@@ -17,7 +18,7 @@ from mmdirector import config
 from mmdirector.cli import main
 from mmdirector.config import ConfigError
 from mmdirector.experiments import sweep
-from mmdirector.train.options import TrainOptions
+from mmdirector.train.options import TrainOptions, resolve_behavior
 
 TINY = ["preset=tiny", "train.demo_episodes=2", "train.pretrain_updates=2", "train.steps=10", "train.episode_length=10",
         "train.eval_length=5", "train.train_ratio=2", "train.eval_every=10", "train.eval_episodes=1",
@@ -51,6 +52,26 @@ def test_plan_names_threads_and_train_options():
     with pytest.raises(ConfigError, match="start area"):
         sweep.plan(_opts("start_areas=nowhere"))
     assert main(["sweep", "train.env=room"]) == 2  # the grid sets env: train.env is no option
+
+
+def test_obstacle_base_protocol_adds_the_relaxed_collision_runs():
+    """The paper's ObstacleBase protocol: Director and DreamerV2 also run with collision -0.01, under
+    their own names in the same folder; other environments and protocol=false add nothing."""
+    runs, _ = sweep.plan(_opts("agents=mmdirector,director,dreamerv2", "envs=empty,obstacle_base", "seeds=0"))
+    assert [r["name"] for r in runs] == [
+        "empty_mmdirector_s0", "empty_director_s0", "empty_dreamerv2_s0", "obstacle_base_mmdirector_s0",
+        "obstacle_base_director_s0", "obstacle_base_dreamerv2_s0", "obstacle_base_director_relaxed_s0",
+        "obstacle_base_dreamerv2_relaxed_s0"]
+    beh = {r["name"].removeprefix("obstacle_base_"): resolve_behavior(r["options"]) for r in runs}
+    for agent in ("director", "dreamerv2"):  # the same configuration but for the collision coefficient
+        base, relaxed = beh[f"{agent}_s0"], beh[f"{agent}_relaxed_s0"]
+        assert (base.collision_coef, relaxed.collision_coef) == (-0.1, -0.01)
+        assert dataclasses.replace(relaxed, collision_coef=-0.1) == base
+    assert beh["director_relaxed_s0"].manager_imitation > 0 and beh["mmdirector_s0"].collision_coef == -0.1
+    off, _ = sweep.plan(_opts("agents=director", "envs=obstacle_base", "seeds=0", "protocol=false"))
+    assert [r["name"] for r in off] == ["obstacle_base_director_s0"]
+    given, _ = sweep.plan(_opts("agents=director_relaxed,director", "envs=obstacle_base", "seeds=0"))
+    assert [r["name"] for r in given] == ["obstacle_base_director_relaxed_s0", "obstacle_base_director_s0"]
 
 
 @pytest.fixture

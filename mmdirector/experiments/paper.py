@@ -4,7 +4,8 @@ from __future__ import annotations
 
 ENV_TITLES = {"empty": "Empty", "obstacle_base": "Obstacle for base", "obstacle_arm": "Obstacle for arm",
               "room": "Room"}
-AGENT_TITLES = {"mmdirector": "MMDirector", "director": "Director", "dreamerv2": "Dreamer"}
+AGENT_TITLES = {"mmdirector": "MMDirector", "director": "Director", "dreamerv2": "Dreamer",
+                "director_relaxed": "Director (collision -0.01)", "dreamerv2_relaxed": "Dreamer (collision -0.01)"}
 
 _ENVS = ("empty", "obstacle_base", "obstacle_arm", "room")
 

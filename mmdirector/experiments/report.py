@@ -37,7 +37,8 @@ from mmdirector.experiments.runs import export_runs, load_runs
 from mmdirector.experiments.tables import Table
 
 MAIN_AREA = "far"
-AGENT_ORDER = ("mmdirector", "director", "dreamerv2", "de", "dg", "no", "flat", "explore", "modified")
+AGENT_ORDER = ("mmdirector", "director", "director_relaxed", "dreamerv2", "dreamerv2_relaxed", "de", "dg", "no", "flat",
+               "explore", "modified")
 ABLATIONS = (("progress vs exploration reward", "explore"), ("hierarchical vs flat", "flat"))
 
 

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 from mmdirector import config
 from mmdirector.config import ConfigError, option
 from mmdirector.experiments.runners import Job, LocalRunner, RayRunner
+from mmdirector.train.variants import protocol_agents
 
 # TrainOptions fields that the sweep sets per run (and the sweep option that sets each)
 GRID_KEYS = {"env": "envs", "agent": "agents", "seed": "seeds", "start_area": "start_areas", "preset": "preset",
@@ -80,6 +81,8 @@ class SweepOptions:
     num_cpus: float = option(1.0, "Ray: CPUs per run (also its thread count)")
     num_gpus: float = option(0.0, "Ray: GPUs per run (a fraction shares a GPU between runs)")
     dry_run: bool = option(False, "print the runs and their commands, run nothing")
+    protocol: bool = option(True, "the paper's per-environment protocol: in obstacle_base, director and dreamerv2 "
+                                  "also run as director_relaxed / dreamerv2_relaxed (collision coefficient -0.01)")
     train: RunOverrides = field(default_factory=RunOverrides, metadata={"help": "options of every run"})
 
     def validate(self):
@@ -155,7 +158,7 @@ def plan(opts: SweepOptions):
                                   f"{', '.join(scene.start_areas)}")
             key = env if area == MAIN_AREA else f"{env}_{area}"
             demo_dir = os.path.abspath(opts.train.demos) if opts.train.demos else os.path.join(out, "demos", key)
-            for agent in opts.agents:
+            for agent in protocol_agents(env, opts.agents) if opts.protocol else opts.agents:
                 for seed in opts.seeds:
                     name = run_name(env, agent, seed, area)
                     values = {**given, "env": env, "agent": agent, "seed": seed, "start_area": area,

@@ -40,7 +40,8 @@ LEGACY_BEHAVIOR = {"goal_units": 0, "goal_layers": 0, "goal_kl_target": 0.0}
 @dataclass(frozen=True)
 class TrainOptions:
     env: str = option("empty", "environment: empty, obstacle_base, obstacle_arm, room")
-    agent: str = option("mmdirector", "agent configuration: mmdirector, director, dreamerv2, de, dg, no, flat, explore, modified")
+    agent: str = option("mmdirector", "agent configuration: mmdirector, director, dreamerv2, de, dg, no, flat, "
+                                     "explore, modified, director_relaxed, dreamerv2_relaxed")
     seed: int = option(0, "seed of the model, the replay sampling and the episodes")
     preset: str = option("cpu", f"size preset: {', '.join(PRESETS)}")
     run: str = option("", "run folder; default runs/<env>_<agent>_<preset>_s<seed>; rerunning resumes")

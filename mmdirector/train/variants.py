@@ -28,15 +28,29 @@ VARIANTS = {
     # demos' arm actions at the worker level, separate base and arm networks (manager and worker)
     "modified": {"behavior": {"stage_goal_by_selection": True, "worker_imitation": 1.0, "separate_networks": True},
                  "experience": True},
+    # Director and DreamerV2 with the paper's relaxed collision coefficient -0.01 (ObstacleBase);
+    # own names, so that both coefficients share one sweep folder and one report
+    "director_relaxed": {"behavior": {"selector": False, "collision_coef": -0.01}, "experience": True},
+    "dreamerv2_relaxed": {"behavior": {"selector": False, "manager": False, "collision_coef": -0.01},
+                          "experience": True},
 }
 
 # The paper's per-environment protocol (ObstacleBase): the manager's imitation loss for the models
-# that use demonstration experience and a manager; Director and DreamerV2 are also run with a
-# collision coefficient of -0.01 (`beh.collision_coef=-0.01`) besides the default -0.1.
+# that use demonstration experience and a manager (the paper gives no weight; 1.0 here), and
+# Director and DreamerV2 run with the default collision coefficient -0.1 and also with -0.01.
 ENV_PROTOCOL = {
     "obstacle_base": {"mmdirector": {"manager_imitation": 1.0}, "director": {"manager_imitation": 1.0},
-                      "de": {"manager_imitation": 1.0}},
+                      "director_relaxed": {"manager_imitation": 1.0}, "de": {"manager_imitation": 1.0}},
 }
+# The runs a sweep adds in an environment (protocol=true): agent -> its second configuration.
+PROTOCOL_RUNS = {"obstacle_base": {"director": "director_relaxed", "dreamerv2": "dreamerv2_relaxed"}}
+
+
+def protocol_agents(env: str, agents) -> tuple:
+    """agents, followed by the second configurations the environment's protocol runs beside them."""
+    extra = PROTOCOL_RUNS.get(env, {})
+    agents = tuple(agents)
+    return agents + tuple(extra[a] for a in agents if a in extra and extra[a] not in agents)
 
 
 def get_variant(name: str, env: str | None = None) -> dict:
