@@ -1,8 +1,9 @@
-"""Reward / collision prediction quality of a training run's world model (after RL) on episodes it
-has not seen: demonstrations and probe episodes generated with another seed.
+"""Reward / collision prediction quality of a run's world model on episodes it has not seen:
+demonstrations and probe episodes generated with another seed. RUN is a training run (its world
+model after RL) or a `mmdirector pretrain` run (after pre-training).
 
   mmdirector demos env=empty episodes=20 probes=60 seed=1 out=data/demos/empty_heldout_s1
-  python scripts/wm_quality.py runs/empty_mmd_v3 data/demos/empty_heldout_s1 [out.json]
+  python scripts/wm_quality.py runs/empty_mmd_v3 data/demos/empty_heldout_s1 [out.json [seed]]
 
 Same detection rules as `mmdirector pretrain` (mmdirector/worldmodel/evaluate.py): success
 r_hat > 0.7, collision c_hat >= 0.3, one step of tolerance; posterior and 18-step open loop.
@@ -21,28 +22,42 @@ from mmdirector.sim.scenes import get_scene
 from mmdirector.train.options import TrainOptions
 from mmdirector.worldmodel import evaluate
 from mmdirector.worldmodel.model import WorldModel
-from mmdirector.worldmodel.presets import resolve
+from mmdirector.worldmodel.presets import WorldModelConfig, resolve
+from mmdirector.worldmodel.pretrain import PretrainOptions
 
 
-def main(run, folder, out=None):
-    opts = config.load_json(TrainOptions, os.path.join(run, "config.json"))
-    cfg = resolve(opts.preset, opts.wm)
-    env = MMDirectorEnv(opts.env, resolution=cfg.resolution)
-    wm = WorldModel(cfg, env.num_rays, "cpu")
+def load_world_model(run):
+    """(world model, env name, env steps, updates) of a training or pre-training run folder; the
+    run's resolved world-model options (worldmodel.json) where it has them."""
     tree = load_checkpoint(os.path.join(run, "checkpoint.pt"))
-    wm.load_checkpoint_state(tree["agent"]["wm"])
+    pretraining = "worldmodel" in tree
+    opts = config.load_json(PretrainOptions if pretraining else TrainOptions, os.path.join(run, "config.json"))
+    path = os.path.join(run, "worldmodel.json")
+    cfg = config.load_json(WorldModelConfig, path) if os.path.exists(path) else resolve(opts.preset, opts.wm)
+    wm = WorldModel(cfg, MMDirectorEnv(opts.env, resolution=cfg.resolution).num_rays, "cpu")
+    wm.load_checkpoint_state(tree["worldmodel"] if pretraining else tree["agent"]["wm"])
     wm.eval()
+    if pretraining:
+        return wm, opts.env, 0, int(tree["step"])
+    return wm, opts.env, int(tree["counters"]["env_steps"]), int(tree["counters"]["updates"])
+
+
+def main(run, folder, out=None, seed=0):
+    """The report (also written to out as JSON). seed: the posterior and imagined latents are
+    sampled, so the numbers move by a step or two with it."""
+    torch.manual_seed(seed)
+    wm, env_name, env_steps, updates = load_world_model(run)
     demos = load_dataset(folder, demo=True)
-    probes = load_dataset(os.path.join(folder, "probes"), demo=True) if os.path.isdir(os.path.join(folder, "probes")) else []
+    probes = load_dataset(os.path.join(folder, "probes"), demo=False) if os.path.isdir(os.path.join(folder, "probes")) else []
     test = demos + probes
     with torch.no_grad():
         preds = evaluate.predictions(wm, test)
         report = {
-            "run": run, "env_steps": int(tree["counters"]["env_steps"]), "updates": int(tree["counters"]["updates"]),
+            "run": run, "env_steps": env_steps, "updates": updates, "seed": seed,
             "heldout": folder, "demos": len(demos), "probes": len(probes),
             "reward": evaluate.detection_report(wm, test, preds, "reward", evaluate.REWARD_THRESHOLD),
             "reward_demos_only": evaluate.detection_report(wm, demos, preds[:len(demos)], "reward", evaluate.REWARD_THRESHOLD),
-            "near_miss": evaluate.near_miss_report(probes, preds[len(demos):], get_scene(opts.env).goal),
+            "near_miss": evaluate.near_miss_report(probes, preds[len(demos):], get_scene(env_name).goal),
         }
     text = json.dumps(report, indent=2, default=float)
     if out:
@@ -54,7 +69,8 @@ def main(run, folder, out=None):
           f"demos + {len(probes)} probes posterior {r['posterior']['precision']:.2f}/{r['posterior']['recall']:.2f}, "
           f"open loop {r['openloop']['precision']:.2f}/{r['openloop']['recall']:.2f}; near misses above 0.7: "
           f"{n['above_threshold']}/{n['episodes']}, max-pred median {n['max_pred_quantiles'].get('q50', float('nan')):.2f}")
+    return report
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:4])
+    main(*sys.argv[1:4], *map(int, sys.argv[4:5]))

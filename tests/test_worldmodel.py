@@ -20,6 +20,7 @@ from mmdirector.worldmodel.model import WorldModel
 from mmdirector.worldmodel.networks import MLP, ConvDecoder, ConvEncoder, conv_sizes
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, resolve
 from mmdirector.worldmodel.rssm import RSSM, categorical_kl, kl_balance
+from scripts_loader import load_script
 
 A = actions.NUM_ACTIONS
 TINY = PRESETS["tiny"]
@@ -363,3 +364,12 @@ def test_pretrain_command_runs_and_resumes(tmp_path, episodes):
     assert load_checkpoint(str(run / "checkpoint.pt"))["step"] == 8
     steps = [r["step"] for r in read_metrics(str(run / "metrics.jsonl")) if "train/loss" in r]
     assert steps == [2, 4, 6, 8]
+    # scripts/wm_quality.py reads the pre-training run: its model on a folder of demos and probes
+    out = tmp_path / "quality.json"
+    report = load_script("wm_quality").main(str(run), str(demos), str(out))
+    assert (report["updates"], report["env_steps"], report["demos"], report["probes"]) == (8, 0, 4, 1)
+    assert json.loads(out.read_text())["reward"]["threshold"] == 0.7
+    for mode in ("posterior", "openloop"):
+        r = report["reward_demos_only"][mode]
+        assert r["true_steps"] == sum(int((ep["reward"] > 0).sum()) for ep in episodes) and 0 <= r["recall"] <= 1
+    assert report["near_miss"]["episodes"] == 1
