@@ -3,7 +3,7 @@ the ground-truth oracle says the goal is reachable from the base pose, then forc
 
 Prints per episode the real outcome and, along the way, the selector's q(s, base), q(s, arm),
 pi(arm) and the predicted reachability of imagined arm rollouts from the current posterior
-state (32 rollouts). It separates the three parts that must all work for the agent to succeed:
+state (32 rollouts), with the medians of their largest predicted reward and collision. It separates the three parts that must all work for the agent to succeed:
 the critic (q), the actor (pi) and the arm worker (success when forced).
 
   python scripts/forced_arm.py runs/empty_mmd_v3 [episodes]
@@ -26,10 +26,15 @@ def main(src, episodes=10, reps=32):
     base_mask = torch.tensor([[1.0, 0.0]])
 
     def imagined_arm(post):
+        """Over `reps` imagined arm rollouts: the share predicted reachable, and the medians of each
+        rollout's largest predicted reward and collision (which of the two thresholds decides)."""
         start = {k: v.expand(reps, *v.shape[1:]).clone() for k, v in post.items()}
         roll = beh.imagine(wm, start, mask=arm_mask.expand(reps, 2))
-        return float(predictive_reachability(roll["reward"], roll["collision"], beh.cfg.reward_threshold,
-                                             beh.cfg.collision_threshold).float().mean())
+        reach = predictive_reachability(roll["reward"], roll["collision"], beh.cfg.reward_threshold,
+                                        beh.cfg.collision_threshold).float().mean()
+        return {"imagined_arm_reachable": round(float(reach), 2),
+                "imagined_reward_max": round(float(roll["reward"].max(0).values.median()), 2),
+                "imagined_collision_max": round(float(roll["collision"].max(0).values.median()), 2)}
 
     results = []
     print(f"{src}: {tr.counters['env_steps']} env steps, {tr.counters['updates']} updates")
@@ -48,7 +53,7 @@ def main(src, episodes=10, reps=32):
                     p_arm = float(beh.selector.logits(sel_in)[0, 0, 1].exp())
                 rows.append({"t": t, "dist": round(info["goal_distance_2d"], 2), "oracle": forced,
                              "q_base": round(q[0], 2), "q_arm": round(q[1], 2), "pi_arm": round(p_arm, 3),
-                             "imagined_arm_reachable": round(imagined_arm(carry[0]), 2)})
+                             **imagined_arm(carry[0])})
             obs, _, terminated, truncated, info = env.step(index)
             if terminated or truncated:
                 break
@@ -64,7 +69,10 @@ def main(src, episodes=10, reps=32):
     if at_reach:
         print(f"at oracle-reachable poses: mean q_arm {np.mean([r['q_arm'] for r in at_reach]):.2f}, "
               f"mean pi_arm {np.mean([r['pi_arm'] for r in at_reach]):.3f}, "
-              f"mean imagined arm reachability {np.mean([r['imagined_arm_reachable'] for r in at_reach]):.2f}")
+              f"mean imagined arm reachability {np.mean([r['imagined_arm_reachable'] for r in at_reach]):.2f}, "
+              f"median largest imagined reward {np.median([r['imagined_reward_max'] for r in at_reach]):.2f} "
+              f"(threshold {beh.cfg.reward_threshold}), collision {np.median([r['imagined_collision_max'] for r in at_reach]):.2f} "
+              f"(threshold {beh.cfg.collision_threshold})")
     return results
 
 

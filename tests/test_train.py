@@ -103,6 +103,7 @@ def _check_forced_arm_script(run):
     rows = {r["t"]: r for r in result["rows"]}
     assert {0, 2, 3} <= set(rows) and not rows[0]["oracle"] and rows[2]["oracle"] and rows[3]["oracle"]
     assert all(0.0 <= r["pi_arm"] <= 1.0 and 0.0 <= r["imagined_arm_reachable"] <= 1.0 for r in rows.values())
+    assert all(np.isfinite([r["imagined_reward_max"], r["imagined_collision_max"]]).all() for r in rows.values())
     assert torch.isfinite(torch.tensor([r["q_arm"] for r in rows.values()])).all()
 
 
