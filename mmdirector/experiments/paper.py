@@ -5,7 +5,9 @@ from __future__ import annotations
 ENV_TITLES = {"empty": "Empty", "obstacle_base": "Obstacle for base", "obstacle_arm": "Obstacle for arm",
               "room": "Room"}
 AGENT_TITLES = {"mmdirector": "MMDirector", "director": "Director", "dreamerv2": "Dreamer",
-                "director_relaxed": "Director (collision -0.01)", "dreamerv2_relaxed": "Dreamer (collision -0.01)"}
+                "director_relaxed": "Director (collision -0.01)", "dreamerv2_relaxed": "Dreamer (collision -0.01)",
+                "de": "DE", "dg": "DG", "no": "NO", "flat": "flat (no manager)", "explore": "exploration reward",
+                "modified": "modified MMDirector"}
 
 _ENVS = ("empty", "obstacle_base", "obstacle_arm", "room")
 
