@@ -265,6 +265,24 @@ def test_selection_sequences_script(tmp_path, capsys):
         mod.main(os.path.join(tmp_path, "r"), trace_file=str(tmp_path / "missing.npz"))
 
 
+def test_collision_counts_script(tmp_path, capsys):
+    """scripts/collision_counts.py: collision steps split by the embodiment of their action, per
+    part of the run's episodes in training order."""
+    from mmdirector.sim import actions
+    mod = load_script("collision_counts")
+    arm = next(i for i in range(actions.NUM_ACTIONS) if actions.GROUP[i] != actions.BASE)
+    fwd = actions.index_of("forward")
+    os.makedirs(tmp_path / "episodes")
+    for i, (acts, hits) in enumerate([([0, fwd, fwd, arm], [0, 1, 0, 1]), ([0, arm, arm], [0, 1, 1]),
+                                      ([0, fwd], [0, 1]), ([0, fwd], [0, 0])]):
+        np.savez(tmp_path / "episodes" / f"ep_{i:03d}.npz", action=np.eye(actions.NUM_ACTIONS)[acts],
+                 collision=np.array(hits, np.float32))
+    assert mod.main(str(tmp_path), 2) == [(1, 3), (1, 0)]
+    assert "base action 2, with an arm action 3" in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="no episodes"):
+        mod.counts(str(tmp_path / "missing"))
+
+
 def test_compare_runs_script(tmp_path, capsys):
     """scripts/compare_runs.py: one curve per run, the final evaluation marked, a clear error for a
     folder that is not a run."""
