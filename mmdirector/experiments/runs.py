@@ -107,12 +107,12 @@ def _npz(path):
         return None
 
 
-def final_trace_file(folder: str, tag: str = "final") -> str | None:
-    """The traces of the run's `tag` evaluation (final, eval, periodic) with the most environment steps."""
+def final_trace_file(folder: str) -> str | None:
+    """The final evaluation's traces with the most environment steps."""
     d = os.path.join(folder, "eval_traces")
     if not os.path.isdir(d):
         return None
-    files = sorted(f for f in os.listdir(d) if f.startswith(f"{tag}_") and f.endswith(".npz"))
+    files = sorted(f for f in os.listdir(d) if f.startswith("final_") and f.endswith(".npz"))
     return os.path.join(d, files[-1]) if files else None
 
 
@@ -177,7 +177,8 @@ def episodes(trace: dict) -> list:
 
 def export_runs(root: str, dest: str) -> list:
     """Copy the small files of every run folder below root (EXPORT_FILES, its PNG figures, the
-    final evaluation's traces and those of the latest `mmdirector eval`) into dest, same layout, plus the sweep's sweep.json / status.json.
+    final evaluation's traces and those of the latest `mmdirector eval`) into dest, same layout,
+    plus the sweep's sweep.json / status.json.
     `mmdirector report dir=<dest>` gives the same report, and copying dest into a sweep folder lets
     a rerun of the sweep skip these runs (they hold final_eval.json). Returns the copied paths."""
     copied = []
