@@ -175,6 +175,8 @@ def test_report_on_the_latest_mmdirector_eval(tmp_path, capsys):
     assert (latest["mmdirector"]["trajectories"], latest["mmdirector"]["arm_selections"]) == ("3", "3")
     assert float(latest["mmdirector"]["success_rate"]) == pytest.approx(2 / 3)
     assert latest["director"] == final["director"]  # no `mmdirector eval`: its final evaluation
+    fails = {r["agent"]: r for r in _csv(str(tmp_path / "eval" / "failures.csv"))}
+    assert (fails["mmdirector"]["episodes"], fails["mmdirector"]["failures"]) == ("3", "1")  # the eval's 3
     runs = {r["agent"]: r for r in _csv(str(tmp_path / "eval" / "runs.csv"))}
     assert (runs["mmdirector"]["evaluation"], runs["mmdirector"]["episodes"]) == ("eval", "3")
     assert (runs["director"]["evaluation"], runs["director"]["episodes"]) == ("final", "1")
@@ -183,6 +185,14 @@ def test_report_on_the_latest_mmdirector_eval(tmp_path, capsys):
     assert sorted(os.listdir(os.path.join(dest, "empty_mmdirector_s0", "eval_traces"))) == \
         ["eval_00000100.npz", "final_00000100.npz"]
     assert load_runs(dest, "eval")[1].evaluation == "eval"
+    # an eval of an earlier checkpoint, or one whose traces are gone, leaves the final evaluation
+    with open(os.path.join(mmd, "eval_latest.json"), "w") as f:
+        json.dump({"env_steps": 50, "episodes": 3, "success_rate": 2 / 3}, f)
+    os.rename(os.path.join(mmd, "eval_traces", "eval_00000100.npz"), os.path.join(mmd, "eval_traces", "eval_00000050.npz"))
+    assert load_runs(root, "eval")[1].evaluation == "final"
+    with open(os.path.join(mmd, "eval_latest.json"), "w") as f:
+        json.dump({"env_steps": 100, "episodes": 3, "success_rate": 2 / 3}, f)
+    assert load_runs(root, "eval")[1].evaluation == "final"  # no eval_00000100.npz
     assert main(["report", f"dir={root}", "evaluation=latest"]) == 2
     assert "option 'evaluation': 'latest'; valid: final, eval" in capsys.readouterr().err
 

@@ -1,8 +1,8 @@
 """The report's numbers, from run folders (runs.RunData): success curves over seeds on a common
 step budget, the Table II selection statistics, the failure breakdown and the oracle agreement.
 
-Everything pools the final evaluations of a group of runs (one agent in one environment, all its
-seeds): counts add up, shares and ratios are taken over the pooled decisions or trajectories,
+Everything pools the evaluations read (the final ones, or `mmdirector eval`'s with
+evaluation=eval) of a group of runs (one agent in one environment, all its seeds): counts add up, shares and ratios are taken over the pooled decisions or trajectories,
 so each value comes with the count behind it.
 """
 from __future__ import annotations
@@ -69,7 +69,7 @@ def _pooled(runs: list) -> list:
 
 
 def selection_stats(runs: list, near: float) -> dict:
-    """Table II over the pooled final-evaluation trajectories of runs: share of arm selections with
+    """Table II over the pooled evaluation trajectories of runs: share of arm selections with
     base-goal 2-D distance < near, and the mean ratio of the first arm selection's index to the
     trajectory length over trajectories with an arm selection; with the counts behind them."""
     eps = _pooled(runs)
@@ -91,7 +91,7 @@ def selection_stats(runs: list, near: float) -> dict:
 
 
 def arm_poses(runs: list, successful: bool = True):
-    """(n, 3) base poses of the arm selections in the final evaluations (successful episodes only
+    """(n, 3) base poses of the arm selections in the evaluations read (successful episodes only
     by default, as in the paper's figure), and the number of trajectories they come from."""
     eps = [e for e in _pooled(runs) if e["success"] or not successful]
     poses = [e["base_pose"][e["selected"] == 1] for e in eps]
@@ -109,7 +109,7 @@ def failure_kind(e: dict) -> str:
 
 
 def failure_breakdown(runs: list) -> dict:
-    """Counts of the failed final-evaluation episodes per FAILURE_KINDS (oracle flags of the traces),
+    """Counts of the failed evaluation episodes per FAILURE_KINDS (oracle flags of the traces),
     with "episodes", "failures" and "collisions" (failed episodes that ended in a collision)."""
     eps = [e for e in _pooled(runs) if e["reachable"] is not None]
     failed = [e for e in eps if not e["success"]]
@@ -119,7 +119,7 @@ def failure_breakdown(runs: list) -> dict:
 
 
 def first_arm_distances(runs: list) -> dict:
-    """The 2-D base-goal distance at each pooled final-evaluation episode's first arm selection,
+    """The 2-D base-goal distance at each pooled evaluation episode's first arm selection,
     {"success": [...], "failure": [...]} (episodes that never select the arm are left out):
     where an agent hands over to the arm, and whether that worked."""
     out = {"success": [], "failure": []}

@@ -32,10 +32,15 @@ FAILURES = {("mmdirector", "empty"): {"failures": 56, "arm_failed": 36, "base_fa
 NEAR_GOAL_M = 0.8  # "near the goal": 2-D base-goal distance below 0.8 m
 
 
+# The paper runs Director and Dreamer in ObstacleBase with the collision coefficient -0.1 and -0.01
+# and does not say which of the two its Table II shows: its one number stands beside both rows.
+_SAME_PAPER_ROW = {"director_relaxed": "director", "dreamerv2_relaxed": "dreamerv2"}
+
+
 def share(agent: str, env: str):
-    return ARM_NEAR_SHARE.get(agent, {}).get(env)
+    return ARM_NEAR_SHARE.get(_SAME_PAPER_ROW.get(agent, agent), {}).get(env)
 
 
 def ratio(agent: str, env: str):
     """(ratio, trajectories) or None."""
-    return FIRST_ARM_RATIO.get(agent, {}).get(env)
+    return FIRST_ARM_RATIO.get(_SAME_PAPER_ROW.get(agent, agent), {}).get(env)

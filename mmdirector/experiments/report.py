@@ -6,9 +6,9 @@ Writes into SWEEP_DIR/report/ (or out=):
   report.md                   the same text and tables in markdown
   runs.csv                    every run folder found: env, agent, seed, start area, budget, evaluation, success
   success_<env>.png           success-rate curves, one line per agent, all cut to the smallest common budget
-  arm_selections_<env>.png    base placements of the arm selections (successful final trajectories)
+  arm_selections_<env>.png    base placements of the arm selections (successful evaluation trajectories)
   table2.md, table2.csv       Table II with the counts behind each value and the paper's numbers beside ours
-  failures.md, failures.csv   the failed final-evaluation episodes split by cause (the traces' oracle flags)
+  failures.md, failures.csv   the failed evaluation episodes split by cause (the traces' oracle flags)
   start_areas.md, .csv        an agent across start areas (the modified model), start_areas_<env>_<agent>.png
   ablation_<env>.png          progress vs exploration reward, hierarchical vs flat
   oracle.md, oracle.csv       precision / recall of the arm selections against the oracle, oracle_<env>.png

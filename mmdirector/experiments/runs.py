@@ -116,25 +116,27 @@ def final_trace_file(folder: str) -> str | None:
     return os.path.join(d, files[-1]) if files else None
 
 
-def latest_eval(folder: str):
+def latest_eval(folder: str, at_least: int = 0):
     """The latest `mmdirector eval` of a run: (eval_latest.json, its traces' path), or None where
-    either is missing."""
+    either is missing or it evaluated fewer than `at_least` environment steps (an earlier
+    checkpoint than the final evaluation's)."""
     latest = _json(os.path.join(folder, "eval_latest.json"))
-    if not isinstance(latest, dict) or "env_steps" not in latest:
+    if not isinstance(latest, dict) or not isinstance(latest.get("env_steps"), int) or latest["env_steps"] < at_least:
         return None
-    path = os.path.join(folder, "eval_traces", f"eval_{int(latest['env_steps']):08d}.npz")
+    path = os.path.join(folder, "eval_traces", f"eval_{latest['env_steps']:08d}.npz")
     return (latest, path) if os.path.isfile(path) else None
 
 
 def load_run(root: str, folder: str, evaluation: str = "final") -> RunData | None:
     """One run folder. evaluation="eval" reads a finished run's latest `mmdirector eval` in place
-    of its final evaluation where it has one (the final one otherwise; RunData.evaluation says)."""
+    of its final evaluation where it has one of the same checkpoint or a later one (the final one
+    otherwise; RunData.evaluation says)."""
     cfg = _json(os.path.join(folder, "config.json"))
     if not isinstance(cfg, dict):
         return None
     final = _json(os.path.join(folder, "final_eval.json"))
     result, trace_file, used = final, final_trace_file(folder), "final"
-    latest = latest_eval(folder) if evaluation == "eval" and final is not None else None
+    latest = latest_eval(folder, final.get("env_steps", 0)) if evaluation == "eval" and isinstance(final, dict) else None
     if latest:
         (result, trace_file), used = latest, "eval"
     return RunData(name=os.path.relpath(folder, root), folder=folder, config=cfg,
