@@ -69,6 +69,14 @@ def test_end_to_end_and_resume(tmp_path, demos):
     _check_worker_inputs_script(str(run))
     _check_stuck_base_script(str(run))
     _check_forced_arm_script(str(run))
+    # scripts/wm_quality.py on a training run: its world model after RL, on the run's demos
+    from mmdirector.data.episodes import list_episodes, load_dataset
+    quality = load_script("wm_quality").main(str(run), demos)
+    probes = len(list_episodes(os.path.join(demos, "probes")))
+    assert (quality["env_steps"], quality["updates"], quality["demos"]) == (90, t.counters["updates"], 2)
+    assert quality["probes"] == quality["near_miss"]["episodes"] == probes > 0
+    successes = sum(int((ep["reward"] > 0.5).sum()) for ep in load_dataset(demos))
+    assert quality["success_step_prediction"]["steps"] == quality["reward_demos_only"]["posterior"]["true_steps"] == successes
 
 
 def _check_forced_arm_script(run):
