@@ -112,6 +112,15 @@ def _check_forced_arm_script(run):
     assert {0, 2, 3} <= set(rows) and not rows[0]["oracle"] and rows[2]["oracle"] and rows[3]["oracle"]
     assert all(0.0 <= r["pi_arm"] <= 1.0 and 0.0 <= r["imagined_arm_reachable"] <= 1.0 for r in rows.values())
     assert all(np.isfinite([r["imagined_reward_max"], r["imagined_collision_max"]]).all() for r in rows.values())
+    # the three numbers of the imagined arm rollouts, on rollouts with known predictions (4 rollouts):
+    # largest rewards 0.5, 0.9, 0.75, 0.8 -> median 0.75 (torch's lower middle); largest collisions
+    # 0.1, 0.4, 0.2, 0.35 -> 0.2; reachable (a reward > 0.7, every collision < 0.3): only the third
+    known = {"reward": torch.tensor([[0.1, 0.9, 0.2, 0.8], [0.5, 0.1, 0.75, 0.2], [0.0, 0.0, 0.0, 0.0]]),
+             "collision": torch.tensor([[0.1, 0.4, 0.0, 0.0], [0.0, 0.0, 0.2, 0.35], [0.0, 0.0, 0.0, 0.0]])}
+    beh.imagine = lambda wm, start, mask=None: known
+    (result,) = mod.main(run, episodes=1, reps=4)
+    assert {(r["imagined_reward_max"], r["imagined_collision_max"], r["imagined_arm_reachable"])
+            for r in result["rows"]} == {(0.75, 0.2, 0.25)}
     assert torch.isfinite(torch.tensor([r["q_arm"] for r in rows.values()])).all()
 
 
