@@ -24,8 +24,7 @@ def counts(run, parts=4):
             hit = d["collision"] > 0.5  # collision[t] comes with action[t], the step that caused it
             base = A.GROUP[d["action"].argmax(-1)] == A.BASE
         per.append((int((hit & base).sum()), int((hit & ~base).sum())))
-    return [tuple(int(x) for x in np.sum(chunk, 0)) if len(chunk) else (0, 0)
-            for chunk in np.array_split(np.array(per).reshape(-1, 2), parts)]
+    return [tuple(int(x) for x in chunk.sum(0)) for chunk in np.array_split(np.array(per), parts)]
 
 
 def main(run, parts=4):

@@ -1,6 +1,6 @@
 """The paper's failure breakdown (mmdirector.experiments.metrics.failure_kind) for any traces file,
-e.g. the 200-episode evaluations that `mmdirector eval` writes (the report reads only the final
-evaluation's traces).
+e.g. one 200-episode evaluation that `mmdirector eval` writes (`mmdirector report
+evaluation=eval` gives the same counts pooled per agent).
 
   python scripts/failure_counts.py RUN_DIR/eval_traces/eval_00030020.npz [...]
 """

@@ -3,8 +3,9 @@ the ground-truth oracle says the goal is reachable from the base pose, then forc
 
 Prints per episode the real outcome and, along the way, the selector's q(s, base), q(s, arm),
 pi(arm) and the predicted reachability of imagined arm rollouts from the current posterior
-state (32 rollouts), with the medians of their largest predicted reward and collision. It separates the three parts that must all work for the agent to succeed:
-the critic (q), the actor (pi) and the arm worker (success when forced).
+state (32 rollouts), with the medians of their largest predicted reward and collision. It
+separates the three parts that must all work for the agent to succeed: the critic (q), the
+actor (pi) and the arm worker (success when forced).
 
   python scripts/forced_arm.py runs/empty_mmd_v3 [episodes]
 """

@@ -12,7 +12,6 @@ import json
 import os
 import sys
 
-import numpy as np
 import torch
 
 from mmdirector import config
@@ -43,22 +42,6 @@ def load_world_model(run):
     return wm, opts.env, int(tree["counters"]["env_steps"]), int(tree["counters"]["updates"])
 
 
-def success_step_prediction(demos, preds):
-    """How confident the reward predictor is where the demos succeed: quantiles over the demos of
-    the largest posterior prediction within one step of each success step, and the shares above
-    0.7 / 0.5 / 0.3."""
-    best = []
-    for ep, p in zip(demos, preds):
-        for t in np.flatnonzero(np.asarray(ep["reward"]) > 0.5):
-            best.append(float(p["reward"][max(0, t - 1):t + 2].max()))
-    if not best:
-        return {"steps": 0}
-    best = np.array(best)
-    return {"steps": len(best), "quantiles": dict(zip(("q0", "q10", "q25", "q50", "q75", "q90", "q100"),
-                                                      np.quantile(best, [0, .1, .25, .5, .75, .9, 1]).round(3).tolist())),
-            **{f"above_{x}": float((best > x).mean()) for x in (0.7, 0.5, 0.3)}}
-
-
 def main(run, folder, out=None, seed=0):
     """The report (also written to out as JSON). seed: the posterior and imagined latents are
     sampled, so the numbers move by a step or two with it."""
@@ -75,7 +58,7 @@ def main(run, folder, out=None, seed=0):
             "reward": evaluate.detection_report(wm, test, preds, "reward", evaluate.REWARD_THRESHOLD),
             "reward_demos_only": evaluate.detection_report(wm, demos, preds[:len(demos)], "reward", evaluate.REWARD_THRESHOLD),
             "near_miss": evaluate.near_miss_report(probes, preds[len(demos):], get_scene(env_name).goal),
-            "success_step_prediction": success_step_prediction(demos, preds[:len(demos)]),
+            "success_step_prediction": evaluate.success_step_prediction(demos, preds[:len(demos)]),
         }
     text = json.dumps(report, indent=2, default=float)
     if out:

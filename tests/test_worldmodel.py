@@ -375,5 +375,5 @@ def test_pretrain_command_runs_and_resumes(tmp_path, episodes):
     assert report["near_miss"]["episodes"] == 1
     rewarded = [dict(episodes[0], reward=np.eye(24, dtype=np.float32)[5])]  # one success step, at 5
     preds = [{"reward": np.r_[np.zeros(4), 0.9, 0.2, 0.1, np.zeros(17)]}]
-    got = load_script("wm_quality").success_step_prediction(rewarded, preds)  # max over steps 4..6
+    got = evaluate.success_step_prediction(rewarded, preds)  # max over steps 4..6
     assert got["steps"] == 1 and got["quantiles"]["q50"] == 0.9 and got["above_0.7"] == 1.0

@@ -2,8 +2,9 @@
 step budget, the Table II selection statistics, the failure breakdown and the oracle agreement.
 
 Everything pools the evaluations read (the final ones, or `mmdirector eval`'s with
-evaluation=eval) of a group of runs (one agent in one environment, all its seeds): counts add up, shares and ratios are taken over the pooled decisions or trajectories,
-so each value comes with the count behind it.
+evaluation=eval) of a group of runs (one agent in one environment, all its seeds): counts add
+up, shares and ratios are taken over the pooled decisions or trajectories, so each value comes
+with the count behind it.
 """
 from __future__ import annotations
 

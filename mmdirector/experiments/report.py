@@ -207,8 +207,8 @@ def table2_section(out, main, opts) -> Section:
                               "first_arm_ratio", "first_arm_trajectories", "paper_first_arm_ratio",
                               "paper_first_arm_trajectories"], csv_rows=csv_rows)
     s.tables.append(table)
-    s.text.append(f"Over the pooled evaluation trajectories (the evaluation of the Runs table) of all seeds. Near share: arm selections with a "
-                  f"2-D base-goal distance below {opts.near} m over all arm selections (* fewer than {opts.few} "
+    s.text.append(f"Over the pooled evaluation trajectories (the evaluation of the Runs table) of all seeds. "
+                  f"Near share: arm selections with a 2-D base-goal distance below {opts.near} m over all arm selections (* fewer than {opts.few} "
                   f"arm selections: read it with its count). First-arm ratio: the index of the first arm "
                   f"selection over the trajectory length, averaged over the trajectories that select the arm "
                   f"(the paper's brackets count them). The paper's numbers: its Table II (3 seeds).")
@@ -226,8 +226,8 @@ def failures_section(out, main) -> Section:
             keys.append((env, agent))
             rows.append([plots.title(env), _title(agent), f["episodes"], f["failures"], *(f[k] for k in metrics.FAILURE_KINDS),
                          f["collisions"]])
-    s.text.append("Failed evaluation episodes (the evaluation of the Runs table), each counted once under the first cause that applies: "
-                  + "; ".join(f"{k}: {v}" for k, v in metrics.FAILURE_KINDS.items())
+    s.text.append("Failed evaluation episodes (the evaluation of the Runs table), each counted once under the "
+                  "first cause that applies: " + "; ".join(f"{k}: {v}" for k, v in metrics.FAILURE_KINDS.items())
                   + ". Reachability is the ground-truth oracle at the base pose of each decision.")
     p = paper.FAILURES[("mmdirector", "empty")]
     s.text.append(f"Paper (Empty, MMDirector, after 2M steps): {p['failures']} failures, {p['arm_failed']} arm failed "

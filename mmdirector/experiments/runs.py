@@ -202,6 +202,6 @@ def export_runs(root: str, dest: str) -> list:
         for png in sorted(glob.glob(os.path.join(run.folder, "*.png"))):
             copy(png, os.path.join(rel, os.path.basename(png)))
         latest = latest_eval(run.folder)
-        for trace in {run.trace_file, latest[1] if latest else None} - {None}:
+        for trace in filter(None, (run.trace_file, latest and latest[1])):
             copy(trace, os.path.join(rel, "eval_traces", os.path.basename(trace)))
     return copied

@@ -107,6 +107,22 @@ def near_miss_report(probes: list, preds: list, goal=None) -> dict:
             "above_threshold": int((values > REWARD_THRESHOLD).sum()), "per_episode": rows}
 
 
+def success_step_prediction(demos, preds):
+    """How confident the reward predictor is where the demos succeed: quantiles over the demos of
+    the largest posterior prediction within one step of each success step, and the shares above
+    0.7 / 0.5 / 0.3."""
+    best = []
+    for ep, p in zip(demos, preds):
+        for t in np.flatnonzero(np.asarray(ep["reward"]) > 0.5):
+            best.append(float(p["reward"][max(0, t - 1):t + 2].max()))
+    if not best:
+        return {"steps": 0}
+    best = np.array(best)
+    qs = (0, .1, .25, .5, .75, .9, 1)
+    return {"steps": len(best), "quantiles": {f"q{round(q * 100)}": round(float(np.quantile(best, q)), 3) for q in qs},
+            **{f"above_{x}": float((best > x).mean()) for x in (REWARD_THRESHOLD, 0.5, 0.3)}}
+
+
 def _positive(values, key, threshold):
     return values > threshold if key == "reward" else values >= threshold
 
