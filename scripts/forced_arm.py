@@ -15,7 +15,6 @@ import sys
 import numpy as np
 import torch
 
-from mmdirector.behavior.rewards import predictive_reachability
 from mmdirector.train.loop import trainer_on_copy
 
 
@@ -31,8 +30,7 @@ def main(src, episodes=10, reps=32):
         rollout's largest predicted reward and collision (which of the two thresholds decides)."""
         start = {k: v.expand(reps, *v.shape[1:]).clone() for k, v in post.items()}
         roll = beh.imagine(wm, start, mask=arm_mask.expand(reps, 2))
-        reach = predictive_reachability(roll["reward"], roll["collision"], beh.cfg.reward_threshold,
-                                        beh.cfg.collision_threshold).float().mean()
+        reach = beh.reachable(roll["reward"], roll["collision"]).float().mean()
         return {"imagined_arm_reachable": round(float(reach), 2),
                 "imagined_reward_max": round(float(roll["reward"].max(0).values.median()), 2),
                 "imagined_collision_max": round(float(roll["collision"].max(0).values.median()), 2)}

@@ -19,7 +19,6 @@ import sys
 import numpy as np
 import torch
 
-from mmdirector.behavior.rewards import predictive_reachability
 from mmdirector.sim import actions as A
 from mmdirector.train.loop import trainer_on_copy
 
@@ -73,8 +72,7 @@ def main(src, episodes=20, trace=None, reps=32):
         for _ in range(k):
             state = wm.rssm.img_step(state, eye[FORWARD].expand(reps, -1))
         roll = beh.imagine(wm, state, mask=arm_mask.expand(reps, 2))
-        return float(predictive_reachability(roll["reward"], roll["collision"], beh.cfg.reward_threshold,
-                                             beh.cfg.collision_threshold).float().mean())
+        return float(beh.reachable(roll["reward"], roll["collision"]).float().mean())
 
     found = []
     torch.manual_seed(0)

@@ -34,6 +34,19 @@ def test_predictive_reachability_thresholds():
     assert got.tolist() == [True, False, True, False, True, True]
 
 
+def test_predictive_reachability_until_success():
+    """With until_success only collisions up to the first predicted success veto the arm."""
+    r = torch.zeros(19, 5)
+    c = torch.zeros(19, 5)
+    r[4, 0], c[9, 0] = 0.9, 0.8         # 0: collision after the goal was reached
+    r[4, 1], c[4, 1] = 0.9, 0.8         # 1: collision at the success step itself
+    r[4, 2], c[2, 2] = 0.9, 0.8         # 2: collision before success
+    r[4, 3], r[12, 3], c[9, 3] = 0.9, 0.9, 0.8  # 3: between two successes: the first one counts
+    c[9, 4] = 0.8                       # 4: no success at all
+    assert predictive_reachability(r, c, 0.7, 0.3, until_success=True).tolist() == [True, False, False, True, False]
+    assert predictive_reachability(r, c, 0.7, 0.3).tolist() == [False, False, False, False, False]
+
+
 def test_reachability_reward_table():
     arm = torch.tensor([True, True, False, False])
     reach = torch.tensor([True, False, True, False])

@@ -114,14 +114,25 @@ def _check_forced_arm_script(run):
     assert all(np.isfinite([r["imagined_reward_max"], r["imagined_collision_max"]]).all() for r in rows.values())
     # the three numbers of the imagined arm rollouts, on rollouts with known predictions (4 rollouts):
     # largest rewards 0.5, 0.9, 0.75, 0.8 -> median 0.75 (torch's lower middle); largest collisions
-    # 0.1, 0.4, 0.2, 0.35 -> 0.2; reachable (a reward > 0.7, every collision < 0.3): only the third
+    # 0.1, 0.4, 0.2, 0.35 -> 0.2; reachable (a reward > 0.7, no collision >= 0.3 up to the first
+    # such reward, the default collision_until_success): the third, and the fourth, whose collision
+    # comes one step after its success
     known = {"reward": torch.tensor([[0.1, 0.9, 0.2, 0.8], [0.5, 0.1, 0.75, 0.2], [0.0, 0.0, 0.0, 0.0]]),
              "collision": torch.tensor([[0.1, 0.4, 0.0, 0.0], [0.0, 0.0, 0.2, 0.35], [0.0, 0.0, 0.0, 0.0]])}
     beh.imagine = lambda wm, start, mask=None: known
     (result,) = mod.main(run, episodes=1, reps=4)
     assert {(r["imagined_reward_max"], r["imagined_collision_max"], r["imagined_arm_reachable"])
-            for r in result["rows"]} == {(0.75, 0.2, 0.25)}
+            for r in result["rows"]} == {(0.75, 0.2, 0.5)}
     assert torch.isfinite(torch.tensor([r["q_arm"] for r in rows.values()])).all()
+    # scripts/collision_order.py on the same known rollouts: rollout 1 never succeeds; 2 collides at
+    # its success step; 3 never collides; 4 collides one step after its success
+    order = load_script("collision_order")
+    order.trainer_on_copy = lambda src: tr
+    rows = order.main(run, episodes=1, reps=4, steps=2)
+    assert [r["t"] for r in rows] == [2, 3]
+    assert rows[0] == {"episode": 0, "t": 2, "reward_hit": 0.75, "collision_by_success": 0.25,
+                       "collision_only_after_success": 0.25, "no_collision": 0.25, "first_success_median": 0.0,
+                       "first_collision_median": 0.0, "reachable_paper": 0.25, "reachable_until_success": 0.5}
 
 
 def _check_stuck_base_script(run):
@@ -213,8 +224,8 @@ def test_resume_with_other_options_is_an_error(tmp_path, demos):
 
 
 def test_a_run_made_before_a_preset_value_changed_keeps_its_value(tmp_path):
-    """The cpu preset's goal autoencoder became Director's (goal_units etc.); a run folder whose
-    behavior.json predates those keys resumes with the legacy values, and setting them otherwise
+    """The cpu preset's goal autoencoder became Director's (goal_units etc.) and predictive
+    reachability's collision window changed; a run folder whose behavior.json predates those keys resumes with the legacy values, and setting them otherwise
     is named as a difference."""
     import dataclasses
     from mmdirector import config
@@ -228,6 +239,7 @@ def test_a_run_made_before_a_preset_value_changed_keeps_its_value(tmp_path):
     assert option_differences(str(tmp_path), opts) == []
     cfg = resolve_behavior(with_legacy_behavior(str(tmp_path), opts))
     assert (cfg.goal_units, cfg.goal_layers, cfg.goal_kl_target) == (0, 0, 0.0)
+    assert resolve_behavior(opts).collision_until_success and not cfg.collision_until_success  # the paper's rule
     other = dataclasses.replace(opts, beh=BehaviorOverrides(goal_units=512))
     assert any(d.startswith("beh.goal_units=0 here, 512 now") for d in option_differences(str(tmp_path), other))
     assert with_legacy_behavior(str(tmp_path / "new"), opts) is opts

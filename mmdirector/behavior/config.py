@@ -28,6 +28,7 @@ class BehaviorConfig:
     # predictive reachability and its reward (paper, Table I)
     reward_threshold: float = option(0.7, "r_th: reachable if some predicted task reward exceeds it (paper)")
     collision_threshold: float = option(0.3, "c_th: and every predicted collision is below it (paper)")
+    collision_until_success: bool = option(True, "(ours) only collisions up to the first predicted success count (the paper counts the whole rollout: false); docs/behavior.md")
     reward_arm_reachable: float = option(2.0, "reachability reward, arm selected and reachable (paper)")
     reward_arm_unreachable: float = option(-1.0, "reachability reward, arm selected and not reachable (paper)")
     reward_base: float = option(0.0, "reachability reward, base selected (paper)")

@@ -112,6 +112,12 @@ class Hierarchy(nn.Module):
         action = self.choose_action(feat, subgoal, mask, 0.0 if greedy else c.epsilon_worker, greedy)
         return action, mask, subgoal
 
+    def reachable(self, reward: torch.Tensor, collision: torch.Tensor) -> torch.Tensor:
+        """Predictive reachability with this configuration's thresholds: (H+1, N), (H+1, N) -> (N,) bool."""
+        c = self.cfg
+        return predictive_reachability(reward, collision, c.reward_threshold, c.collision_threshold,
+                                       c.collision_until_success)
+
     # --------------------------------------------------------------------- imagination
     @torch.no_grad()
     def imagine(self, wm, start: dict, mask: torch.Tensor | None = None) -> dict:
@@ -157,7 +163,7 @@ class Hierarchy(nn.Module):
         metrics["imag/reward_max"] = float(reward.max())
         metrics["imag/collision_max"] = float(collision.max())
         # ---- selector: predictive reachability of each start's rollout -> reachability reward
-        reachable = predictive_reachability(reward, collision, c.reward_threshold, c.collision_threshold)
+        reachable = self.reachable(reward, collision)
         if c.selector:
             arm = mask[:, 1] > 0.5
             r = reachability_reward(arm, reachable, c.reward_arm_reachable, c.reward_arm_unreachable, c.reward_base)

@@ -14,13 +14,24 @@ def cosine_max(state: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
 
 
 def predictive_reachability(reward: torch.Tensor, collision: torch.Tensor, reward_threshold: float = 0.7,
-                            collision_threshold: float = 0.3) -> torch.Tensor:
+                            collision_threshold: float = 0.3, until_success: bool = False) -> torch.Tensor:
     """Paper: reachable iff, over the rollout {s_t, s_t+1 .. s_t+H}, at least one predicted task
     reward exceeds r_th and every predicted collision is below c_th.
 
+    until_success (ours): only the collisions up to and including the first step whose predicted
+    reward exceeds r_th count, since an evaluation episode ends at success and what the arm does
+    after reaching the goal does not decide whether it can reach it (in ObstacleArm the imagined
+    arm, moving on after the goal, hits the block below it: results/sweep_oarm30k/).
+
     reward, collision: (H + 1, N) predictions along each rollout -> (N,) bool, one per start.
     """
-    return (reward > reward_threshold).any(0) & (collision < collision_threshold).all(0)
+    success = reward > reward_threshold  # (H+1, N)
+    clear = collision < collision_threshold
+    if until_success:
+        # steps after the first success: cumsum of success counts them from the first hit onwards
+        after = (success.int().cumsum(0) - success.int()) > 0
+        clear = clear | after
+    return success.any(0) & clear.all(0)
 
 
 def reachability_reward(arm_selected: torch.Tensor, reachable: torch.Tensor, arm_reachable: float = 2.0,

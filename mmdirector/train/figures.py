@@ -16,7 +16,6 @@ import os
 import numpy as np
 import torch
 
-from mmdirector.behavior.rewards import predictive_reachability
 from mmdirector.sim import actions as action_table
 from mmdirector.sim.reachability import aim_yaw
 
@@ -125,8 +124,7 @@ def imagine_from(agent, obs, arm=True):
     feat = torch.cat(feats)  # (H+1, F)
     reward, collision = wm.predict(feat)
     images = (wm.decode(feat)["image"].clamp(0, 1).cpu().numpy() * 255).astype(np.uint8)
-    reach = bool(predictive_reachability(reward[:, None], collision[:, None], c.reward_threshold,
-                                         c.collision_threshold)[0])
+    reach = bool(beh.reachable(reward[:, None], collision[:, None])[0])
     return images, reward.cpu().numpy(), collision.cpu().numpy(), reach
 
 

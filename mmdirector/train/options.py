@@ -34,7 +34,7 @@ BEHAVIOR_PRESETS = {
 # Behaviour options whose preset values changed after runs were made: the values those runs were
 # made with. A run folder whose behavior.json lacks one of these keys (it was written before the key
 # existed) resumes and evaluates with the value here unless the command sets the key.
-LEGACY_BEHAVIOR = {"goal_units": 0, "goal_layers": 0, "goal_kl_target": 0.0}
+LEGACY_BEHAVIOR = {"goal_units": 0, "goal_layers": 0, "goal_kl_target": 0.0, "collision_until_success": False}
 
 
 @dataclass(frozen=True)
