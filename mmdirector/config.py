@@ -186,11 +186,11 @@ def from_dict(cls, data: dict, prefix=""):
         raise ConfigError(f"{prefix}{e}") if prefix else e
 
 
-def save_json(cfg, path):
-    """Write the resolved config atomically."""
+def save_json(cfg, path, leave_out=()):
+    """Write the resolved config atomically, without the top-level keys in leave_out."""
     tmp = path + ".tmp"
     with open(tmp, "w") as f:
-        json.dump(to_dict(cfg), f, indent=2, sort_keys=True)
+        json.dump({k: v for k, v in to_dict(cfg).items() if k not in leave_out}, f, indent=2, sort_keys=True)
     os.replace(tmp, path)
 
 

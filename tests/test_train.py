@@ -225,12 +225,13 @@ def test_resume_with_other_options_is_an_error(tmp_path, demos):
 
 def test_a_run_made_before_a_preset_value_changed_keeps_its_value(tmp_path):
     """The cpu preset's goal autoencoder became Director's (goal_units etc.) and predictive
-    reachability's collision window changed; a run folder whose behavior.json predates those keys resumes with the legacy values, and setting them otherwise
-    is named as a difference."""
+    reachability's collision window changed; a run folder whose behavior.json predates those keys
+    resumes with the legacy values, on every resume, and setting them otherwise is named as a
+    difference."""
     import dataclasses
     from mmdirector import config
     from mmdirector.train.options import (LEGACY_BEHAVIOR, BehaviorOverrides, option_differences, resolve_behavior,
-                                          with_legacy_behavior)
+                                          with_legacy_behavior, write_option_files)
     opts = TrainOptions(preset="cpu", run=str(tmp_path))
     assert resolve_behavior(opts).goal_units == 512  # the value for new runs
     old_beh = dataclasses.asdict(resolve_behavior(dataclasses.replace(opts, beh=BehaviorOverrides(**LEGACY_BEHAVIOR))))
@@ -240,9 +241,19 @@ def test_a_run_made_before_a_preset_value_changed_keeps_its_value(tmp_path):
     cfg = resolve_behavior(with_legacy_behavior(str(tmp_path), opts))
     assert (cfg.goal_units, cfg.goal_layers, cfg.goal_kl_target) == (0, 0, 0.0)
     assert resolve_behavior(opts).collision_until_success and not cfg.collision_until_success  # the paper's rule
+    # resuming writes the option files (as Trainer does); the folder still reads as old afterwards
+    for _ in range(2):
+        write_option_files(str(tmp_path), opts, with_legacy_behavior(str(tmp_path), opts))
+        assert option_differences(str(tmp_path), opts) == []
+        assert not resolve_behavior(with_legacy_behavior(str(tmp_path), opts)).collision_until_success
+        assert "collision_until_success" not in json.loads((tmp_path / "behavior.json").read_text())
+    new = tmp_path / "new"
+    new.mkdir()
+    write_option_files(str(new), opts, with_legacy_behavior(str(new), opts))  # a new run: today's values
+    assert json.loads((new / "behavior.json").read_text())["collision_until_success"] is True
     other = dataclasses.replace(opts, beh=BehaviorOverrides(goal_units=512))
     assert any(d.startswith("beh.goal_units=0 here, 512 now") for d in option_differences(str(tmp_path), other))
-    assert with_legacy_behavior(str(tmp_path / "new"), opts) is opts
+    assert with_legacy_behavior(str(tmp_path / "none"), opts) is opts
 
 
 def test_unknown_and_ill_typed_options_are_named():

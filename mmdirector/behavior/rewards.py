@@ -18,7 +18,8 @@ def predictive_reachability(reward: torch.Tensor, collision: torch.Tensor, rewar
     """Paper: reachable iff, over the rollout {s_t, s_t+1 .. s_t+H}, at least one predicted task
     reward exceeds r_th and every predicted collision is below c_th.
 
-    until_success (ours): only the collisions up to and including the first step whose predicted
+    until_success (ours; the configured default, `beh.collision_until_success`, is true and
+    Hierarchy.reachable passes it): only the collisions up to and including the first step whose predicted
     reward exceeds r_th count, since an evaluation episode ends at success and what the arm does
     after reaching the goal does not decide whether it can reach it (in ObstacleArm the imagined
     arm, moving on after the goal, hits the block below it: results/sweep_oarm30k/).

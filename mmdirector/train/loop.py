@@ -33,7 +33,8 @@ from mmdirector.data.replay import Replay
 from mmdirector.logger import Logger
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.train.episodes import run_episode, save_traces, selection_metrics
-from mmdirector.train.options import TrainOptions, as_trained, option_differences, resolve_behavior, with_legacy_behavior
+from mmdirector.train.options import (TrainOptions, as_trained, option_differences, resolve_behavior,
+                                      with_legacy_behavior, write_option_files)
 from mmdirector.train.variants import get_variant
 from mmdirector.worldmodel.presets import resolve
 
@@ -80,6 +81,7 @@ class Trainer:
         """evaluation: only to evaluate an existing run (`mmdirector eval`): opts come from
         as_trained, and the run's option files are neither checked nor rewritten."""
         opts.validate()
+        given = opts
         opts = with_legacy_behavior(opts.run_dir, opts)  # a run made before a preset value changed
         self.opts = opts
         self.run = opts.run_dir
@@ -91,10 +93,8 @@ class Trainer:
             torch.set_num_threads(opts.threads)
         os.makedirs(self.run, exist_ok=True)
         if not evaluation:
-            _check_resume(self.run, opts)
-            config.save_json(opts, os.path.join(self.run, "config.json"))
-            config.save_json(self.wm_cfg, os.path.join(self.run, "worldmodel.json"))
-            config.save_json(self.beh_cfg, os.path.join(self.run, "behavior.json"))
+            _check_resume(self.run, given)
+            write_option_files(self.run, given, opts)
         res = self.wm_cfg.resolution
         self.env = MMDirectorEnv(opts.env, resolution=res, mode="train", start_area=opts.start_area,
                                  max_steps=opts.episode_length or None)

@@ -123,6 +123,17 @@ def with_legacy_behavior(folder: str, opts: TrainOptions) -> TrainOptions:
     return dataclasses.replace(opts, beh=dataclasses.replace(opts.beh, **fill)) if fill else opts
 
 
+def write_option_files(folder: str, given: TrainOptions, opts: TrainOptions):
+    """config.json (the options as given), worldmodel.json and behavior.json (as opts resolves
+    them), atomically. opts is given with_legacy_behavior; the keys it filled in from
+    LEGACY_BEHAVIOR stay out of both files, so the folder reads as made before them on every
+    later resume, not only on the first."""
+    legacy = [k for k in LEGACY_BEHAVIOR if getattr(opts.beh, k) != getattr(given.beh, k)]
+    config.save_json(given, os.path.join(folder, "config.json"))
+    config.save_json(resolve(opts.preset, opts.wm), os.path.join(folder, "worldmodel.json"))
+    config.save_json(resolve_behavior(opts), os.path.join(folder, "behavior.json"), leave_out=legacy)
+
+
 def _resolved_files(folder: str, opts: TrainOptions):
     """(prefix, file name, the folder's resolved options, the same options as opts resolves them
     now) for the folder's worldmodel.json ("wm") and behavior.json ("beh"), where present."""
