@@ -337,3 +337,21 @@ def test_wilson_interval_on_known_values():
     lo, hi = wilson_interval(370, 500)  # ten times the episodes: about a third of the width
     assert 0.69 < lo < 0.70 and 0.77 < hi < 0.78
     assert all(v != v for v in wilson_interval(0, 0))  # nan without episodes
+
+
+def test_paired_success_script(tmp_path):
+    """scripts/paired_success.py: counts of the episodes only one run solved and the exact sign
+    test on them; evaluations on other start poses are refused."""
+    mod = load_script("paired_success")
+    assert mod.sign_test(0, 0) == 1.0
+    assert mod.sign_test(5, 0) == pytest.approx(2 / 32)          # all 5 one way: 2 * 0.5^5
+    assert mod.sign_test(42, 18) == pytest.approx(0.0027, abs=1e-4)
+    seeds = np.arange(6)
+    np.savez(tmp_path / "a.npz", seed=seeds, success=np.array([1, 1, 1, 0, 0, 1]))
+    np.savez(tmp_path / "b.npz", seed=seeds, success=np.array([1, 0, 0, 1, 0, 1]))
+    np.savez(tmp_path / "c.npz", seed=seeds + 1, success=np.ones(6))
+    out = mod.main(str(tmp_path / "a.npz"), str(tmp_path / "b.npz"))
+    assert (out["episodes"], out["a_only"], out["b_only"]) == (6, 2, 1)
+    assert out["success_a"] == pytest.approx(4 / 6) and out["sign_test_p"] == 1.0
+    with pytest.raises(SystemExit, match="seeds differ"):
+        mod.main(str(tmp_path / "a.npz"), str(tmp_path / "c.npz"))

@@ -1,0 +1,37 @@
+"""Paired comparison of two evaluations on the same start poses (the same episode seeds).
+
+  python scripts/paired_success.py A/eval_traces/eval_00030005.npz B/eval_traces/eval_00030005.npz
+
+Reads two evaluation trace files (`mmdirector eval` writes them; equal episode counts give equal
+start poses), checks that their episode seeds agree, and prints each success rate, the episodes
+where only A or only B succeeded, and the two-sided exact sign test over those (binomial, p = 1/2).
+"""
+import json
+import sys
+from math import comb
+
+import numpy as np
+
+
+def sign_test(a_only: int, b_only: int) -> float:
+    """Two-sided exact binomial sign test: the chance of a split at least this uneven."""
+    n, k = a_only + b_only, min(a_only, b_only)
+    if n == 0:
+        return 1.0
+    return min(1.0, 2 * sum(comb(n, i) for i in range(k + 1)) / 2 ** n)
+
+
+def main(path_a, path_b):
+    a, b = np.load(path_a), np.load(path_b)
+    if a["seed"].shape != b["seed"].shape or (a["seed"] != b["seed"]).any():
+        raise SystemExit(f"{path_a} and {path_b}: the episode seeds differ; not the same start poses")
+    sa, sb = a["success"].astype(bool), b["success"].astype(bool)
+    out = {"episodes": int(sa.size), "success_a": float(sa.mean()), "success_b": float(sb.mean()),
+           "a_only": int((sa & ~sb).sum()), "b_only": int((sb & ~sa).sum())}
+    out["sign_test_p"] = round(sign_test(out["a_only"], out["b_only"]), 4)
+    print(json.dumps(out))
+    return out
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2])
