@@ -58,7 +58,7 @@ def main(run, folder, out=None, seed=0):
             "reward": evaluate.detection_report(wm, test, preds, "reward", evaluate.REWARD_THRESHOLD),
             "reward_demos_only": evaluate.detection_report(wm, demos, preds[:len(demos)], "reward", evaluate.REWARD_THRESHOLD),
             "near_miss": evaluate.near_miss_report(probes, preds[len(demos):], get_scene(env_name).goal),
-            "success_step_prediction": evaluate.success_step_prediction(demos, preds[:len(demos)]),
+            "success_step_prediction": evaluate.success_step_prediction(demos, preds[:len(demos)], get_scene(env_name).goal),
         }
     text = json.dumps(report, indent=2, default=float)
     if out:

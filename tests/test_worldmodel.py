@@ -377,3 +377,15 @@ def test_pretrain_command_runs_and_resumes(tmp_path, episodes):
     preds = [{"reward": np.r_[np.zeros(4), 0.9, 0.2, 0.1, np.zeros(17)]}]
     got = evaluate.success_step_prediction(rewarded, preds)  # max over steps 4..6
     assert got["steps"] == 1 and got["quantiles"]["q50"] == 0.9 and got["above_0.7"] == 1.0
+    # split by whether the goal was in view at the success step: two demos, one success each
+    two = [dict(episodes[0], reward=np.eye(24, dtype=np.float32)[5], priv_goal_in_view=np.arange(24) == 5),
+           dict(episodes[0], reward=np.eye(24, dtype=np.float32)[9], priv_goal_in_view=np.zeros(24, bool))]
+    goal = np.array([1.0, 0.0, 0.8])
+    two[0]["priv_ee_position"] = np.tile(goal + [0.03, 0.0, 0.0], (24, 1))  # 3 cm from the goal
+    two[1]["priv_ee_position"] = np.tile(goal + [0.0, 0.08, 0.0], (24, 1))  # 8 cm
+    got = evaluate.success_step_prediction(two, preds * 2, goal)  # 0.9 near step 5; nothing near step 9
+    assert got["goal_in_view"] == {"steps": 1, "above_0.7": 1.0}
+    assert got["goal_out_of_view"] == {"steps": 1, "above_0.7": 0.0}
+    assert got["by_distance_m"] == {"0.0-0.05": {"steps": 1, "above_0.7": 1.0}, "0.05-0.075": {"steps": 0, "above_0.7": None},
+                                    "0.075-0.1": {"steps": 1, "above_0.7": 0.0}}
+    assert "by_distance_m" not in evaluate.success_step_prediction(two, preds * 2)  # no goal given

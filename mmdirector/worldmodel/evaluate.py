@@ -107,20 +107,43 @@ def near_miss_report(probes: list, preds: list, goal=None) -> dict:
             "above_threshold": int((values > REWARD_THRESHOLD).sum()), "per_episode": rows}
 
 
-def success_step_prediction(demos, preds):
+SUCCESS_DISTANCE_BANDS = ((0.0, 0.05), (0.05, 0.075), (0.075, 0.1))  # m, inside SUCCESS_RADIUS 0.1
+
+
+def success_step_prediction(demos, preds, goal=None):
     """How confident the reward predictor is where the demos succeed: quantiles over the demos of
     the largest posterior prediction within one step of each success step, and the shares above
-    0.7 / 0.5 / 0.3."""
-    best = []
+    0.7 / 0.5 / 0.3; where the episodes record whether the goal was in the head camera's view
+    (priv_goal_in_view), the share above 0.7 for success steps with and without it; given the
+    goal position and episodes with priv_ee_position, the same share per band of the hand's
+    distance to the goal (is it the success boundary the model cannot see?)."""
+    best, view, dist = [], [], []
     for ep, p in zip(demos, preds):
+        seen, ee = ep.get("priv_goal_in_view"), ep.get("priv_ee_position")
         for t in np.flatnonzero(np.asarray(ep["reward"]) > 0.5):
             best.append(float(p["reward"][max(0, t - 1):t + 2].max()))
+            view.append(None if seen is None else bool(seen[t]))
+            dist.append(None if ee is None or goal is None else float(np.linalg.norm(ee[t] - np.asarray(goal))))
     if not best:
         return {"steps": 0}
     best = np.array(best)
     qs = (0, .1, .25, .5, .75, .9, 1)
-    return {"steps": len(best), "quantiles": {f"q{round(q * 100)}": round(float(np.quantile(best, q)), 3) for q in qs},
-            **{f"above_{x}": float((best > x).mean()) for x in (REWARD_THRESHOLD, 0.5, 0.3)}}
+    out = {"steps": len(best), "quantiles": {f"q{round(q * 100)}": round(float(np.quantile(best, q)), 3) for q in qs},
+           **{f"above_{x}": float((best > x).mean()) for x in (REWARD_THRESHOLD, 0.5, 0.3)}}
+    if None not in view:
+        view = np.array(view)
+        for name, sel in (("goal_in_view", view), ("goal_out_of_view", ~view)):
+            out[name] = _share_above(best, sel)
+    if None not in dist:
+        dist = np.array(dist)
+        out["by_distance_m"] = {f"{lo}-{hi}": _share_above(best, (dist >= lo) & (dist < hi))
+                                for lo, hi in SUCCESS_DISTANCE_BANDS}
+    return out
+
+
+def _share_above(best, sel):
+    return {"steps": int(sel.sum()),
+            f"above_{REWARD_THRESHOLD}": float((best[sel] > REWARD_THRESHOLD).mean()) if sel.any() else None}
 
 
 def _positive(values, key, threshold):
