@@ -355,3 +355,14 @@ def test_paired_success_script(tmp_path):
     assert out["success_a"] == pytest.approx(4 / 6) and out["sign_test_p"] == 1.0
     with pytest.raises(SystemExit, match="seeds differ"):
         mod.main(str(tmp_path / "a.npz"), str(tmp_path / "c.npz"))
+
+
+def test_far_arm_selections_script(tmp_path):
+    """scripts/far_arm_selections.py: arm selections at >= 0.8 m, and which of them the oracle accepts."""
+    mod = load_script("far_arm_selections")
+    np.savez(tmp_path / "t.npz", selected=np.array([0, 1, 1, 1, 0, 1]),
+             goal_distance_2d=np.array([0.9, 0.5, 0.81, 0.85, 2.0, 1.5]),
+             reachable=np.array([1, 1, 1, 0, 0, 0]))
+    got = mod.far_selections(str(tmp_path / "t.npz"))
+    assert got == {"arm_selections": 4, "far": 3, "far_oracle_reachable": 1,
+                   "far_distance_m": {"min": 0.81, "median": 0.85, "max": 1.5}}
