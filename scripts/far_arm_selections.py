@@ -8,16 +8,15 @@ import sys
 
 import numpy as np
 
+from mmdirector.experiments.paper import NEAR_GOAL_M
 from mmdirector.sim.actions import ARM
-
-NEAR_M = 0.8  # the near radius of selection_metrics (mmdirector/train/episodes.py), the paper's
 
 
 def far_selections(path: str) -> dict:
     with np.load(path) as f:
         arm = f["selected"] == ARM
         dist, reachable = f["goal_distance_2d"], f["reachable"].astype(bool)
-    far = arm & (dist >= NEAR_M)
+    far = arm & (dist >= NEAR_GOAL_M)
     out = {"arm_selections": int(arm.sum()), "far": int(far.sum()), "far_oracle_reachable": int((far & reachable).sum())}
     if far.any():
         out["far_distance_m"] = {"min": round(float(dist[far].min()), 3), "median": round(float(np.median(dist[far])), 3),
