@@ -16,6 +16,7 @@ import sys
 import torch
 
 from mmdirector.behavior.rewards import predictive_reachability
+from mmdirector.train.episodes import oracle_handover_episode
 from mmdirector.train.loop import trainer_on_copy
 
 
@@ -43,28 +44,20 @@ def main(src, episodes=5, reps=64, steps=3):
     tr = trainer_on_copy(src)  # nothing in src changes
     agent, env, beh, wm = tr.agent, tr.eval_env, tr.agent.beh, tr.agent.wm
     torch.manual_seed(0)
-    arm_mask, base_mask = torch.tensor([[0.0, 1.0]]), torch.tensor([[1.0, 0.0]])
+    arm_mask = torch.tensor([[0.0, 1.0]])
     print(f"{src}: {tr.counters['env_steps']} env steps, {tr.counters['updates']} updates")
     rows = []
     for i in range(episodes):
-        obs, info = env.reset(seed=10_000_000 + i)
-        carry, t_arm = None, None
-        for t in range(env.max_steps):
-            if t_arm is None and env.unwrapped.reachable(info["base_pose"]):
-                t_arm = t
-            forced = t_arm is not None
-            index, carry, _ = agent.act(obs, carry, t == 0, True, mask=arm_mask if forced else base_mask)
-            if forced and t - t_arm < steps:
+        def on_step(t, t_arm, carry, out, info):
+            if t_arm is not None and t - t_arm < steps:
                 start = {k: v.expand(reps, *v.shape[1:]).clone() for k, v in carry[0].items()}
                 with torch.no_grad():
                     roll = beh.imagine(wm, start, mask=arm_mask.expand(reps, 2))
                 rows.append({"episode": i, "t": t, **order_stats(roll["reward"], roll["collision"],
                                                                  beh.cfg.reward_threshold, beh.cfg.collision_threshold)})
                 print("   ", json.dumps(rows[-1]))
-            obs, _, terminated, truncated, info = env.step(index)
-            if terminated or truncated:
-                break
-        print(json.dumps({"episode": i, "success": bool(info["success"]), "oracle_reachable_at": t_arm, "length": t + 1}))
+
+        print(json.dumps({"episode": i, **oracle_handover_episode(agent, env, 10_000_000 + i, on_step)}))
     return rows
 
 

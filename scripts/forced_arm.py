@@ -15,6 +15,7 @@ import sys
 import numpy as np
 import torch
 
+from mmdirector.train.episodes import oracle_handover_episode
 from mmdirector.train.loop import trainer_on_copy
 
 
@@ -23,7 +24,6 @@ def main(src, episodes=10, reps=32):
     agent, env, beh, wm = tr.agent, tr.eval_env, tr.agent.beh, tr.agent.wm
     torch.manual_seed(0)
     arm_mask = torch.tensor([[0.0, 1.0]])
-    base_mask = torch.tensor([[1.0, 0.0]])
 
     def imagined_arm(post):
         """Over `reps` imagined arm rollouts: the share predicted reachable, and the medians of each
@@ -38,13 +38,10 @@ def main(src, episodes=10, reps=32):
     results = []
     print(f"{src}: {tr.counters['env_steps']} env steps, {tr.counters['updates']} updates")
     for i in range(episodes):
-        obs, info = env.reset(seed=10_000_000 + i)
-        carry, t_arm, rows = None, None, []
-        for t in range(env.max_steps):
-            if t_arm is None and env.unwrapped.reachable(info["base_pose"]):
-                t_arm = t
+        rows = []
+
+        def on_step(t, t_arm, carry, out, info):
             forced = t_arm is not None
-            index, carry, out = agent.act(obs, carry, t == 0, True, mask=arm_mask if forced else base_mask)
             if t % 5 == 0 or (forced and t - t_arm < 2):
                 with torch.no_grad():
                     sel_in = beh.selector_inputs(out["feat"])
@@ -53,11 +50,8 @@ def main(src, episodes=10, reps=32):
                 rows.append({"t": t, "dist": round(info["goal_distance_2d"], 2), "oracle": forced,
                              "q_base": round(q[0], 2), "q_arm": round(q[1], 2), "pi_arm": round(p_arm, 3),
                              **imagined_arm(carry[0])})
-            obs, _, terminated, truncated, info = env.step(index)
-            if terminated or truncated:
-                break
-        results.append({"episode": i, "success": bool(info["success"]), "oracle_reachable_at": t_arm,
-                        "length": t + 1, "rows": rows})
+
+        results.append({"episode": i, **oracle_handover_episode(agent, env, 10_000_000 + i, on_step), "rows": rows})
         print(json.dumps({k: v for k, v in results[-1].items() if k != "rows"}))
         for r in rows:
             print("   ", json.dumps(r))

@@ -4,7 +4,9 @@ collision), recording what the metrics and figures need."""
 from __future__ import annotations
 
 import numpy as np
+import torch
 
+from mmdirector.experiments.paper import NEAR_GOAL_M
 from mmdirector.sim import actions as action_table
 
 A = action_table.NUM_ACTIONS
@@ -64,10 +66,33 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False) 
             "length": len(steps) - 1, "final_pose": info["base_pose"], "seed": int(seed)}
 
 
-def selection_metrics(episodes: list, env=None, near: float = 0.8) -> dict:
+def oracle_handover_episode(agent, env, seed: int, on_step=None) -> dict:
+    """One greedy episode that drives the base until the ground-truth oracle says the goal is
+    reachable from the base pose, then forces the arm (the diagnostic scripts' "what if the
+    selection were perfect" episode). on_step(t, t_arm, carry, out, info) is called after each
+    action is chosen, before it is executed (t_arm: the first oracle-reachable step or None;
+    carry: the agent's state after this step's observation; info: the environment's info of that
+    observation). Returns success, oracle_reachable_at and
+    length."""
+    arm_mask, base_mask = torch.tensor([[0.0, 1.0]]), torch.tensor([[1.0, 0.0]])
+    obs, info = env.reset(seed=int(seed))
+    carry, t_arm = None, None
+    for t in range(env.max_steps):
+        if t_arm is None and env.unwrapped.reachable(info["base_pose"]):
+            t_arm = t
+        index, carry, out = agent.act(obs, carry, t == 0, True, mask=arm_mask if t_arm is not None else base_mask)
+        if on_step is not None:
+            on_step(t, t_arm, carry, out, info)
+        obs, _, terminated, truncated, info = env.step(index)
+        if terminated or truncated:
+            break
+    return {"success": bool(info["success"]), "oracle_reachable_at": t_arm, "length": t + 1}
+
+
+def selection_metrics(episodes: list, env=None, near: float = NEAR_GOAL_M) -> dict:
     """The paper's selection metrics (Table II) plus oracle agreement.
 
-    share of arm selections with base-goal 2-D distance < 0.8 m; mean ratio of the first arm
+    share of arm selections with base-goal 2-D distance < `near` (the paper's 0.8 m); mean ratio of the first arm
     selection's index to the trajectory length (over trajectories with an arm selection, their
     number reported); with env, precision and recall of "arm selected" against the ground-truth
     oracle env.reachable(base_pose) at every decision."""
