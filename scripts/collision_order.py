@@ -16,7 +16,7 @@ import sys
 import torch
 
 from mmdirector.behavior.rewards import predictive_reachability
-from mmdirector.train.episodes import oracle_handover_episode
+from mmdirector.train.episodes import ARM_MASK, oracle_handover_episode
 from mmdirector.train.loop import trainer_on_copy
 
 
@@ -44,7 +44,6 @@ def main(src, episodes=5, reps=64, steps=3):
     tr = trainer_on_copy(src)  # nothing in src changes
     agent, env, beh, wm = tr.agent, tr.eval_env, tr.agent.beh, tr.agent.wm
     torch.manual_seed(0)
-    arm_mask = torch.tensor([[0.0, 1.0]])
     print(f"{src}: {tr.counters['env_steps']} env steps, {tr.counters['updates']} updates")
     rows = []
     for i in range(episodes):
@@ -52,7 +51,7 @@ def main(src, episodes=5, reps=64, steps=3):
             if t_arm is not None and t - t_arm < steps:
                 start = {k: v.expand(reps, *v.shape[1:]).clone() for k, v in carry[0].items()}
                 with torch.no_grad():
-                    roll = beh.imagine(wm, start, mask=arm_mask.expand(reps, 2))
+                    roll = beh.imagine(wm, start, mask=ARM_MASK.expand(reps, 2))
                 rows.append({"episode": i, "t": t, **order_stats(roll["reward"], roll["collision"],
                                                                  beh.cfg.reward_threshold, beh.cfg.collision_threshold)})
                 print("   ", json.dumps(rows[-1]))

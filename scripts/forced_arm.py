@@ -15,7 +15,7 @@ import sys
 import numpy as np
 import torch
 
-from mmdirector.train.episodes import oracle_handover_episode
+from mmdirector.train.episodes import ARM_MASK, oracle_handover_episode
 from mmdirector.train.loop import trainer_on_copy
 
 
@@ -23,13 +23,12 @@ def main(src, episodes=10, reps=32):
     tr = trainer_on_copy(src)  # nothing in src changes
     agent, env, beh, wm = tr.agent, tr.eval_env, tr.agent.beh, tr.agent.wm
     torch.manual_seed(0)
-    arm_mask = torch.tensor([[0.0, 1.0]])
 
     def imagined_arm(post):
         """Over `reps` imagined arm rollouts: the share predicted reachable, and the medians of each
         rollout's largest predicted reward and collision (which of the two thresholds decides)."""
         start = {k: v.expand(reps, *v.shape[1:]).clone() for k, v in post.items()}
-        roll = beh.imagine(wm, start, mask=arm_mask.expand(reps, 2))
+        roll = beh.imagine(wm, start, mask=ARM_MASK.expand(reps, 2))
         reach = beh.reachable(roll["reward"], roll["collision"]).float().mean()
         return {"imagined_arm_reachable": round(float(reach), 2),
                 "imagined_reward_max": round(float(roll["reward"].max(0).values.median()), 2),

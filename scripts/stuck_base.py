@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from mmdirector.sim import actions as A
+from mmdirector.train.episodes import ARM_MASK, BASE_MASK
 from mmdirector.train.loop import trainer_on_copy
 
 BASE_ACTIONS = [i for i in range(A.NUM_ACTIONS) if A.GROUP[i] == A.BASE]
@@ -29,7 +30,6 @@ FORWARD = A.index_of("forward")
 def main(src, episodes=20, trace=None, reps=32):
     tr = trainer_on_copy(src)
     agent, env, beh, wm = tr.agent, tr.eval_env, tr.agent.beh, tr.agent.wm
-    arm_mask, base_mask = torch.tensor([[0.0, 1.0]]), torch.tensor([[1.0, 0.0]])
     eye = torch.eye(A.NUM_ACTIONS)
 
     def to_arm_end(seed):
@@ -71,7 +71,7 @@ def main(src, episodes=20, trace=None, reps=32):
         state = {key: v.expand(reps, *v.shape[1:]).clone() for key, v in post.items()}
         for _ in range(k):
             state = wm.rssm.img_step(state, eye[FORWARD].expand(reps, -1))
-        roll = beh.imagine(wm, state, mask=arm_mask.expand(reps, 2))
+        roll = beh.imagine(wm, state, mask=ARM_MASK.expand(reps, 2))
         return float(beh.reachable(roll["reward"], roll["collision"]).float().mean())
 
     found = []
@@ -90,8 +90,8 @@ def main(src, episodes=20, trace=None, reps=32):
         _, info, _, ((post, _), out) = end
         with torch.no_grad():
             feat = wm.rssm.feat(post).float()
-            probs = beh.worker.logits(torch.cat([feat, out["subgoal"][None], base_mask], -1),
-                                      beh.allowed(base_mask))[0, 0].exp()
+            probs = beh.worker.logits(torch.cat([feat, out["subgoal"][None], BASE_MASK], -1),
+                                      beh.allowed(BASE_MASK))[0, 0].exp()
         imag = [round(imagined_arm_after_forward(post, k), 2) for k in range(5)]
         print(f"episode {i} (seed {seed}): arm stage ended at {info['goal_distance_2d']:.2f} m; worker base "
               + ", ".join(f"{A.NAMES[j]} {float(probs[j]):.2f}" for j in BASE_ACTIONS)

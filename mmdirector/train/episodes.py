@@ -10,6 +10,9 @@ from mmdirector.experiments.paper import NEAR_GOAL_M
 from mmdirector.sim import actions as action_table
 
 A = action_table.NUM_ACTIONS
+# (1, 2) selection masks that force one embodiment (agent.act's mask)
+BASE_MASK = torch.eye(2)[[action_table.BASE]]
+ARM_MASK = torch.eye(2)[[action_table.ARM]]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple:
@@ -72,15 +75,13 @@ def oracle_handover_episode(agent, env, seed: int, on_step=None) -> dict:
     selection were perfect" episode). on_step(t, t_arm, carry, out, info) is called after each
     action is chosen, before it is executed (t_arm: the first oracle-reachable step or None;
     carry: the agent's state after this step's observation; info: the environment's info of that
-    observation). Returns success, oracle_reachable_at and
-    length."""
-    arm_mask, base_mask = torch.tensor([[0.0, 1.0]]), torch.tensor([[1.0, 0.0]])
+    observation). Returns success, oracle_reachable_at and length."""
     obs, info = env.reset(seed=int(seed))
     carry, t_arm = None, None
     for t in range(env.max_steps):
         if t_arm is None and env.unwrapped.reachable(info["base_pose"]):
             t_arm = t
-        index, carry, out = agent.act(obs, carry, t == 0, True, mask=arm_mask if t_arm is not None else base_mask)
+        index, carry, out = agent.act(obs, carry, t == 0, True, mask=ARM_MASK if t_arm is not None else BASE_MASK)
         if on_step is not None:
             on_step(t, t_arm, carry, out, info)
         obs, _, terminated, truncated, info = env.step(index)
