@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from mmdirector.sim.env import SUCCESS_RADIUS
+
 REWARD_THRESHOLD = 0.7
 COLLISION_THRESHOLD = 0.3
 HORIZON = 18
@@ -107,7 +109,10 @@ def near_miss_report(probes: list, preds: list, goal=None) -> dict:
             "above_threshold": int((values > REWARD_THRESHOLD).sum()), "per_episode": rows}
 
 
-SUCCESS_DISTANCE_BANDS = ((0.0, 0.05), (0.05, 0.075), (0.075, 0.1))  # m, inside SUCCESS_RADIUS 0.1
+# Bands of the hand-goal distance inside the success sphere, as fractions of its radius
+# (0-5, 5-7.5, 7.5-10 cm at the env's 0.1 m): the rim is where the predictor is least sure.
+SUCCESS_DISTANCE_BANDS = tuple((round(lo * SUCCESS_RADIUS, 4), round(hi * SUCCESS_RADIUS, 4))
+                               for lo, hi in ((0.0, 0.5), (0.5, 0.75), (0.75, 1.0)))
 
 
 def success_step_prediction(demos, preds, goal=None):
