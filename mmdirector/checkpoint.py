@@ -9,6 +9,7 @@ back: loading a checkpoint never executes code from the file. A file that cannot
 """
 from __future__ import annotations
 
+import fcntl
 import os
 
 import torch
@@ -19,6 +20,35 @@ _PLAIN = (bool, int, float, str, type(None))
 
 class CheckpointError(RuntimeError):
     """A checkpoint file that is missing, truncated, corrupted or of another format."""
+
+
+class FolderBusyError(RuntimeError):
+    """Another process holds the lock of a run or sweep folder."""
+
+
+def lock_folder(folder: str, name: str, what: str):
+    """Hold `<folder>/<name>` with an exclusive advisory lock for as long as the returned file
+    stays open (the OS releases it when the process ends, however it ends), so two processes
+    never write one run's checkpoint and episodes. Within one process the lock is shared (a
+    resumed Trainer, tests): it guards against other processes. Raises FolderBusyError naming
+    the folder."""
+    os.makedirs(folder, exist_ok=True)
+    path = os.path.realpath(os.path.join(folder, name))
+    held = _HELD.get(path)
+    if held is not None and not held.closed:
+        return held
+    handle = open(path, "w")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.close()
+        raise FolderBusyError(f"{folder}: another {what} is running in this folder (it holds {name}); "
+                              f"wait for it to end or use another folder") from None
+    _HELD[path] = handle
+    return handle
+
+
+_HELD: dict = {}  # lock file path -> the open handle holding it in this process
 
 
 def save_checkpoint(path: str, tree: dict):

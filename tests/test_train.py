@@ -223,6 +223,18 @@ def test_resume_with_other_options_is_an_error(tmp_path, demos):
     loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0, eval_every=7))  # execution keys may differ
 
 
+def test_a_run_folder_held_by_another_trainer_is_refused(tmp_path, demos):
+    import fcntl
+    run = tmp_path / "run"
+    run.mkdir()
+    with open(run / ".train.lock", "w") as lock:  # another process trains in the folder
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        with pytest.raises(ConfigError, match=r"run: another `mmdirector train` is running in this folder"):
+            loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))
+        assert not (run / "config.json").exists()  # refused before writing anything
+    loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))  # released: it starts
+
+
 def test_a_run_made_before_a_preset_value_changed_keeps_its_value(tmp_path):
     """The cpu preset's goal autoencoder became Director's (goal_units etc.) and predictive
     reachability's collision window changed; a run folder whose behavior.json predates those keys

@@ -11,6 +11,7 @@ import torch
 
 import mmdirector
 from mmdirector.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from mmdirector.config import ConfigError
 from mmdirector.data.episodes import save_episode, stage_labels
 from mmdirector.data.replay import Replay, episodes_to_batch, to_torch
 from mmdirector.logger import Logger, read_metrics
@@ -246,7 +247,6 @@ def test_presets_and_overrides():
     assert PRESETS["paper"].cnn_depth == 64 and PRESETS["paper"].kl_balance == 0.8
     cfg = resolve("tiny", WorldModelOverrides(deter=40, amp=True))
     assert cfg.deter == 40 and cfg.amp and cfg.stoch == TINY.stoch
-    from mmdirector.config import ConfigError
     with pytest.raises(ConfigError, match="unknown preset"):
         resolve("huge")
     with pytest.raises(ConfigError, match="kl_balance"):
@@ -352,6 +352,12 @@ def test_pretrain_command_runs_and_resumes(tmp_path, episodes):
     opts = override(PretrainOptions(), {"preset": "tiny", "demos": str(demos), "run": str(run),
                                         "steps": "6", "eval_every": "4", "log_every": "2",
                                         "save_every": "3", "holdout": "0.25", "tensorboard": "false"})
+    import fcntl
+    run.mkdir()
+    with open(run / ".pretrain.lock", "w") as lock:  # another process pre-trains in the folder
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        with pytest.raises(ConfigError, match="another `mmdirector pretrain` is running"):
+            pretrain_command(opts)
     assert pretrain_command(opts) == 0
     for name in ("checkpoint.pt", "metrics.jsonl", "openloop.png", "eval.json", "config.json",
                  "worldmodel.json", "split.json"):

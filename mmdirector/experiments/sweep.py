@@ -29,7 +29,6 @@ num_cpus threads.
 from __future__ import annotations
 
 import dataclasses
-import fcntl
 import json
 import os
 import time
@@ -37,6 +36,7 @@ import typing
 from dataclasses import dataclass, field
 
 from mmdirector import config
+from mmdirector.checkpoint import FolderBusyError, lock_folder
 from mmdirector.config import ConfigError, option
 from mmdirector.experiments.runners import Job, LocalRunner, RayRunner
 from mmdirector.train.variants import protocol_agents
@@ -288,11 +288,11 @@ def run_sweep(opts: SweepOptions) -> dict:
             print(f"  {j.name}: mmdirector {' '.join(j.command)}")
         return {"finished": [], "failed": [], "skipped": skipped}
     os.makedirs(out, exist_ok=True)
-    with open(os.path.join(out, ".sweep.lock"), "w") as lock:  # released when this process ends, however
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            raise ConfigError(f"another sweep is running in {out}; wait for it or use another out=") from None
+    try:
+        lock = lock_folder(out, ".sweep.lock", "sweep")
+    except FolderBusyError as e:
+        raise ConfigError(str(e)) from None
+    with lock:
         config.save_json(opts, os.path.join(out, "sweep.json"))
         for j in jobs:
             status.set(j.name, "pending", log=j.log)

@@ -10,7 +10,8 @@ every `eval_every` environment steps.
 
 Resume: rerunning the same command continues from `checkpoint.pt` (model, optimisers,
 normalisers, counters and random generators); online episodes stored after that checkpoint are
-discarded, so a kill at any moment loses at most the steps since the last checkpoint.
+discarded, so a kill at any moment loses at most the steps since the last checkpoint. A
+process training a run holds `<run>/.train.lock`; a second one on the same folder is refused.
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ from tqdm import tqdm
 
 from mmdirector import config
 from mmdirector.agent import Agent
-from mmdirector.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from mmdirector.checkpoint import CheckpointError, FolderBusyError, load_checkpoint, lock_folder, save_checkpoint
 from mmdirector.config import ConfigError
 from mmdirector.data.episodes import list_episodes, load_dataset
 from mmdirector.data.replay import Replay
@@ -93,6 +94,10 @@ class Trainer:
             torch.set_num_threads(opts.threads)
         os.makedirs(self.run, exist_ok=True)
         if not evaluation:
+            try:  # one trainer per run folder: a second would overwrite its checkpoint and episodes
+                self._lock = lock_folder(self.run, ".train.lock", "`mmdirector train`")
+            except FolderBusyError as e:
+                raise ConfigError(str(e)) from None
             _check_resume(self.run, given)
             write_option_files(self.run, given, opts)
         res = self.wm_cfg.resolution

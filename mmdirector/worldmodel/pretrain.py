@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from mmdirector import config
-from mmdirector.checkpoint import load_checkpoint, save_checkpoint
+from mmdirector.checkpoint import FolderBusyError, load_checkpoint, lock_folder, save_checkpoint
 from mmdirector.config import ConfigError, option
 from mmdirector.data.episodes import EpisodeError, list_episodes, load_episode
 from mmdirector.data.replay import Replay, to_torch
@@ -71,7 +71,10 @@ def pretrain_command(opts: PretrainOptions) -> int:
     device = _device(opts.device)
     if opts.threads:
         torch.set_num_threads(opts.threads)
-    os.makedirs(opts.run, exist_ok=True)
+    try:  # one pre-training per run folder
+        lock = lock_folder(opts.run, ".pretrain.lock", "`mmdirector pretrain`")  # noqa: F841 (held until exit)
+    except FolderBusyError as e:
+        raise ConfigError(str(e)) from None
     _check_resume_config(opts.run, cfg)
     config.save_json(opts, os.path.join(opts.run, "config.json"))
     config.save_json(cfg, os.path.join(opts.run, "worldmodel.json"))
