@@ -4,9 +4,12 @@ model after RL) or a `mmdirector pretrain` run (after pre-training).
 
   mmdirector demos env=empty episodes=20 probes=60 seed=1 out=data/demos/empty_heldout_s1
   python scripts/wm_quality.py runs/empty_mmd_v3 data/demos/empty_heldout_s1 [out.json [seed]]
+  python scripts/wm_quality.py runs/pre_oarm_d1000 split [out.json [seed]]   # a pretrain run's held-out split
 
 Same detection rules as `mmdirector pretrain` (mmdirector/worldmodel/evaluate.py): success
 r_hat > 0.7, collision c_hat >= 0.3, one step of tolerance; posterior and 18-step open loop.
+Where the probes hold contacts (scenes with obstacles), also the collision predictor on them,
+split into base and arm contacts (evaluate.contact_report).
 """
 import json
 import os
@@ -16,7 +19,7 @@ import torch
 
 from mmdirector import config
 from mmdirector.checkpoint import load_checkpoint
-from mmdirector.data.episodes import load_dataset
+from mmdirector.data.episodes import load_dataset, load_episode
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.sim.scenes import get_scene
 from mmdirector.train.options import TrainOptions
@@ -47,8 +50,14 @@ def main(run, folder, out=None, seed=0):
     sampled, so the numbers move by a step or two with it."""
     torch.manual_seed(seed)
     wm, env_name, env_steps, updates = load_world_model(run)
-    demos = load_dataset(folder, demo=True)
-    probes = load_dataset(os.path.join(folder, "probes"), demo=False) if os.path.isdir(os.path.join(folder, "probes")) else []
+    if folder == "split":  # a pre-training run's own held-out demos and probes
+        with open(os.path.join(run, "split.json")) as f:
+            split = json.load(f)
+        demos = [load_episode(p, demo=True) for p in split["test_demos"]]
+        probes = [load_episode(p, demo=False) for p in split["test_probes"]]
+    else:
+        demos = load_dataset(folder, demo=True)
+        probes = load_dataset(os.path.join(folder, "probes"), demo=False) if os.path.isdir(os.path.join(folder, "probes")) else []
     test = demos + probes
     with torch.no_grad():
         preds = evaluate.predictions(wm, test)
@@ -60,6 +69,10 @@ def main(run, folder, out=None, seed=0):
             "near_miss": evaluate.near_miss_report(probes, preds[len(demos):], get_scene(env_name).goal),
             "success_step_prediction": evaluate.success_step_prediction(demos, preds[:len(demos)], get_scene(env_name).goal),
         }
+        if any((ep["collision"] > 0.5).any() for ep in probes):  # scenes with obstacles: contact probes
+            report["collision_probes_only"] = evaluate.detection_report(wm, probes, preds[len(demos):], "collision",
+                                                                        evaluate.COLLISION_THRESHOLD)
+            report["contacts"] = evaluate.contact_report(probes, preds[len(demos):])
     text = json.dumps(report, indent=2, default=float)
     if out:
         with open(out, "w") as f:

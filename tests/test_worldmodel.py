@@ -254,6 +254,19 @@ def test_presets_and_overrides():
 
 
 # --------------------------------------------------------------------------- evaluation
+def test_contact_report_splits_base_and_arm_contacts():
+    base = {"collision": np.array([0, 0, 1.0, 0]), "mask": np.array([[1, 0]] * 3 + [[0, 1]], np.float32)}
+    arm = {"collision": np.array([0, 0, 0, 1.0]), "mask": np.array([[1, 0]] * 2 + [[0, 1]] * 2, np.float32)}
+    none = {"collision": np.zeros(4), "mask": np.array([[1, 0]] * 4, np.float32)}
+    preds = [{"collision": np.array([0, 0.4, 0.1, 0])},  # base contact found one step early
+             {"collision": np.array([0.9, 0, 0.1, 0.2])},  # arm contact missed (0.9 is 3 steps away)
+             {"collision": np.zeros(4)}]
+    r = evaluate.contact_report([base, arm, none], preds)
+    assert r["base_contact"]["steps"] == 1 and r["base_contact"]["at_or_above_0.3"] == 1.0
+    assert r["arm_contact"]["steps"] == 1 and r["arm_contact"]["at_or_above_0.3"] == 0.0
+    assert r["arm_contact"]["max_pred_quantiles"]["q50"] == pytest.approx(0.2)
+
+
 def test_detection_counts_with_one_step_tolerance():
     truth = np.zeros(10, bool)
     truth[9] = True
@@ -365,6 +378,7 @@ def test_pretrain_command_runs_and_resumes(tmp_path, episodes):
     report = json.loads((run / "eval.json").read_text())
     assert report["counts"] == {"train_demos": 3, "test_demos": 1, "train_probes": 0, "test_probes": 1}
     assert set(report["reward"]) == {"posterior", "openloop", "threshold"}
+    assert set(report["contacts"]) == {"base_contact", "arm_contact"}
     assert load_checkpoint(str(run / "checkpoint.pt"))["step"] == 6
     assert pretrain_command(dataclasses.replace(opts, steps=8)) == 0  # resumes at 6
     assert load_checkpoint(str(run / "checkpoint.pt"))["step"] == 8
@@ -379,6 +393,8 @@ def test_pretrain_command_runs_and_resumes(tmp_path, episodes):
         r = report["reward_demos_only"][mode]
         assert r["true_steps"] == sum(int((ep["reward"] > 0).sum()) for ep in episodes) and 0 <= r["recall"] <= 1
     assert report["near_miss"]["episodes"] == 1
+    report = load_script("wm_quality").main(str(run), "split")  # the run's own held-out demos and probes
+    assert (report["demos"], report["probes"]) == (1, 1)
     rewarded = [dict(episodes[0], reward=np.eye(24, dtype=np.float32)[5])]  # one success step, at 5
     preds = [{"reward": np.r_[np.zeros(4), 0.9, 0.2, 0.1, np.zeros(17)]}]
     got = evaluate.success_step_prediction(rewarded, preds)  # max over steps 4..6

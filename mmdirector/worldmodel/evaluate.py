@@ -115,6 +115,24 @@ SUCCESS_DISTANCE_BANDS = tuple((round(lo * SUCCESS_RADIUS, 4), round(hi * SUCCES
                                for lo, hi in ((0.0, 0.5), (0.5, 0.75), (0.75, 1.0)))
 
 
+def contact_report(probes: list, preds: list) -> dict:
+    """The collision predictor at each contact step of the probes, split by what touched (the mask
+    at the step: the base driven into an obstacle, or the arm): the largest posterior c_hat within
+    one step of it, its quantiles and the share at or above the 0.3 threshold (the recall of that
+    kind). Where the recall falls short, this says which contacts the model misses."""
+    kinds = {"base_contact": [], "arm_contact": []}
+    for ep, p in zip(probes, preds):
+        for t in np.flatnonzero(np.asarray(ep["collision"]) > 0.5):
+            kind = "base_contact" if ep["mask"][t][0] > 0.5 else "arm_contact"
+            kinds[kind].append(float(p["collision"][max(0, t - 1):t + 2].max()))
+    out = {}
+    for kind, best in kinds.items():
+        best = np.array(best)
+        out[kind] = {"steps": len(best), "max_pred_quantiles": _quantiles(best),
+                     f"at_or_above_{COLLISION_THRESHOLD}": float((best >= COLLISION_THRESHOLD).mean()) if len(best) else None}
+    return out
+
+
 def success_step_prediction(demos, preds, goal=None):
     """How confident the reward predictor is where the demos succeed: quantiles over the demos of
     the largest posterior prediction within one step of each success step, and the shares above

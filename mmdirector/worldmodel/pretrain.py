@@ -163,6 +163,7 @@ def run_evaluation(wm: WorldModel, data: dict, opts: PretrainOptions, step: int,
         "collision_probes_only": evaluate.detection_report(wm, test[n_demo:], preds[n_demo:], "collision",
                                                            evaluate.COLLISION_THRESHOLD),
         "near_miss": evaluate.near_miss_report(test[n_demo:], preds[n_demo:], get_scene(opts.env).goal),
+        "contacts": evaluate.contact_report(test[n_demo:], preds[n_demo:]),
         "l_rew": wm.reward_loss_on_demos(data["train_demos"]),
         "l_rew_heldout": float(np.mean(np.concatenate(
             [(p["reward"] - ep["reward"]) ** 2 for ep, p in zip(test[:n_demo], preds[:n_demo])]))),
