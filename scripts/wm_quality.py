@@ -5,6 +5,7 @@ model after RL) or a `mmdirector pretrain` run (after pre-training).
   mmdirector demos env=empty episodes=20 probes=60 seed=1 out=data/demos/empty_heldout_s1
   python scripts/wm_quality.py runs/empty_mmd_v3 data/demos/empty_heldout_s1 [out.json [seed]]
   python scripts/wm_quality.py runs/pre_oarm_d1000 split [out.json [seed]]   # a pretrain run's held-out split
+  python scripts/wm_quality.py runs/RL_RUN split:runs/pre_oarm_d1000 [...]     # another run's held-out split
 
 Same detection rules as `mmdirector pretrain` (mmdirector/worldmodel/evaluate.py): success
 r_hat > 0.7, collision c_hat >= 0.3, one step of tolerance; posterior and 18-step open loop.
@@ -50,8 +51,8 @@ def main(run, folder, out=None, seed=0):
     sampled, so the numbers move by a step or two with it."""
     torch.manual_seed(seed)
     wm, env_name, env_steps, updates = load_world_model(run)
-    if folder == "split":  # a pre-training run's own held-out demos and probes
-        with open(os.path.join(run, "split.json")) as f:
+    if folder == "split" or folder.startswith("split:"):  # a pre-training run's held-out demos and probes
+        with open(os.path.join(folder[len("split:"):] or run, "split.json")) as f:
             split = json.load(f)
         demos = [load_episode(p, demo=True) for p in split["test_demos"]]
         probes = [load_episode(p, demo=False) for p in split["test_probes"]]

@@ -395,6 +395,8 @@ def test_pretrain_command_runs_and_resumes(tmp_path, episodes):
     assert report["near_miss"]["episodes"] == 1
     report = load_script("wm_quality").main(str(run), "split")  # the run's own held-out demos and probes
     assert (report["demos"], report["probes"]) == (1, 1)
+    report = load_script("wm_quality").main(str(run), f"split:{run}")
+    assert (report["demos"], report["probes"]) == (1, 1)
     rewarded = [dict(episodes[0], reward=np.eye(24, dtype=np.float32)[5])]  # one success step, at 5
     preds = [{"reward": np.r_[np.zeros(4), 0.9, 0.2, 0.1, np.zeros(17)]}]
     got = evaluate.success_step_prediction(rewarded, preds)  # max over steps 4..6
