@@ -1,6 +1,7 @@
 """The arm selections that Table II's near share does not count (2-D base-goal distance >= 0.8 m)
 in a traces file: how many, at which distances, and how many of them the oracle calls reachable
-(a far selection the oracle accepts is the 0.8 m rule's miss, not the selector's).
+(a far selection the oracle accepts is the 0.8 m rule's miss, not the selector's), and the near
+share within the successful and within the failed episodes (with the number of arm selections).
 
   python scripts/far_arm_selections.py RUN_DIR/eval_traces/eval_00030005.npz [...]
 """
@@ -16,11 +17,17 @@ def far_selections(path: str) -> dict:
     with np.load(path) as f:
         arm = f["selected"] == ARM
         dist, reachable = f["goal_distance_2d"], f["reachable"].astype(bool)
+        # per-step success of the step's episode, where the traces say which episode a step is of
+        ok = f["success"][f["episode"]].astype(bool) if "episode" in f.files and "success" in f.files else None
     far = arm & (dist >= NEAR_GOAL_M)
     out = {"arm_selections": int(arm.sum()), "far": int(far.sum()), "far_oracle_reachable": int((far & reachable).sum())}
     if far.any():
         out["far_distance_m"] = {"min": round(float(dist[far].min()), 3), "median": round(float(np.median(dist[far])), 3),
                                  "max": round(float(dist[far].max()), 3)}
+    if ok is not None:  # the near share within the successful and within the failed episodes
+        for name, sel in (("successful", ok), ("failed", ~ok)):
+            n = int((arm & sel).sum())
+            out[f"near_share_{name}"] = (round(float(1 - (far & sel).sum() / n), 3) if n else None, n)
     return out
 
 

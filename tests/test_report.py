@@ -366,3 +366,9 @@ def test_far_arm_selections_script(tmp_path):
     got = mod.far_selections(str(tmp_path / "t.npz"))
     assert got == {"arm_selections": 4, "far": 3, "far_oracle_reachable": 1,
                    "far_distance_m": {"min": 0.81, "median": 0.85, "max": 1.5}}
+    np.savez(tmp_path / "e.npz", selected=np.array([0, 1, 1, 1, 0, 1]),
+             goal_distance_2d=np.array([0.9, 0.5, 0.81, 0.85, 2.0, 1.5]),
+             reachable=np.array([1, 1, 1, 0, 0, 0]), episode=np.array([0, 0, 0, 1, 1, 1]),
+             success=np.array([True, False]))
+    got = mod.far_selections(str(tmp_path / "e.npz"))
+    assert got["near_share_successful"] == (0.5, 2) and got["near_share_failed"] == (0.0, 2)
