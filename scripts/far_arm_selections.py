@@ -19,11 +19,15 @@ def far_selections(path: str) -> dict:
         dist, reachable = f["goal_distance_2d"], f["reachable"].astype(bool)
         # per-step success of the step's episode, where the traces say which episode a step is of
         ok = f["success"][f["episode"]].astype(bool) if "episode" in f.files and "success" in f.files else None
+        episode = f["episode"] if "episode" in f.files else np.zeros(len(arm), int)
     far = arm & (dist >= NEAR_GOAL_M)
     out = {"arm_selections": int(arm.sum()), "far": int(far.sum()), "far_oracle_reachable": int((far & reachable).sum())}
     if far.any():
         out["far_distance_m"] = {"min": round(float(dist[far].min()), 3), "median": round(float(np.median(dist[far])), 3),
                                  "max": round(float(dist[far].max()), 3)}
+    # arm stages that start far: one long stage held out of reach counts once here, every step above
+    prev_arm = np.r_[False, arm[:-1] & (episode[:-1] == episode[1:])]
+    out["far_stage_starts"] = int((far & ~prev_arm).sum())
     if ok is not None:  # the near share within the successful and within the failed episodes
         for name, sel in (("successful", ok), ("failed", ~ok)):
             n = int((arm & sel).sum())

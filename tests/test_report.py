@@ -364,7 +364,7 @@ def test_far_arm_selections_script(tmp_path):
              goal_distance_2d=np.array([0.9, 0.5, 0.81, 0.85, 2.0, 1.5]),
              reachable=np.array([1, 1, 1, 0, 0, 0]))
     got = mod.far_selections(str(tmp_path / "t.npz"))
-    assert got == {"arm_selections": 4, "far": 3, "far_oracle_reachable": 1,
+    assert got == {"arm_selections": 4, "far": 3, "far_oracle_reachable": 1, "far_stage_starts": 1,
                    "far_distance_m": {"min": 0.81, "median": 0.85, "max": 1.5}}
     np.savez(tmp_path / "e.npz", selected=np.array([0, 1, 1, 1, 0, 1]),
              goal_distance_2d=np.array([0.9, 0.5, 0.81, 0.85, 2.0, 1.5]),
@@ -372,3 +372,4 @@ def test_far_arm_selections_script(tmp_path):
              success=np.array([True, False]))
     got = mod.far_selections(str(tmp_path / "e.npz"))
     assert got["near_share_successful"] == (0.5, 2) and got["near_share_failed"] == (0.0, 2)
+    assert got["far_stage_starts"] == 2  # episode 1: at 0.85 m (its first step) and at 1.5 m; episode 0 starts near
