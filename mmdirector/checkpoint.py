@@ -27,8 +27,8 @@ class FolderBusyError(RuntimeError):
 
 
 def lock_folder(folder: str, name: str, what: str):
-    """Hold `<folder>/<name>` with an exclusive advisory lock for as long as the returned file
-    stays open (the OS releases it when the process ends, however it ends), so two processes
+    """Hold `<folder>/<name>` with an exclusive advisory lock until the returned file is closed or
+    the process ends, however it ends (the OS releases it; the handle is kept open here), so two processes
     never write one run's checkpoint and episodes. Within one process the lock is shared (a
     resumed Trainer, tests): it guards against other processes. Raises FolderBusyError naming
     the folder."""

@@ -17,9 +17,10 @@ def far_selections(path: str) -> dict:
     with np.load(path) as f:
         arm = f["selected"] == ARM
         dist, reachable = f["goal_distance_2d"], f["reachable"].astype(bool)
-        # per-step success of the step's episode, where the traces say which episode a step is of
-        ok = f["success"][f["episode"]].astype(bool) if "episode" in f.files and "success" in f.files else None
-        episode = f["episode"] if "episode" in f.files else np.zeros(len(arm), int)
+        has_episodes = "episode" in f.files
+        episode = f["episode"] if has_episodes else np.zeros(len(arm), int)
+        # per step: did the step's episode succeed (where the traces say which episode it is of)
+        ok = f["success"][episode].astype(bool) if has_episodes and "success" in f.files else None
     far = arm & (dist >= NEAR_GOAL_M)
     out = {"arm_selections": int(arm.sum()), "far": int(far.sum()), "far_oracle_reachable": int((far & reachable).sum())}
     if far.any():

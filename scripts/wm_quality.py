@@ -20,14 +20,14 @@ import torch
 
 from mmdirector import config
 from mmdirector.checkpoint import load_checkpoint
-from mmdirector.data.episodes import load_dataset, load_episode
+from mmdirector.data.episodes import load_dataset
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.sim.scenes import get_scene
 from mmdirector.train.options import TrainOptions
 from mmdirector.worldmodel import evaluate
 from mmdirector.worldmodel.model import WorldModel
 from mmdirector.worldmodel.presets import WorldModelConfig, resolve
-from mmdirector.worldmodel.pretrain import PretrainOptions
+from mmdirector.worldmodel.pretrain import PretrainOptions, load_split
 
 
 def load_world_model(run):
@@ -54,8 +54,8 @@ def main(run, folder, out=None, seed=0):
     if folder == "split" or folder.startswith("split:"):  # a pre-training run's held-out demos and probes
         with open(os.path.join(folder[len("split:"):] or run, "split.json")) as f:
             split = json.load(f)
-        demos = [load_episode(p, demo=True) for p in split["test_demos"]]
-        probes = [load_episode(p, demo=False) for p in split["test_probes"]]
+        held_out = load_split({k: split[k] for k in ("test_demos", "test_probes")})
+        demos, probes = held_out["test_demos"], held_out["test_probes"]
     else:
         demos = load_dataset(folder, demo=True)
         probes = load_dataset(os.path.join(folder, "probes"), demo=False) if os.path.isdir(os.path.join(folder, "probes")) else []

@@ -95,7 +95,7 @@ class Trainer:
         os.makedirs(self.run, exist_ok=True)
         if not evaluation:
             try:  # one trainer per run folder: a second would overwrite its checkpoint and episodes
-                self._lock = lock_folder(self.run, ".train.lock", "`mmdirector train`")
+                lock_folder(self.run, ".train.lock", "`mmdirector train`")  # held until the process ends
             except FolderBusyError as e:
                 raise ConfigError(str(e)) from None
             _check_resume(self.run, given)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from mmdirector.sim.actions import BASE
 from mmdirector.sim.env import SUCCESS_RADIUS
 
 REWARD_THRESHOLD = 0.7
@@ -123,7 +124,7 @@ def contact_report(probes: list, preds: list) -> dict:
     kinds = {"base_contact": [], "arm_contact": []}
     for ep, p in zip(probes, preds):
         for t in np.flatnonzero(np.asarray(ep["collision"]) > 0.5):
-            kind = "base_contact" if ep["mask"][t][0] > 0.5 else "arm_contact"
+            kind = "base_contact" if ep["mask"][t][BASE] > 0.5 else "arm_contact"
             kinds[kind].append(float(p["collision"][max(0, t - 1):t + 2].max()))
     out = {}
     for kind, best in kinds.items():

@@ -72,14 +72,14 @@ def pretrain_command(opts: PretrainOptions) -> int:
     if opts.threads:
         torch.set_num_threads(opts.threads)
     try:  # one pre-training per run folder
-        lock = lock_folder(opts.run, ".pretrain.lock", "`mmdirector pretrain`")  # noqa: F841 (held until exit)
+        lock_folder(opts.run, ".pretrain.lock", "`mmdirector pretrain`")  # held until the process ends
     except FolderBusyError as e:
         raise ConfigError(str(e)) from None
     _check_resume_config(opts.run, cfg)
     config.save_json(opts, os.path.join(opts.run, "config.json"))
     config.save_json(cfg, os.path.join(opts.run, "worldmodel.json"))
     split = _split(opts)
-    data = {k: [load_episode(f, demo=k.endswith("demos")) for f in split[k]] for k in split}
+    data = load_split(split)
     train = data["train_demos"] + data["train_probes"]
     num_rays = train[0]["rays"].shape[-1]
     print(f"pretrain: {len(data['train_demos'])} train demos, {len(data['test_demos'])} held out, "
@@ -216,6 +216,11 @@ def _probe_folder(opts) -> str | None:
         if os.path.isdir(cand):
             return cand
     return None
+
+
+def load_split(split: dict) -> dict:
+    """The episodes of a split (split.json's lists of files): demos with their demo labels."""
+    return {k: [load_episode(f, demo=k.endswith("demos")) for f in files] for k, files in split.items()}
 
 
 def _split(opts) -> dict:
