@@ -413,3 +413,18 @@ def test_pretrain_command_runs_and_resumes(tmp_path, episodes):
     assert got["by_distance_m"] == {"0.0-0.05": {"steps": 1, "above_0.7": 1.0}, "0.05-0.075": {"steps": 0, "above_0.7": None},
                                     "0.075-0.1": {"steps": 1, "above_0.7": 0.0}}
     assert "by_distance_m" not in evaluate.success_step_prediction(two, preds * 2)  # no goal given
+
+
+def test_pretrain_probe_share_fixes_the_probe_rows_of_a_batch(episodes):
+    from mmdirector.worldmodel.pretrain import PretrainOptions, training_replay
+    probe = {k: v for k, v in dict(episodes[0], reward=np.zeros(24, np.float32)).items()
+             if not k.startswith(("stage", "subgoal"))}
+    data = {"train_demos": episodes[:2], "train_probes": [probe] * 20}
+    rng = np.random.default_rng(0)
+    pooled = training_replay(data, 8, probe_share=-1.0, end_share=0.0).sample(8, rng)
+    assert pooled["is_demo"].all()  # one pool (drawn by steps), labelled as demos
+    batch = training_replay(data, 8, probe_share=0.25, end_share=0.0).sample(8, rng)
+    assert batch["is_demo"][:, 0].tolist() == [True] * 6 + [False] * 2
+    assert (batch["reward"][~batch["is_demo"][:, 0]] == 0).all()
+    with pytest.raises(ConfigError, match="probe_share"):
+        PretrainOptions(probe_share=1.5).validate()

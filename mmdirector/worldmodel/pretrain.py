@@ -42,6 +42,8 @@ class PretrainOptions:
     seed: int = option(0, "seed of the split, the replay sampling and the model")
     holdout: float = option(0.1, "share of the demo episodes held out for evaluation")
     train_probes: float = option(0.0, "share of the probe episodes moved into training (e.g. contact probes)")
+    probe_share: float = option(-1.0, "share of each batch drawn from the training probes (as the online "
+                                "share of an RL replay); -1 = probes pooled with the demos, drawn by steps")
     end_share: float = option(0.0, "share of replay sequences placed to end at an episode's last step")
     eval_every: int = option(1000, "updates between evaluations (and one at the end)")
     log_every: int = option(25, "updates between metric lines (means over the interval)")
@@ -60,6 +62,8 @@ class PretrainOptions:
         for name in ("train_probes", "end_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"option {name!r} must be in [0, 1], got {getattr(self, name)}")
+        if not (self.probe_share == -1.0 or 0.0 <= self.probe_share <= 1.0):
+            raise ConfigError(f"option 'probe_share' must be -1 (pooled) or in [0, 1], got {self.probe_share}")
         for name in ("steps", "eval_every", "log_every", "save_every"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"option {name!r} must be >= 1, got {getattr(self, name)}")
@@ -89,8 +93,7 @@ def pretrain_command(opts: PretrainOptions) -> int:
     torch.manual_seed(opts.seed)
     rng = np.random.default_rng(opts.seed)
     wm = WorldModel(cfg, num_rays=num_rays, device=device)
-    replay = Replay(None, capacity=1, seq_len=cfg.seq_len, demo_share=1.0, end_share=opts.end_share)
-    replay.add_demos(train)
+    replay = training_replay(data, cfg.seq_len, opts.probe_share, opts.end_share)
 
     ckpt_path = os.path.join(opts.run, "checkpoint.pt")
     step = 0
@@ -216,6 +219,24 @@ def _probe_folder(opts) -> str | None:
         if os.path.isdir(cand):
             return cand
     return None
+
+
+def training_replay(data: dict, seq_len: int, probe_share: float, end_share: float) -> Replay:
+    """The pre-training replay over a split's training episodes. probe_share -1: the probes join
+    the demos in one pool, sampled by steps (so a probe set much larger than the demos crowds
+    their successes out of the batches); otherwise the probes are the replay's second source and
+    make up probe_share of every batch, as online episodes do in RL (Replay.demo_share)."""
+    demos, probes = data["train_demos"], data["train_probes"]
+    if probe_share < 0:
+        replay = Replay(None, capacity=1, seq_len=seq_len, demo_share=1.0, end_share=end_share)
+        replay.add_demos(demos + probes)
+        return replay
+    steps = sum(len(ep["reward"]) for ep in probes)
+    replay = Replay(None, capacity=max(1, steps), seq_len=seq_len, demo_share=1.0 - probe_share, end_share=end_share)
+    replay.add_demos(demos)
+    for ep in probes:
+        replay.add_episode(ep, save=False)
+    return replay
 
 
 def load_split(split: dict) -> dict:
