@@ -84,8 +84,7 @@ def pretrain_command(opts: PretrainOptions) -> int:
     config.save_json(cfg, os.path.join(opts.run, "worldmodel.json"))
     split = _split(opts)
     data = load_split(split)
-    train = data["train_demos"] + data["train_probes"]
-    num_rays = train[0]["rays"].shape[-1]
+    num_rays = data["train_demos"][0]["rays"].shape[-1]
     print(f"pretrain: {len(data['train_demos'])} train demos, {len(data['test_demos'])} held out, "
           f"{len(data['train_probes'])} + {len(data['test_probes'])} probes (train + test); "
           f"preset {opts.preset}, device {device}")
@@ -227,15 +226,13 @@ def training_replay(data: dict, seq_len: int, probe_share: float, end_share: flo
     their successes out of the batches); otherwise the probes are the replay's second source and
     make up probe_share of every batch, as online episodes do in RL (Replay.demo_share)."""
     demos, probes = data["train_demos"], data["train_probes"]
-    if probe_share < 0:
-        replay = Replay(None, capacity=1, seq_len=seq_len, demo_share=1.0, end_share=end_share)
-        replay.add_demos(demos + probes)
-        return replay
-    steps = sum(len(ep["reward"]) for ep in probes)
-    replay = Replay(None, capacity=max(1, steps), seq_len=seq_len, demo_share=1.0 - probe_share, end_share=end_share)
-    replay.add_demos(demos)
-    for ep in probes:
-        replay.add_episode(ep, save=False)
+    pooled = probe_share < 0
+    replay = Replay(None, capacity=max(1, sum(len(ep["reward"]) for ep in probes)), seq_len=seq_len,
+                    demo_share=1.0 if pooled else 1.0 - probe_share, end_share=end_share)
+    replay.add_demos(demos + probes if pooled else demos)
+    if not pooled:
+        for ep in probes:
+            replay.add_episode(ep, save=False)
     return replay
 
 
