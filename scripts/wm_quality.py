@@ -27,7 +27,7 @@ from mmdirector.train.options import TrainOptions
 from mmdirector.worldmodel import evaluate
 from mmdirector.worldmodel.model import WorldModel
 from mmdirector.worldmodel.presets import WorldModelConfig, resolve
-from mmdirector.worldmodel.pretrain import PretrainOptions, load_split
+from mmdirector.worldmodel.pretrain import PretrainOptions, held_out
 
 
 def load_world_model(run):
@@ -52,10 +52,8 @@ def main(run, folder, out=None, seed=0):
     torch.manual_seed(seed)
     wm, env_name, env_steps, updates = load_world_model(run)
     if folder == "split" or folder.startswith("split:"):  # a pre-training run's held-out demos and probes
-        with open(os.path.join(folder[len("split:"):] or run, "split.json")) as f:
-            split = json.load(f)
-        held_out = load_split({k: split[k] for k in ("test_demos", "test_probes")})
-        demos, probes = held_out["test_demos"], held_out["test_probes"]
+        split = held_out(folder[len("split:"):] or run)
+        demos, probes = split["test_demos"], split["test_probes"]
     else:
         demos = load_dataset(folder, demo=True)
         probes = load_dataset(os.path.join(folder, "probes"), demo=False) if os.path.isdir(os.path.join(folder, "probes")) else []

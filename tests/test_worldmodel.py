@@ -428,3 +428,9 @@ def test_pretrain_probe_share_fixes_the_probe_rows_of_a_batch(episodes):
     assert (batch["reward"][~batch["is_demo"][:, 0]] == 0).all()
     with pytest.raises(ConfigError, match="probe_share"):
         PretrainOptions(probe_share=1.5).validate()
+
+
+def test_held_out_names_the_missing_split_file(tmp_path):
+    from mmdirector.worldmodel.pretrain import held_out
+    with pytest.raises(ConfigError, match="split.json: no such file"):
+        held_out(str(tmp_path))

@@ -241,6 +241,17 @@ def load_split(split: dict) -> dict:
     return {k: [load_episode(f, demo=k.endswith("demos")) for f in files] for k, files in split.items()}
 
 
+def held_out(run: str) -> dict:
+    """The held-out episodes of a pre-training run: {"test_demos": [...], "test_probes": [...]},
+    read from its split.json (ConfigError naming the file when there is none)."""
+    path = os.path.join(run, "split.json")
+    if not os.path.exists(path):
+        raise ConfigError(f"{path}: no such file; is {run!r} a run folder of `mmdirector pretrain`?")
+    with open(path) as f:
+        split = json.load(f)
+    return load_split({k: split[k] for k in ("test_demos", "test_probes")})
+
+
 def _split(opts) -> dict:
     """Held-out demos and probes, drawn once from the seed and recorded in split.json."""
     path = os.path.join(opts.run, "split.json")
