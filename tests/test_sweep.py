@@ -44,6 +44,8 @@ def test_plan_names_threads_and_train_options():
     train = config.override(TrainOptions(), config.parse_args(runs[1]["command"][1:]))  # what the run will parse
     assert (train.agent, train.seed, train.steps, train.beh.horizon, train.threads) == ("mmdirector", 3, 123, 7, 3)
     assert train.run == "/x/sw/empty_mmdirector_s3" and train.demos == "/x/sw/demos/empty"
+    probed = sweep.plan(_opts("agents=mmdirector", "seeds=0", "train.probes=rel/probes"))[0][0]  # a path for any cwd
+    assert config.override(TrainOptions(), config.parse_args(probed["command"][1:])).probes == os.path.abspath("rel/probes")
     ray_run = sweep.plan(_opts("agents=dg", "seeds=0", "ray_address=auto", "num_cpus=4"))[0][0]
     assert "threads=4" in ray_run["command"]
     assert "threads=5" in sweep.plan(_opts("agents=dg", "seeds=0", "parallel=2", "train.threads=5"))[0][0]["command"]
@@ -169,6 +171,9 @@ def test_failed_run_is_reported_retried_alone_then_skipped(tmp_path):
     assert sweep.run_sweep(_opts(*grid[1:]))["skipped"] == ["empty_mmdirector_s0", "empty_mmdirector_s1"]
     (s1 / "config.json").write_text(json.dumps({**cfg, "train_ratio": 99.0}))
     with pytest.raises(ConfigError, match=r"empty_mmdirector_s1: train_ratio=99.0 here, 2.0 now"):
+        sweep.run_sweep(_opts(*grid[1:]))
+    (s1 / "config.json").write_text(json.dumps({**cfg, "probes": "/elsewhere/probes"}))  # trained with probes
+    with pytest.raises(ConfigError, match=r"empty_mmdirector_s1: probes='' here, '/elsewhere/probes' in the run"):
         sweep.run_sweep(_opts(*grid[1:]))
     (s1 / "config.json").write_text(json.dumps(cfg))
     with open(out / ".sweep.lock", "w") as lock:  # another sweep holds the folder

@@ -186,6 +186,26 @@ def _check_worker_inputs_script(run):
     assert 0 < expected[0] < 1 and got["raw"] == pytest.approx(expected) and got["stg2"] == pytest.approx(expected)
 
 
+def test_probes_join_the_online_replay_and_pretraining(tmp_path, demos):
+    from mmdirector.demos.collect import DemoOptions, collect
+    loop.Trainer(_opts(tmp_path / "first", demos, pretrain_updates=0, steps=0))  # the demos, generated once
+    data = tmp_path / "probe_data"
+    collect(DemoOptions(env="empty", episodes=1, probes=2, out=str(data), resolution=16, workers=1))
+    probes = str(data / "probes")
+    t = loop.Trainer(_opts(tmp_path, demos, probes=probes, steps=30))
+    assert len(t.replay.online) == 2 and not t.replay.online[0]["reward"].any()  # no success in a probe
+    batch = t._demo_batch()  # pre-training: demos and a share 1 - demo_share of probe rows, never imitated
+    assert batch["is_demo"][:, 0].sum() == round(t.opts.demo_share * len(batch["is_demo"])) < len(batch["is_demo"])
+    t.train()
+    run = tmp_path / "run"
+    assert sorted(os.listdir(run / "episodes")) == ["episode_000000.npz"]  # probes are not written as episodes
+    again = loop.Trainer(_opts(tmp_path, demos, probes=probes, steps=30))  # resume: the probes join once
+    assert len(again.replay.online) == 3 and again.counters["env_steps"] == 30
+    assert not loop.Trainer(_opts(tmp_path / "dg", demos, agent="dg", probes=probes)).replay.online  # no experience
+    with pytest.raises(ConfigError, match="option 'probes'"):
+        loop.Trainer(_opts(tmp_path / "missing", demos, probes=str(tmp_path / "nothing")))
+
+
 def test_kill_mid_run_resumes_from_the_last_checkpoint(tmp_path, demos, monkeypatch):
     t = loop.Trainer(_opts(tmp_path, demos, steps=90, checkpoint_minutes=0.0))  # checkpoint after every episode
     calls = {"n": 0}

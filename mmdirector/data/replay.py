@@ -73,6 +73,13 @@ class Replay:
             save_episode(os.path.join(self.directory, name), episode)
         self._append_online(episode)
 
+    def add_fixed(self, episodes: list):
+        """Add episodes to the online source without writing them to the run folder (probe
+        episodes as extra experience; a resumed run adds them again). They count against
+        `capacity` like the online episodes."""
+        for episode in episodes:
+            self._append_online(episode)
+
     def load_demos(self, directory: str) -> int:
         """Load a demonstration dataset folder (validated); returns the number of episodes."""
         episodes = load_dataset(directory, demo=True)

@@ -29,7 +29,7 @@ from mmdirector import config
 from mmdirector.agent import Agent
 from mmdirector.checkpoint import CheckpointError, FolderBusyError, load_checkpoint, lock_folder, save_checkpoint
 from mmdirector.config import ConfigError
-from mmdirector.data.episodes import list_episodes, load_dataset
+from mmdirector.data.episodes import EpisodeError, list_episodes, load_dataset
 from mmdirector.data.replay import Replay
 from mmdirector.logger import Logger
 from mmdirector.sim.env import MMDirectorEnv
@@ -122,11 +122,26 @@ class Trainer:
         self.replay = Replay(episodes_dir, opts.capacity, self.wm_cfg.seq_len, opts.demo_share)
         if self.variant["experience"]:
             self.replay.add_demos(self.demos)
+        self.probes = self._load_probes(opts.probes)
+        self.replay.add_fixed(self.probes)
         self.logger = Logger(self.run, opts.tensorboard, resume_step=self.counters["env_steps"] if resumed else None)
         self.last_save = time.time()
         if resumed:
             print(f"train: resumed {self.run} at {self.counters['env_steps']} env steps, "
                   f"{self.counters['updates']} updates")
+
+    def _load_probes(self, folder):
+        """The probe episodes of option 'probes' (no demo labels: never imitated), or []. Agents
+        without demonstration experience (dg, no) take none, as they take no demo sequences."""
+        if not folder:
+            return []
+        if not self.variant["experience"]:
+            print(f"train: note: agent {self.opts.agent!r} uses no demonstration experience; option 'probes' ignored")
+            return []
+        try:
+            return load_dataset(folder, demo=False)
+        except EpisodeError as e:
+            raise ConfigError(f"option 'probes': {e}") from None
 
     # ------------------------------------------------------------------------ state
     def _seed(self, seed):
@@ -184,6 +199,10 @@ class Trainer:
             self._acc = {}
 
     def _demo_batch(self):
+        """A pre-training batch: demonstrations only, or with probes a share 1 - demo_share of
+        probe sequences (before RL the online source holds just the probes)."""
+        if self.probes:
+            return self.replay.sample(self.wm_cfg.batch_size, self.rng)
         share = self.replay.demo_share
         self.replay.demo_share = 1.0
         try:

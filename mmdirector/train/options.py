@@ -52,6 +52,10 @@ class TrainOptions:
     pretrain_updates: int = option(300, "updates on the demonstrations alone before RL (paper: pre-training)")
     train_ratio: float = option(32.0, "replayed steps per environment step in RL (updates = steps * ratio / (B * T))")
     demo_share: float = option(0.5, "share of each RL batch drawn from the demonstrations")
+    probes: str = option("", "(ours) folder of probe episodes (`mmdirector demos probes=N`: near misses and contacts, "
+                             "never a success), added to the online replay as experience and to pre-training batches "
+                             "(share 1 - demo_share); sharpens the reward predictor at the edge of the arm's reach; "
+                             "empty = none (the paper)")
     capacity: int = option(1000000, "online replay capacity in steps")
     episode_length: int = option(0, "fixed length of training episodes; 0 = the scene's train_length")
     eval_length: int = option(0, "time limit of evaluation episodes; 0 = the scene's eval_length")
