@@ -204,6 +204,10 @@ def test_probes_join_the_online_replay_and_pretraining(tmp_path, demos):
     assert not loop.Trainer(_opts(tmp_path / "dg", demos, agent="dg", probes=probes)).replay.online  # no experience
     with pytest.raises(ConfigError, match="option 'probes'"):
         loop.Trainer(_opts(tmp_path / "missing", demos, probes=str(tmp_path / "nothing")))
+    other = tmp_path / "probes_24px"
+    collect(DemoOptions(env="empty", episodes=1, probes=1, out=str(other), resolution=24, workers=1))
+    with pytest.raises(ConfigError, match="option 'probes'.*24x24 images, the demonstrations 16x16"):
+        loop.Trainer(_opts(tmp_path / "other", demos, probes=str(other / "probes")))
 
 
 def test_kill_mid_run_resumes_from_the_last_checkpoint(tmp_path, demos, monkeypatch):

@@ -139,9 +139,14 @@ class Trainer:
             print(f"train: note: agent {self.opts.agent!r} uses no demonstration experience; option 'probes' ignored")
             return []
         try:
-            return load_dataset(folder, demo=False)
+            probes = load_dataset(folder, demo=False)
         except EpisodeError as e:
             raise ConfigError(f"option 'probes': {e}") from None
+        shape, want = probes[0]["image"].shape[1:], self.demos[0]["image"].shape[1:]
+        if shape != want:
+            raise ConfigError(f"option 'probes': {folder} holds {shape[0]}x{shape[1]} images, the demonstrations "
+                              f"{want[0]}x{want[1]}; collect the probes with resolution={want[0]}")
+        return probes
 
     # ------------------------------------------------------------------------ state
     def _seed(self, seed):
