@@ -231,8 +231,7 @@ def training_replay(data: dict, seq_len: int, probe_share: float, end_share: flo
                     demo_share=1.0 if pooled else 1.0 - probe_share, end_share=end_share)
     replay.add_demos(demos + probes if pooled else demos)
     if not pooled:
-        for ep in probes:
-            replay.add_episode(ep, save=False)
+        replay.add_fixed(probes)
     return replay
 
 
@@ -241,23 +240,31 @@ def load_split(split: dict) -> dict:
     return {k: [load_episode(f, demo=k.endswith("demos")) for f in files] for k, files in split.items()}
 
 
+def _read_split(run: str) -> dict | None:
+    """A pre-training run's split.json (lists of episode files), or None when it has none."""
+    path = os.path.join(run, "split.json")
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        return json.load(f)
+
+
 def held_out(run: str) -> dict:
     """The held-out episodes of a pre-training run: {"test_demos": [...], "test_probes": [...]},
     read from its split.json (ConfigError naming the file when there is none)."""
-    path = os.path.join(run, "split.json")
-    if not os.path.exists(path):
-        raise ConfigError(f"{path}: no such file; is {run!r} a run folder of `mmdirector pretrain`?")
-    with open(path) as f:
-        split = json.load(f)
+    split = _read_split(run)
+    if split is None:
+        raise ConfigError(f"{os.path.join(run, 'split.json')}: no such file; is {run!r} a run folder of "
+                          "`mmdirector pretrain`?")
     return load_split({k: split[k] for k in ("test_demos", "test_probes")})
 
 
 def _split(opts) -> dict:
     """Held-out demos and probes, drawn once from the seed and recorded in split.json."""
+    split = _read_split(opts.run)
+    if split is not None:
+        return split
     path = os.path.join(opts.run, "split.json")
-    if os.path.exists(path):
-        with open(path) as f:
-            return json.load(f)
     rng = np.random.default_rng(opts.seed)
     demos = list_episodes(opts.demos)
     demos = [demos[i] for i in rng.permutation(len(demos))]
