@@ -81,6 +81,10 @@ def test_demo_share_as_configured():
     assert from_demo.sum() == 4
     np.testing.assert_array_equal(batch["is_demo"][:, 0], from_demo)
     assert (batch["is_demo"] == batch["is_demo"][:, :1]).all()
+    # A per-batch share overrides the replay's own (pre-training: demonstrations only).
+    assert replay.sample(16, np.random.default_rng(2), demo_share=1.0)["is_demo"].all()
+    assert replay.sample(16, np.random.default_rng(2), demo_share=0.5)["is_demo"][:, 0].sum() == 8
+    assert replay.demo_share == 0.25
     # With one source empty, everything comes from the other.
     only_demo = Replay(None, capacity=100, seq_len=6, demo_share=0.25)
     only_demo.add_demos([fake_episode(20, tag=1000, demo=True)])

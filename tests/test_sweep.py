@@ -173,7 +173,7 @@ def test_failed_run_is_reported_retried_alone_then_skipped(tmp_path):
     with pytest.raises(ConfigError, match=r"empty_mmdirector_s1: train_ratio=99.0 here, 2.0 now"):
         sweep.run_sweep(_opts(*grid[1:]))
     (s1 / "config.json").write_text(json.dumps({**cfg, "probes": "/elsewhere/probes"}))  # trained with probes
-    with pytest.raises(ConfigError, match=r"empty_mmdirector_s1: probes='' here, '/elsewhere/probes' in the run"):
+    with pytest.raises(ConfigError, match=r"empty_mmdirector_s1: probes='/elsewhere/probes' here, '' now"):
         sweep.run_sweep(_opts(*grid[1:]))
     (s1 / "config.json").write_text(json.dumps(cfg))
     with open(out / ".sweep.lock", "w") as lock:  # another sweep holds the folder

@@ -119,16 +119,17 @@ class Replay:
     def __len__(self):
         return self.online_steps + sum(len(ep["reward"]) for ep in self.demos)
 
-    def sample(self, batch_size: int, rng: np.random.Generator) -> dict:
+    def sample(self, batch_size: int, rng: np.random.Generator, demo_share: float | None = None) -> dict:
         """B sequences of T steps -> dict of numpy arrays (B, T, ...) with the episode format's keys
-        (image / depth uint8) plus is_demo (B, T) bool."""
-        sources = self._sources(batch_size)
+        (image / depth uint8) plus is_demo (B, T) bool. demo_share overrides the replay's own for
+        this batch (pre-training draws demonstrations only: 1.0)."""
+        sources = self._sources(batch_size, self.demo_share if demo_share is None else demo_share)
         seqs = [self._sequence(src, rng) for src in sources]
         batch = {k: np.stack([s[k] for s in seqs]) for k in seqs[0]}
         batch["is_demo"] = np.repeat(np.array([s == "demo" for s in sources])[:, None], self.seq_len, 1)
         return batch
 
-    def _sources(self, batch_size):
+    def _sources(self, batch_size, demo_share):
         """Which source each of the B sequences comes from: round(demo_share * B) demo rows first."""
         if not self.demos and not self.online:
             raise ValueError("the replay is empty: add demos or online episodes before sampling")
@@ -136,7 +137,7 @@ class Replay:
             return ["demo"] * batch_size
         if not self.demos:
             return ["online"] * batch_size
-        n_demo = int(round(self.demo_share * batch_size))
+        n_demo = int(round(demo_share * batch_size))
         return ["demo"] * n_demo + ["online"] * (batch_size - n_demo)
 
     def _episodes(self, source):

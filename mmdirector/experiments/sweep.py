@@ -195,24 +195,17 @@ def finished(run: dict) -> bool:
         return False
 
 
-def _stored_probes(folder) -> str:
-    with open(os.path.join(folder, "config.json")) as f:
-        return json.load(f).get("probes", "")
-
-
 def check_adopted(runs: list):
     """A finished run is skipped only if its config.json holds the options the grid gives it, apart
     from how it executed (train's EXECUTION_KEYS) and where its demonstrations lay: so a run
     trained elsewhere (its folder, or `mmdirector report export=` of it, copied to <out>/<name>)
     joins the sweep as it is, and a folder from another grid is an error, not a silent skip. The
-    probe folder, a location like the demonstrations', is compared by whether there is one."""
+    probe folder, a location like the demonstrations', counts only by whether there is one."""
     from mmdirector.train.options import EXECUTION_KEYS, option_differences
 
     bad = []
     for r in runs:
-        diff = option_differences(r["folder"], r["options"], ignore=EXECUTION_KEYS | {"demos", "probes"})
-        if not diff and bool(_stored_probes(r["folder"])) != bool(r["options"].probes):
-            diff = [f"probes={r['options'].probes!r} here, {_stored_probes(r['folder'])!r} in the run"]
+        diff = option_differences(r["folder"], r["options"], ignore=EXECUTION_KEYS | {"demos"}, presence={"probes"})
         if diff:
             bad.append(f"{r['name']}: {', '.join(diff)}")
     if bad:

@@ -206,14 +206,7 @@ class Trainer:
     def _demo_batch(self):
         """A pre-training batch: demonstrations only, or with probes a share 1 - demo_share of
         probe sequences (before RL the online source holds just the probes)."""
-        if self.probes:
-            return self.replay.sample(self.wm_cfg.batch_size, self.rng)
-        share = self.replay.demo_share
-        self.replay.demo_share = 1.0
-        try:
-            return self.replay.sample(self.wm_cfg.batch_size, self.rng)
-        finally:
-            self.replay.demo_share = share
+        return self.replay.sample(self.wm_cfg.batch_size, self.rng, demo_share=None if self.probes else 1.0)
 
     # --------------------------------------------------------------------- evaluation
     def evaluate(self, episodes: int, tag: str):

@@ -160,16 +160,20 @@ def as_trained(folder: str, opts: TrainOptions) -> TrainOptions:
     return config.override(opts, fix) if fix else opts
 
 
-def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS) -> list:
+def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS, presence=frozenset()) -> list:
     """'key=<in the folder> here, <in opts> now' for every option of the run folder that differs
-    from opts, except the top-level keys in ignore: the options as given (config.json) and, so that
+    from opts, except the top-level keys in ignore, and for the keys in presence (locations, such
+    as a probe folder) only whether they are set: the options as given (config.json) and, so that
     a preset or variant default changed since the run started is not taken over silently, the
     resolved world-model and behaviour options (worldmodel.json, behavior.json) where present.
     Keys a folder predates count with their LEGACY_BEHAVIOR values (with_legacy_behavior)."""
     old = with_legacy_behavior(folder, config.load_json(TrainOptions, os.path.join(folder, "config.json")))
     opts = with_legacy_behavior(folder, opts)
     old, new = config.flat_dict(config.to_dict(old)), config.flat_dict(config.to_dict(opts))
-    given = [k for k in sorted(old) if old[k] != new.get(k) and k.split(".")[0] not in ignore]
+    def differs(k):
+        return bool(old[k]) != bool(new.get(k)) if k in presence else old[k] != new.get(k)
+
+    given = [k for k in sorted(old) if k.split(".")[0] not in ignore and differs(k)]
     diff = [f"{k}={old[k]!r} here, {new.get(k)!r} now" for k in given]
     for prefix, name, saved, now in _resolved_files(folder, opts):
         if prefix not in ignore:
