@@ -1,11 +1,11 @@
 """Where the time of one training iteration goes: world-model update, imagination (the shared
 rollout that also gives predictive reachability), policy updates, and environment + acting.
 
-    .venv/bin/python benchmarks/train_iteration.py [--preset cpu] [--threads 2] [--repeats 5] [--starts 0]
+    .venv/bin/python benchmarks/train_iteration.py [--preset cpu] [--threads 2] [--repeats 5] [--starts 0] [--amp]
 
 Uses synthetic replay batches of the preset's shape (random uint8 images; the cost does not depend
 on the pixel values) and a real environment for the acting loop. Writes
-results/train_iteration_<preset>.json and .md: medians over `repeats`, plus one iteration's cost at
+results/train_iteration_<preset>[_amp].json and .md: medians over `repeats`, plus one iteration's cost at
 the run's default train_ratio (updates per environment step).
 """
 import argparse
@@ -57,12 +57,13 @@ def main():
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--starts", type=int, default=-1, help="imagination starts; -1 = the preset's default")
     ap.add_argument("--env", default="empty")
+    ap.add_argument("--amp", action="store_true", help="bf16 autocast (the preset's amp=true; train.wm.amp=true)")
     ap.add_argument("--out", default="results")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
-    cfg = resolve(args.preset)
+    cfg = dataclasses.replace(resolve(args.preset), amp=args.amp)
     beh = dataclasses.replace(BehaviorConfig(), **BEHAVIOR_PRESETS[args.preset])
     if args.starts >= 0:
         beh = dataclasses.replace(beh, starts=args.starts)
@@ -106,19 +107,19 @@ def main():
     }
     per_env_step = t_step + per_step_updates * update
     meta = {"command": f"python benchmarks/train_iteration.py --preset {args.preset} --threads {args.threads} "
-                       f"--repeats {args.repeats} --starts {args.starts}",
-            "preset": args.preset, "threads": args.threads, "imagination_starts": int(start["deter"].shape[0]),
+                       f"--repeats {args.repeats} --starts {args.starts}" + (" --amp" if args.amp else ""),
+            "preset": args.preset, "amp": args.amp, "threads": args.threads, "imagination_starts": int(start["deter"].shape[0]),
             "batch": [cfg.batch_size, cfg.seq_len], "train_ratio": ratio, "updates_per_env_step": per_step_updates,
             "seconds_per_env_step_at_train_ratio": per_env_step,
             "env_steps_per_hour_at_train_ratio": 3600 / per_env_step}
     os.makedirs(args.out, exist_ok=True)
-    base = os.path.join(args.out, f"train_iteration_{args.preset}")
+    base = os.path.join(args.out, f"train_iteration_{args.preset}" + ("_amp" if args.amp else ""))
     with open(base + ".json", "w") as f:
         json.dump({"meta": meta, "median_seconds": rows}, f, indent=2)
     with open(base + ".md", "w") as f:
         f.write(f"# One training iteration, preset `{args.preset}`\n\n`{meta['command']}`\n\n")
         f.write(f"Imagination starts {meta['imagination_starts']}, batch {cfg.batch_size} x {cfg.seq_len}, "
-                f"{args.threads} threads. Medians of {args.repeats} repeats.\n\n| part | seconds | share of an update |\n|---|---|---|\n")
+                f"{args.threads} threads, {'bf16 autocast' if args.amp else 'fp32'}. Medians of {args.repeats} repeats.\n\n| part | seconds | share of an update |\n|---|---|---|\n")
         for k, v in rows.items():
             f.write(f"| {k} | {v:.4f} | {v / update:.0%} |\n")
         f.write(f"\nAt train_ratio {ratio}: {per_step_updates:.4f} updates per environment step, "
