@@ -217,7 +217,12 @@ def test_adaptive_kl_scale_moves_towards_target(batch):
 
 
 def test_bf16_autocast_train_step(batch):
-    wm = make_model(amp=True)
+    import warnings
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        wm = make_model(amp=True)
+    slow = [w for w in caught if "wm.amp=true on a CPU" in str(w.message)]
+    assert len(slow) == (0 if torch.ops.mkldnn._is_mkldnn_bf16_supported() else 1)  # warned only where bf16 is slow
     metrics, post = wm.train_step(batch)
     assert np.isfinite(metrics["loss"]) and post["deter"].dtype == torch.float32
 

@@ -15,6 +15,7 @@ summed over pixels / vector entries, averaged over (B, T). Batches are dicts of 
 from __future__ import annotations
 
 import contextlib
+import warnings
 
 import numpy as np
 import torch
@@ -55,6 +56,10 @@ class WorldModel(nn.Module):
         self._nets = {"image_encoder": self.image_encoder, "image_decoder": self.image_decoder}
         if c.compile:
             self._compile()
+        if c.amp and self.device.type == "cpu" and not torch.ops.mkldnn._is_mkldnn_bf16_supported():
+            warnings.warn("wm.amp=true on a CPU without oneDNN bf16 support: the convolutions fall back to slow "
+                          "reference kernels (measured here: a training iteration 5.8-7.6x slower, "
+                          "results/train_iteration_amp/); set wm.amp=false", stacklevel=2)
         self._part_params = {
             "encoder": [*self.image_encoder.parameters(), *self.vector_encoder.parameters()],
             "rssm": list(self.rssm.parameters()),
