@@ -17,7 +17,7 @@ from mmdirector.data.replay import Replay, episodes_to_batch, to_torch
 from mmdirector.logger import Logger, read_metrics
 from mmdirector.sim import actions
 from mmdirector.worldmodel import evaluate
-from mmdirector.worldmodel.model import WorldModel
+from mmdirector.worldmodel.model import WorldModel, cpu_has_fast_bf16
 from mmdirector.worldmodel.networks import MLP, ConvDecoder, ConvEncoder, conv_sizes
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, resolve
 from mmdirector.worldmodel.rssm import RSSM, categorical_kl, kl_balance
@@ -222,7 +222,7 @@ def test_bf16_autocast_train_step(batch):
         warnings.simplefilter("always")
         wm = make_model(amp=True)
     slow = [w for w in caught if "wm.amp=true on a CPU" in str(w.message)]
-    assert len(slow) == (0 if torch.ops.mkldnn._is_mkldnn_bf16_supported() else 1)  # warned only where bf16 is slow
+    assert len(slow) == (0 if cpu_has_fast_bf16() else 1)  # warned only where bf16 is slow
     metrics, post = wm.train_step(batch)
     assert np.isfinite(metrics["loss"]) and post["deter"].dtype == torch.float32
 

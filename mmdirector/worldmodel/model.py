@@ -31,6 +31,16 @@ PROPRIO = 3 + NUM_ACTIONS
 IMAGE_CHANNELS = 4  # RGB + depth
 
 
+def cpu_has_fast_bf16() -> bool:
+    """Whether oneDNN has bf16 kernels for this CPU; without them bf16 convolutions fall back to
+    PyTorch's reference kernels (results/train_iteration_amp/). The check is a private torch op:
+    a build without it counts as no."""
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        return False
+
+
 class WorldModel(nn.Module):
     def __init__(self, cfg: WorldModelConfig, num_rays: int, device="cpu"):
         super().__init__()
@@ -56,7 +66,7 @@ class WorldModel(nn.Module):
         self._nets = {"image_encoder": self.image_encoder, "image_decoder": self.image_decoder}
         if c.compile:
             self._compile()
-        if c.amp and self.device.type == "cpu" and not torch.ops.mkldnn._is_mkldnn_bf16_supported():
+        if c.amp and self.device.type == "cpu" and not cpu_has_fast_bf16():
             warnings.warn("wm.amp=true on a CPU without oneDNN bf16 support: the convolutions fall back to slow "
                           "reference kernels (measured here: a training iteration 5.8-7.6x slower, "
                           "results/train_iteration_amp/); set wm.amp=false", stacklevel=2)
