@@ -68,7 +68,7 @@ class WorldModel(nn.Module):
             self._compile()
         if c.amp and self.device.type == "cpu" and not cpu_has_fast_bf16():
             warnings.warn("wm.amp=true on a CPU without oneDNN bf16 support: the convolutions fall back to slow "
-                          "reference kernels (measured here: a training iteration 5.8-7.6x slower, "
+                          "reference kernels (measured here: a training iteration 5.8x slower, "
                           "results/train_iteration_amp/); set wm.amp=false", stacklevel=2)
         self._part_params = {
             "encoder": [*self.image_encoder.parameters(), *self.vector_encoder.parameters()],
