@@ -186,12 +186,17 @@ def from_dict(cls, data: dict, prefix=""):
         raise ConfigError(f"{prefix}{e}") if prefix else e
 
 
-def save_json(cfg, path, leave_out=()):
-    """Write the resolved config atomically, without the top-level keys in leave_out."""
+def write_json(path, data, sort_keys=False):
+    """Write data as JSON atomically (a kill leaves the old file or the new one, never half)."""
     tmp = path + ".tmp"
     with open(tmp, "w") as f:
-        json.dump({k: v for k, v in to_dict(cfg).items() if k not in leave_out}, f, indent=2, sort_keys=True)
+        json.dump(data, f, indent=2, sort_keys=sort_keys)
     os.replace(tmp, path)
+
+
+def save_json(cfg, path, leave_out=()):
+    """Write the resolved config atomically, without the top-level keys in leave_out."""
+    write_json(path, {k: v for k, v in to_dict(cfg).items() if k not in leave_out}, sort_keys=True)
 
 
 def load_json(cls, path):

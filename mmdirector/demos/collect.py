@@ -28,7 +28,7 @@ import numpy as np
 from tqdm import tqdm
 
 import mmdirector
-from mmdirector.config import ConfigError, to_dict
+from mmdirector.config import ConfigError, to_dict, write_json
 from mmdirector.data.episodes import SUBGOAL_K, save_episode
 from mmdirector.demos import planner
 from mmdirector.demos.expert import STOP_RADII, demo_episode, stop_candidates
@@ -197,13 +197,6 @@ def metadata(env_name, stream, summaries, opts: DemoOptions, seconds: float) -> 
     elif opts.probes:
         meta["probes_dir"] = PROBES_DIR
     return meta
-
-
-def write_json(path, data):
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(data, f, indent=2)
-    os.replace(tmp, path)
 
 
 def _prepare(folder, overwrite):

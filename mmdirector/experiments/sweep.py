@@ -242,10 +242,7 @@ class Status:
         names = {s: sorted(n for n, e in self.runs.items() if e.get("state") == s) for s in self.STATES}
         data = {"updated": time.strftime("%Y-%m-%d %H:%M:%S"), "counts": {s: len(v) for s, v in names.items()},
                 **names, "runs": self.runs, "demos": self.demos}
-        tmp = self.path + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(data, f, indent=2)
-        os.replace(tmp, self.path)
+        config.write_json(self.path, data)
 
 
 def _failure(result: dict) -> dict:

@@ -240,9 +240,13 @@ def load_split(split: dict) -> dict:
     return {k: [load_episode(f, demo=k.endswith("demos")) for f in files] for k, files in split.items()}
 
 
+def _split_path(run: str) -> str:
+    return os.path.join(run, "split.json")
+
+
 def _read_split(run: str) -> dict | None:
     """A pre-training run's split.json (lists of episode files), or None when it has none."""
-    path = os.path.join(run, "split.json")
+    path = _split_path(run)
     if not os.path.exists(path):
         return None
     with open(path) as f:
@@ -254,7 +258,7 @@ def held_out(run: str) -> dict:
     read from its split.json (ConfigError naming the file when there is none)."""
     split = _read_split(run)
     if split is None:
-        raise ConfigError(f"{os.path.join(run, 'split.json')}: no such file; is {run!r} a run folder of "
+        raise ConfigError(f"{_split_path(run)}: no such file; is {run!r} a run folder of "
                           "`mmdirector pretrain`?")
     return load_split({k: split[k] for k in ("test_demos", "test_probes")})
 
@@ -264,7 +268,6 @@ def _split(opts) -> dict:
     split = _read_split(opts.run)
     if split is not None:
         return split
-    path = os.path.join(opts.run, "split.json")
     rng = np.random.default_rng(opts.seed)
     demos = list_episodes(opts.demos)
     demos = [demos[i] for i in rng.permutation(len(demos))]
@@ -282,9 +285,6 @@ def _split(opts) -> dict:
     n_train_probes = int(round(opts.train_probes * len(probes)))
     split = {"train_demos": sorted(demos[n_test:]), "test_demos": sorted(demos[:n_test]),
              "train_probes": sorted(probes[:n_train_probes]), "test_probes": sorted(probes[n_train_probes:])}
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(split, f, indent=1)
-    os.replace(tmp, path)
+    config.write_json(_split_path(opts.run), split)
     return split
 
