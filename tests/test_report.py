@@ -12,6 +12,7 @@ from mmdirector.experiments import metrics
 from mmdirector.experiments.report import ReportOptions, write_report
 from mmdirector.experiments.runs import episodes, load_runs
 from mmdirector.sim.actions import NAMES
+from mmdirector.train.episodes import arm_selection_stats
 from scripts_loader import load_script
 
 
@@ -63,7 +64,8 @@ def fake_run(root, name, env, agent, seed, area="far", curve=((0, 0.0), (50, 0.5
 
 
 # MMDirector in Empty, two seeds, numbers worked out by hand:
-#   arm selections 2 + 0 + 2 + 2 = 6, near (< 0.8 m) 2 + 0 + 1 + 1 = 4  -> share 4/6
+#   arm selections 2 + 0 + 2 + 2 = 6, near (< 0.8 m) 2 + 0 + 1 + 1 = 4  -> pooled share 4/6;
+#   per trajectory with an arm selection 2/2, 1/2, 1/2 -> the paper's average (1 + 0.5 + 0.5) / 3
 #   first-arm ratios 2/4, 3/5, 1/4 over 3 trajectories -> 0.45; success 2 of 4
 #   failures: seed 0 ep 1 never reachable, no arm -> base_failed; seed 1 ep 1 arm at a reachable pose -> arm_failed
 #   oracle: both 5, arm 6, reachable 5 -> precision 5/6, recall 1
@@ -117,7 +119,7 @@ def test_table2_carries_the_numbers_it_was_given(sweep):
     rows = {r["agent"]: r for r in _csv(os.path.join(sweep, "report", "table2.csv"))}
     m = rows["mmdirector"]
     assert (m["env"], m["runs"], m["trajectories"], m["arm_selections"], m["arm_near"]) == ("empty", "2", "4", "6", "4")
-    assert float(m["arm_near_share"]) == pytest.approx(4 / 6)
+    assert float(m["arm_near_share"]) == pytest.approx(4 / 6) and float(m["arm_near_mean"]) == pytest.approx(2 / 3)
     assert float(m["first_arm_ratio"]) == pytest.approx(0.45) and m["first_arm_trajectories"] == "3"
     assert float(m["success_rate"]) == pytest.approx(0.5)
     # Wilson 95 % interval of 2 successes in 4 trajectories (z = 1.96): 0.5 -+ 0.35
@@ -130,7 +132,22 @@ def test_table2_carries_the_numbers_it_was_given(sweep):
     assert rows["explore"]["paper_arm_near_share"] == ""  # not in the paper
     assert rows["modified"]["runs"] == "1"  # only its far run: the main tables are the far start area
     md = open(os.path.join(sweep, "report", "table2.md")).read()
-    assert "| Empty | MMDirector | 2 | 100 | 4 | 0.50 (0.15-0.85) | 6 | 0.667 * | 1.000 | 0.450 | 3 | 0.843 (300) |" in md
+    assert "| Empty | MMDirector | 2 | 100 | 4 | 0.50 (0.15-0.85) | 6 | 0.667 * | 3 | 0.667 | 1.000 | 0.450 | 0.843 (300) |" in md
+
+
+def test_near_share_is_averaged_over_trajectories_as_the_paper_and_pooled():
+    """One trajectory holds the arm far away for ten steps, two take it near the goal: the paper's
+    average over trajectories reads 2/3, the share pooled over selections 3/13."""
+    trajs = [{"selected": np.ones(10), "goal_distance_2d": np.full(10, 1.5), "length": 10},
+             {"selected": np.array([0, 0, 1]), "goal_distance_2d": np.array([2.0, 1.0, 0.5]), "length": 3},
+             {"selected": np.array([0, 1, 1]), "goal_distance_2d": np.array([1.0, 0.7, 0.6]), "length": 4},
+             {"selected": np.zeros(5), "goal_distance_2d": np.full(5, 0.5), "length": 5}]  # no arm: not averaged
+    st = arm_selection_stats(trajs, near=0.8)
+    assert (st["arm_selections"], st["arm_near"], st["first_arm_trajectories"]) == (13, 3, 3)
+    assert st["arm_near_mean"] == pytest.approx(2 / 3) and st["arm_near_share"] == pytest.approx(3 / 13)
+    assert st["first_arm_ratio"] == pytest.approx((0 + 2 / 3 + 1 / 4) / 3)
+    empty = arm_selection_stats(trajs[3:], near=0.8)
+    assert empty["arm_selections"] == 0 and np.isnan(empty["arm_near_mean"]) and np.isnan(empty["arm_near_share"])
 
 
 def test_export_carries_a_sweep(sweep, tmp_path, capsys):

@@ -32,7 +32,7 @@ def test_end_to_end_and_resume(tmp_path, demos):
                  "final_eval.json", "success_curve.png", "arm_selections.png", "imagined_rollouts.png",
                  "eval_episode.gif", "episode_lengths.json"):
         assert (run / name).exists(), name
-    for key in ("success_rate", "collision_rate", "episode_length", "arm_near_share", "first_arm_ratio",
+    for key in ("success_rate", "collision_rate", "episode_length", "arm_near_share", "arm_near_mean", "first_arm_ratio",
                 "oracle_precision", "oracle_recall"):
         assert key in final
     lo, hi = final["success_ci95"]

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from mmdirector.experiments.runs import episodes
-from mmdirector.train.episodes import wilson_interval
+from mmdirector.train.episodes import arm_selection_stats, wilson_interval
 
 # Failed final-evaluation episodes, in this order of precedence (each failure counted once):
 FAILURE_KINDS = {
@@ -70,25 +70,14 @@ def _pooled(runs: list) -> list:
 
 
 def selection_stats(runs: list, near: float) -> dict:
-    """Table II over the pooled evaluation trajectories of runs: share of arm selections with
-    base-goal 2-D distance < near, and the mean ratio of the first arm selection's index to the
-    trajectory length over trajectories with an arm selection; with the counts behind them."""
+    """Table II over the pooled evaluation trajectories of runs (train.episodes.arm_selection_stats:
+    the near share averaged over trajectories as the paper, and pooled over arm selections; the
+    first-arm ratio), with the success rate and the counts behind them."""
     eps = _pooled(runs)
-    out = {"runs": sum(r.trace is not None for r in runs), "trajectories": len(eps)}
-    if not eps:
-        return out | {"success_rate": float("nan"), "success_ci95": (float("nan"),) * 2, "arm_selections": 0, "arm_near": 0,
-                      "arm_near_share": float("nan"), "first_arm_ratio": float("nan"), "first_arm_trajectories": 0}
-    sel = np.concatenate([e["selected"] for e in eps])  # (decisions,)
-    dist = np.concatenate([e["goal_distance_2d"] for e in eps])
-    arm = sel == 1
-    ratios = [int(np.argmax(e["selected"] == 1)) / e["length"] for e in eps if (e["selected"] == 1).any()]
     wins = int(sum(bool(e["success"]) for e in eps))
-    return out | {"success_rate": wins / len(eps), "success_ci95": wilson_interval(wins, len(eps)),
-                  "arm_selections": int(arm.sum()),
-                  "arm_near": int((dist[arm] < near).sum()),
-                  "arm_near_share": float((dist[arm] < near).mean()) if arm.any() else float("nan"),
-                  "first_arm_ratio": float(np.mean(ratios)) if ratios else float("nan"),
-                  "first_arm_trajectories": len(ratios)}
+    return {"runs": sum(r.trace is not None for r in runs), "trajectories": len(eps),
+            "success_rate": wins / len(eps) if eps else float("nan"), "success_ci95": wilson_interval(wins, len(eps)),
+            **arm_selection_stats(eps, near)}
 
 
 def arm_poses(runs: list, successful: bool = True):

@@ -188,30 +188,37 @@ def table2_section(out, main, opts) -> Section:
             lo, hi = st["success_ci95"]
             rows.append([plots.title(env), _title(agent), st["runs"], steps_text, st["trajectories"],
                          f"{st['success_rate']:.2f} ({lo:.2f}-{hi:.2f})" if st["trajectories"] else None,
-                         st["arm_selections"], f"{st['arm_near_share']:.3f}{' *' if few else ''}"
-                         if st["arm_selections"] else None, p_share,
-                         st["first_arm_ratio"], st["first_arm_trajectories"],
+                         st["arm_selections"], f"{st['arm_near_mean']:.3f}{' *' if few else ''}"
+                         if st["arm_selections"] else None, st["first_arm_trajectories"],
+                         f"{st['arm_near_share']:.3f}" if st["arm_selections"] else None, p_share,
+                         st["first_arm_ratio"],
                          f"{p_ratio[0]:.3f} ({p_ratio[1]})" if p_ratio else None])
             csv_rows.append([env, agent, st["runs"], steps_text, st["trajectories"], st["success_rate"], lo, hi,
-                             st["arm_selections"], st["arm_near"], st["arm_near_share"], p_share, few,
+                             st["arm_selections"], st["arm_near_mean"], st["arm_near"],
+                             st["arm_near_share"], p_share, few,
                              st["first_arm_ratio"], st["first_arm_trajectories"],
                              p_ratio[0] if p_ratio else None, p_ratio[1] if p_ratio else None])
     if not rows:
         s.text.append("No finished run with final-evaluation traces yet.")
         return s
     table = Table(["env", "agent", "seeds", "env steps", "trajectories", "success rate (95 % interval)", "arm selections",
-                   f"near share (< {opts.near} m)", "paper near share", "first-arm ratio", "trajectories with arm",
-                   "paper first-arm ratio (trajectories)"], rows,
+                   f"near share (< {opts.near} m)", "trajectories with arm", "pooled near share", "paper near share",
+                   "first-arm ratio", "paper first-arm ratio (trajectories)"], rows,
                   csv_header=["env", "agent", "runs", "env_steps", "trajectories", "success_rate", "success_ci95_lo",
-                              "success_ci95_hi", "arm_selections", "arm_near", "arm_near_share", "paper_arm_near_share", "few_arm_selections",
+                              "success_ci95_hi", "arm_selections", "arm_near_mean", "arm_near",
+                              "arm_near_share", "paper_arm_near_share", "few_arm_selections",
                               "first_arm_ratio", "first_arm_trajectories", "paper_first_arm_ratio",
                               "paper_first_arm_trajectories"], csv_rows=csv_rows)
     s.tables.append(table)
     s.text.append(f"Over the pooled evaluation trajectories (the evaluation of the Runs table) of all seeds. "
-                  f"Near share: arm selections with a 2-D base-goal distance below {opts.near} m over all arm selections (* fewer than {opts.few} "
-                  f"arm selections: read it with its count). First-arm ratio: the index of the first arm "
-                  f"selection over the trajectory length, averaged over the trajectories that select the arm "
-                  f"(the paper's brackets count them). The paper's numbers: its Table II (3 seeds).")
+                  f"Near share, as the paper's \"average proportion of arm selection near the goal\": in each "
+                  f"trajectory that selects the arm, its arm selections with a 2-D base-goal distance below "
+                  f"{opts.near} m over its arm selections, averaged over those trajectories (* fewer than "
+                  f"{opts.few} arm selections: read it with its count). Pooled near share: near arm selections "
+                  f"over all arm selections, so a trajectory that holds the arm far away weighs by its steps. "
+                  f"First-arm ratio: the index of the first arm selection over the trajectory length, averaged "
+                  f"over the same trajectories (the paper's brackets count them). The paper's numbers: its "
+                  f"Table II (3 seeds).")
     table.write_csv(os.path.join(out, "table2.csv"))
     _write_md(os.path.join(out, "table2.md"), s)
     return s

@@ -90,28 +90,41 @@ def oracle_handover_episode(agent, env, seed: int, on_step=None) -> dict:
     return {"success": bool(info["success"]), "oracle_reachable_at": t_arm, "length": t + 1}
 
 
-def selection_metrics(episodes: list, env=None, near: float = NEAR_GOAL_M) -> dict:
-    """The paper's selection metrics (Table II) plus oracle agreement.
+def arm_selection_stats(trajectories: list, near: float = NEAR_GOAL_M) -> dict:
+    """Table II's arm-selection numbers over trajectories, each {"selected", "goal_distance_2d"}
+    (per decision) and "length".
 
-    share of arm selections with base-goal 2-D distance < `near` (the paper's 0.8 m); mean ratio of the first arm
-    selection's index to the trajectory length (over trajectories with an arm selection, their
-    number reported); with env, precision and recall of "arm selected" against the ground-truth
-    oracle env.reachable(base_pose) at every decision."""
-    sel = np.concatenate([e["trace"]["selected"] for e in episodes])
-    dist = np.concatenate([e["trace"]["goal_distance_2d"] for e in episodes])
-    arm = sel == 1
+    arm_near_mean: each trajectory's share of arm selections with a base-goal 2-D distance below
+    `near` (the paper's 0.8 m), averaged over the first_arm_trajectories that select the arm: the
+    paper's "average proportion of arm selection near the goal", whose brackets count them.
+    arm_near_share: the same share pooled over all arm_selections (arm_near of them near), so a
+    trajectory that holds the arm far from the goal for many steps weighs by its steps.
+    first_arm_ratio: the first arm selection's index over the trajectory length, averaged over
+    the same trajectories."""
+    nan = float("nan")
+    arm = [np.asarray(t["selected"]) == 1 for t in trajectories]
+    near_ = [np.asarray(t["goal_distance_2d"]) < near for t in trajectories]
+    used = [i for i, a in enumerate(arm) if a.any()]
+    n_arm = int(sum(a.sum() for a in arm))
+    n_near = int(sum((a & d).sum() for a, d in zip(arm, near_)))
+    ratios = [int(np.argmax(arm[i])) / trajectories[i]["length"] for i in used]
+    return {"arm_selections": n_arm, "arm_near": n_near, "arm_near_share": n_near / n_arm if n_arm else nan,
+            "arm_near_mean": float(np.mean([near_[i][arm[i]].mean() for i in used])) if used else nan,
+            "first_arm_ratio": float(np.mean(ratios)) if ratios else nan, "first_arm_trajectories": len(ratios)}
+
+
+def selection_metrics(episodes: list, env=None, near: float = NEAR_GOAL_M) -> dict:
+    """The paper's selection metrics (Table II, arm_selection_stats) plus oracle agreement: with
+    env, precision and recall of "arm selected" against the ground-truth oracle
+    env.reachable(base_pose) at every decision."""
     wins = sum(bool(e["success"]) for e in episodes)
     out = {"success_rate": wins / len(episodes),
            "success_ci95": list(wilson_interval(wins, len(episodes))),
            "collision_rate": float(np.mean([e["collision"] for e in episodes])),
            "episode_length": float(np.mean([e["length"] for e in episodes])),
-           "arm_selections": int(arm.sum()),
-           "arm_near_share": float((dist[arm] < near).mean()) if arm.any() else float("nan")}
-    ratios = [int(np.argmax(e["trace"]["selected"] == 1)) / e["length"] for e in episodes
-              if (e["trace"]["selected"] == 1).any()]
-    out["first_arm_ratio"] = float(np.mean(ratios)) if ratios else float("nan")
-    out["first_arm_trajectories"] = len(ratios)
+           **arm_selection_stats([dict(e["trace"], length=e["length"]) for e in episodes], near)}
     if env is not None:
+        arm = np.concatenate([e["trace"]["selected"] for e in episodes]) == 1
         for e in episodes:  # kept on the episodes for the traces file and the failure breakdown
             e["trace"]["reachable"] = np.array([env.unwrapped.reachable(p) for p in e["trace"]["base_pose"]], bool)
         reach = np.concatenate([e["trace"]["reachable"] for e in episodes])
