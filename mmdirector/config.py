@@ -186,11 +186,12 @@ def from_dict(cls, data: dict, prefix=""):
         raise ConfigError(f"{prefix}{e}") if prefix else e
 
 
-def write_json(path, data, sort_keys=False):
-    """Write data as JSON atomically (a kill leaves the old file or the new one, never half)."""
+def write_json(path, data, sort_keys=False, default=None):
+    """Write data as JSON atomically (a kill leaves the old file or the new one, never half);
+    default as json.dump's (e.g. float for numpy scalars)."""
     tmp = path + ".tmp"
     with open(tmp, "w") as f:
-        json.dump(data, f, indent=2, sort_keys=sort_keys)
+        json.dump(data, f, indent=2, sort_keys=sort_keys, default=default)
     os.replace(tmp, path)
 
 

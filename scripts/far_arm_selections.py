@@ -1,7 +1,7 @@
-"""The arm selections that Table II's near share does not count (2-D base-goal distance >= 0.8 m)
+"""The arm selections that Table II's near shares do not count (2-D base-goal distance >= 0.8 m)
 in a traces file: how many, at which distances, and how many of them the oracle calls reachable
-(a far selection the oracle accepts is the 0.8 m rule's miss, not the selector's), and the near
-share within the successful and within the failed episodes (with the number of arm selections).
+(a far selection the oracle accepts is the 0.8 m rule's miss, not the selector's), and the pooled
+near share within the successful and within the failed episodes (with the number of arm selections).
 
   python scripts/far_arm_selections.py RUN_DIR/eval_traces/eval_00030005.npz [...]
 """

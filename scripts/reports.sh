@@ -7,9 +7,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
 report() { echo "report: $*" >&2; "$M" report "$@" >/dev/null; }
-tmp=/tmp/mmdirector_reports  # a fixed path: the reports name the folder they read
-rm -rf "$tmp" && mkdir -p "$tmp"
-trap 'rm -rf "$tmp"' EXIT
+# /tmp/s0mod and /tmp/both: the folders of the READMEs' commands (the reports name the folder they read)
+rm -rf /tmp/s0mod /tmp/both
+trap 'rm -rf /tmp/s0mod /tmp/both' EXIT
 
 for s in sweep_empty30k sweep_empty30k_fix sweep_empty30k_mod sweep_empty30k_r78 sweep_empty30k_u2 sweep_empty30k_v2 \
          sweep_empty30k_v3 sweep_oarm30k sweep_oarm30k_v2 sweep_obase30k sweep_obase30k_probes; do
@@ -18,8 +18,8 @@ done
 for s in sweep_oarm30k_v2 sweep_obase30k; do
   report dir=results/$s/runs out=results/$s/report_eval200 evaluation=eval
 done
-mkdir "$tmp/s0mod" && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_mod/runs/empty_modified_s0 "$tmp/s0mod/"
-report dir="$tmp/s0mod" out=results/sweep_empty30k_mod/report_seed0_eval200 evaluation=eval
-mkdir "$tmp/both" && cp -r results/sweep_empty30k_v2/runs "$tmp/both/s0" && cp -r results/sweep_empty30k_v3/runs "$tmp/both/s1"
-report dir="$tmp/both" out=results/sweep_empty30k_v3/report_seeds01
-report dir="$tmp/both" out=results/sweep_empty30k_v3/report_seeds01_eval200 evaluation=eval
+mkdir /tmp/s0mod && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_mod/runs/empty_modified_s0 /tmp/s0mod/
+report dir=/tmp/s0mod out=results/sweep_empty30k_mod/report_seed0_eval200 evaluation=eval
+mkdir /tmp/both && cp -r results/sweep_empty30k_v2/runs /tmp/both/s0 && cp -r results/sweep_empty30k_v3/runs /tmp/both/s1
+report dir=/tmp/both out=results/sweep_empty30k_v3/report_seeds01
+report dir=/tmp/both out=results/sweep_empty30k_v3/report_seeds01_eval200 evaluation=eval

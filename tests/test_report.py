@@ -86,6 +86,9 @@ def sweep(tmp_path_factory):
         for area in ("near", "mid"):
             fake_run(root, f"empty_modified_{area}_s{seed}", "empty", "modified", seed, area=area)
     fake_run(root, "empty_modified_s0", "empty", "modified", 0)
+    # DreamerV2, one seed: the paper's average over trajectories (1/1 + 1/4) / 2 = 0.625, pooled 2/5
+    fake_run(root, "empty_dreamerv2_s0", "empty", "dreamerv2", 0,
+             eps=[episode([0, 1], [1.0, 0.5], [0, 1], True), episode([1, 1, 1, 1], [1.5, 1.4, 1.3, 0.6], [0, 0, 0, 1], False)])
     with open(os.path.join(root, "empty_mmdirector_s0", "eval.jsonl"), "a") as f:  # `mmdirector eval` later: no curve point
         f.write(json.dumps({"env_steps": 500, "tag": "eval", "episodes": 50, "success_rate": 0.0}) + "\n")
     # a longer flat run: every curve of the env must stop at the common 100 steps
@@ -130,9 +133,14 @@ def test_table2_carries_the_numbers_it_was_given(sweep):
     d = rows["director"]
     assert (d["arm_selections"], float(d["arm_near_share"]), float(d["paper_arm_near_share"])) == ("4", 0.0, 0.485)
     assert rows["explore"]["paper_arm_near_share"] == ""  # not in the paper
+    r = rows["dreamerv2"]
+    assert (float(r["arm_near_mean"]), float(r["arm_near_share"]), r["first_arm_trajectories"]) == (0.625, 0.4, "2")
+    per_run = {r["run"]: r for r in _csv(os.path.join(sweep, "report", "runs.csv"))}["empty_dreamerv2_s0"]
+    assert (per_run["arm selections"], float(per_run["near share"]), float(per_run["pooled near share"])) == ("5", 0.625, 0.4)
     assert rows["modified"]["runs"] == "1"  # only its far run: the main tables are the far start area
     md = open(os.path.join(sweep, "report", "table2.md")).read()
-    assert "| Empty | MMDirector | 2 | 100 | 4 | 0.50 (0.15-0.85) | 6 | 0.667 * | 3 | 0.667 | 1.000 | 0.450 | 0.843 (300) |" in md
+    assert "| Empty | MMDirector | 2 | 100 | 4 | 0.50 (0.15-0.85) | 6 | 0.667 * | 1.000 | 0.667 | 3 | 0.450 | 0.843 (300) |" in md
+    assert "| Empty | Dreamer | 1 | 100 | 2 | 0.50 (0.09-0.91) | 5 | 0.625 * | 0.696 | 0.400 | 2 | 0.250 | 0.802 (300) |" in md
 
 
 def test_near_share_is_averaged_over_trajectories_as_the_paper_and_pooled():
@@ -229,7 +237,7 @@ def test_failures_oracle_start_areas_and_truncation(sweep):
     areas = [(r["agent"], r["start area"], r["runs"]) for r in _csv(os.path.join(out, "start_areas.csv"))]
     assert areas == [("modified", "near", "2"), ("modified", "mid", "2"), ("modified", "far", "1")]
     md = open(os.path.join(out, "report.md")).read()
-    assert "truncated there: empty_flat_s0 (200); the budget is set by 7 runs" in md
+    assert "truncated there: empty_flat_s0 (200); the budget is set by 8 runs" in md
     assert "(500)" not in md  # a later `mmdirector eval` row is no curve point
     flat = [r for r in load_runs(sweep) if r.agent == "flat"]
     curve = metrics.mean_curve(flat, metrics.common_budget(load_runs(sweep))[0])

@@ -97,13 +97,17 @@ def _title(agent):
 
 
 # ------------------------------------------------------------------------------------ sections
-def runs_section(root, runs) -> Section:
+def runs_section(root, runs, near: float) -> Section:
     s = Section("Runs")
-    rows = [[r.name, r.env, r.agent, r.seed, r.start_area, r.budget, r.evaluation if r.final else None,
-             (len(r.trace["success"]) if r.trace is not None else "?") if r.final else "unfinished",
-             r.result.get("success_rate") if r.final else None] for r in runs]
+    rows = []
+    for r in runs:
+        st = metrics.selection_stats([r], near) if r.final and r.trace is not None else {}
+        rows.append([r.name, r.env, r.agent, r.seed, r.start_area, r.budget, r.evaluation if r.final else None,
+                     (len(r.trace["success"]) if r.trace is not None else "?") if r.final else "unfinished",
+                     r.result.get("success_rate") if r.final else None, st.get("arm_selections"),
+                     st.get("arm_near_mean"), st.get("arm_near_share")])
     s.tables.append(Table(["run", "env", "agent", "seed", "start area", "evaluated steps", "evaluation",
-                           "episodes", "success"], rows))
+                           "episodes", "success", "arm selections", "near share", "pooled near share"], rows))
     unfinished = [r.name for r in runs if r.final is None]
     s.text.append(f"{len(runs)} run folders below {root}; {len(runs) - len(unfinished)} with a final evaluation."
                   + (f" Unfinished (curves only): {', '.join(unfinished)}." if unfinished else ""))
@@ -189,9 +193,9 @@ def table2_section(out, main, opts) -> Section:
             rows.append([plots.title(env), _title(agent), st["runs"], steps_text, st["trajectories"],
                          f"{st['success_rate']:.2f} ({lo:.2f}-{hi:.2f})" if st["trajectories"] else None,
                          st["arm_selections"], f"{st['arm_near_mean']:.3f}{' *' if few else ''}"
-                         if st["arm_selections"] else None, st["first_arm_trajectories"],
-                         f"{st['arm_near_share']:.3f}" if st["arm_selections"] else None, p_share,
-                         st["first_arm_ratio"],
+                         if st["arm_selections"] else None, p_share,
+                         f"{st['arm_near_share']:.3f}" if st["arm_selections"] else None,
+                         st["first_arm_trajectories"], st["first_arm_ratio"],
                          f"{p_ratio[0]:.3f} ({p_ratio[1]})" if p_ratio else None])
             csv_rows.append([env, agent, st["runs"], steps_text, st["trajectories"], st["success_rate"], lo, hi,
                              st["arm_selections"], st["arm_near_mean"], st["arm_near"],
@@ -202,7 +206,7 @@ def table2_section(out, main, opts) -> Section:
         s.text.append("No finished run with final-evaluation traces yet.")
         return s
     table = Table(["env", "agent", "seeds", "env steps", "trajectories", "success rate (95 % interval)", "arm selections",
-                   f"near share (< {opts.near} m)", "trajectories with arm", "pooled near share", "paper near share",
+                   f"near share (< {opts.near} m)", "paper near share", "pooled near share", "trajectories with arm",
                    "first-arm ratio", "paper first-arm ratio (trajectories)"], rows,
                   csv_header=["env", "agent", "runs", "env_steps", "trajectories", "success_rate", "success_ci95_lo",
                               "success_ci95_hi", "arm_selections", "arm_near_mean", "arm_near",
@@ -387,7 +391,7 @@ def write_report(opts: ReportOptions) -> list:
     if not runs:
         raise ConfigError(f"option 'dir': no run folders (with config.json) below {root}")
     main = [r for r in runs if r.start_area == MAIN_AREA]
-    sections = [runs_section(root, runs), curves_section(out, main), maps_section(out, main, opts.maps),
+    sections = [runs_section(root, runs, opts.near), curves_section(out, main), maps_section(out, main, opts.maps),
                 table2_section(out, main, opts), failures_section(out, main), start_areas_section(out, runs),
                 ablations_section(out, main), oracle_section(out, main, opts.near)]
     sections[0].tables[0].write_csv(os.path.join(out, "runs.csv"))

@@ -105,8 +105,8 @@ class Trainer:
                                  max_steps=opts.episode_length or None)
         self.eval_env = MMDirectorEnv(opts.env, resolution=res, mode="eval", start_area=opts.start_area,
                                       max_steps=opts.eval_length or None)
-        with open(os.path.join(self.run, "episode_lengths.json"), "w") as f:  # the Table II ratio depends on them
-            json.dump({"train_episode_length": self.env.max_steps, "eval_time_limit": self.eval_env.max_steps}, f)
+        config.write_json(os.path.join(self.run, "episode_lengths.json"),  # the Table II ratio depends on them
+                          {"train_episode_length": self.env.max_steps, "eval_time_limit": self.eval_env.max_steps})
         self.demo_dir = ensure_demos(opts, res)
         self.demos = load_dataset(self.demo_dir, demo=True)
         self.agent = Agent(self.wm_cfg, self.beh_cfg, self.env.num_rays, self.device)
@@ -270,8 +270,8 @@ class Trainer:
         bar.close()
         self.save()
         final = self.evaluate(o.final_eval_episodes, "final")
-        with open(os.path.join(self.run, "final_eval.json"), "w") as f:
-            json.dump({"env_steps": c["env_steps"], "updates": c["updates"], **final}, f, indent=2)
+        config.write_json(os.path.join(self.run, "final_eval.json"),  # marks the run finished (sweeps)
+                          {"env_steps": c["env_steps"], "updates": c["updates"], **final})
         print(f"train: done; final evaluation over {o.final_eval_episodes} episodes: "
               + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in final.items()))
         self.logger.close()
@@ -328,8 +328,8 @@ def eval_command(opts: EvalOptions) -> int:
                                      threads=opts.threads or train_opts.threads)
     trainer = Trainer(as_trained(opts.run, train_opts), evaluation=True)
     metrics = trainer.evaluate(opts.episodes, "eval")
-    with open(os.path.join(opts.run, "eval_latest.json"), "w") as f:
-        json.dump({"env_steps": trainer.counters["env_steps"], "updates": trainer.counters["updates"],
-                   "episodes": opts.episodes, **metrics}, f, indent=2)
+    config.write_json(os.path.join(opts.run, "eval_latest.json"), {
+        "env_steps": trainer.counters["env_steps"], "updates": trainer.counters["updates"], "episodes": opts.episodes,
+        **metrics})
     print(json.dumps(metrics, indent=2))
     return 0

@@ -173,8 +173,7 @@ def run_evaluation(wm: WorldModel, data: dict, opts: PretrainOptions, step: int,
                         "distance": float((stg1 - stg2).norm())},
         "counts": {k: len(v) for k, v in data.items()},
     }
-    with open(os.path.join(opts.run, "eval.json"), "w") as f:
-        json.dump(report, f, indent=2, default=float)
+    config.write_json(os.path.join(opts.run, "eval.json"), report, default=float)
     scalars = {"l_rew": report["l_rew"], "l_rew_heldout": report["l_rew_heldout"]}
     for key in ("reward", "collision"):
         for mode in ("posterior", "openloop"):
