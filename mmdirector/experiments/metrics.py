@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from mmdirector.experiments.runs import episodes
 from mmdirector.train.episodes import arm_selection_stats, wilson_interval
 
 # Failed final-evaluation episodes, in this order of precedence (each failure counted once):
@@ -66,7 +65,7 @@ def mean_curve(runs: list, budget: int) -> dict | None:
 
 # ----------------------------------------------------------------------------------- Table II
 def _pooled(runs: list) -> list:
-    return [e for r in runs if r.trace is not None for e in episodes(r.trace)]
+    return [e for r in runs for e in r.trace_episodes]
 
 
 def selection_stats(runs: list, near: float) -> dict:

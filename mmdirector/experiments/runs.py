@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import glob
 import json
+import functools
 import os
 import shutil
 from dataclasses import dataclass, field
@@ -73,6 +74,11 @@ class RunData:
     def budget(self) -> int:
         """The environment steps its evaluations reach."""
         return max((r["env_steps"] for r in self.curve), default=0)
+
+    @functools.cached_property
+    def trace_episodes(self) -> list:
+        """episodes(trace), cut once for all of a report's sections; [] without a trace."""
+        return episodes(self.trace) if self.trace is not None else []
 
 
 def _json(path):
