@@ -11,6 +11,7 @@ import numpy as np
 
 from mmdirector.experiments.paper import NEAR_GOAL_M
 from mmdirector.sim.actions import ARM
+from mmdirector.train.episodes import arm_selection_stats
 
 
 def far_selections(path: str) -> dict:
@@ -29,10 +30,15 @@ def far_selections(path: str) -> dict:
     # arm stages that start far: one long stage held out of reach counts once here, every step above
     prev_arm = np.r_[False, arm[:-1] & (episode[:-1] == episode[1:])]
     out["far_stage_starts"] = int((far & ~prev_arm).sum())
-    if ok is not None:  # the near share within the successful and within the failed episodes
-        for name, sel in (("successful", ok), ("failed", ~ok)):
-            n = int((arm & sel).sum())
-            out[f"near_share_{name}"] = (round(float(1 - (far & sel).sum() / n), 3) if n else None, n)
+    if ok is not None:  # the pooled near share within the successful and within the failed episodes
+        sel_all = np.where(arm, 1, 0)
+        trajectories = [{"selected": sel_all[episode == i], "goal_distance_2d": dist[episode == i],
+                         "length": int((episode == i).sum()), "success": bool(ok[episode == i][0])}
+                        for i in np.unique(episode)]
+        for name, want in (("successful", True), ("failed", False)):
+            stats = arm_selection_stats([t for t in trajectories if t["success"] == want], NEAR_GOAL_M)
+            n = stats["arm_selections"]
+            out[f"near_share_{name}"] = (round(stats["arm_near_share"], 3) if n else None, n)
     return out
 
 
