@@ -213,8 +213,10 @@ class Trainer:
         from mmdirector.train import figures
         c = self.counters
         seeds = 10_000_000 + np.arange(episodes) + (0 if tag == "final" else 1000 * c["episodes"])
+        # a bar for the long evaluations (final, `mmdirector eval`), not the short periodic ones
+        bar = tqdm(seeds, desc=f"eval {tag}", unit="ep", leave=False, disable=episodes < 20)
         results = [run_episode(self.eval_env, self.agent, s, greedy=True, keep_frames=(i == 0))
-                   for i, s in enumerate(seeds)]
+                   for i, s in enumerate(bar)]
         metrics = selection_metrics(results, self.eval_env)
         os.makedirs(os.path.join(self.run, "eval_traces"), exist_ok=True)
         save_traces(os.path.join(self.run, "eval_traces", f"{tag}_{c['env_steps']:08d}.npz"), results)
