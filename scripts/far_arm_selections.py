@@ -10,18 +10,18 @@ import sys
 import numpy as np
 
 from mmdirector.experiments.paper import NEAR_GOAL_M
+from mmdirector.experiments.runs import episodes
 from mmdirector.sim.actions import ARM
 from mmdirector.train.episodes import arm_selection_stats
 
 
 def far_selections(path: str) -> dict:
     with np.load(path) as f:
-        arm = f["selected"] == ARM
-        dist, reachable = f["goal_distance_2d"], f["reachable"].astype(bool)
-        has_episodes = "episode" in f.files
-        episode = f["episode"] if has_episodes else np.zeros(len(arm), int)
-        # per step: did the step's episode succeed (where the traces say which episode it is of)
-        ok = f["success"][episode].astype(bool) if has_episodes and "success" in f.files else None
+        trace = dict(f)
+    arm = trace["selected"] == ARM
+    dist, reachable = trace["goal_distance_2d"], trace["reachable"].astype(bool)
+    has_episodes = "episode" in trace and "success" in trace
+    episode = trace["episode"] if "episode" in trace else np.zeros(len(arm), int)
     far = arm & (dist >= NEAR_GOAL_M)
     out = {"arm_selections": int(arm.sum()), "far": int(far.sum()), "far_oracle_reachable": int((far & reachable).sum())}
     if far.any():
@@ -30,13 +30,10 @@ def far_selections(path: str) -> dict:
     # arm stages that start far: one long stage held out of reach counts once here, every step above
     prev_arm = np.r_[False, arm[:-1] & (episode[:-1] == episode[1:])]
     out["far_stage_starts"] = int((far & ~prev_arm).sum())
-    if ok is not None:  # the pooled near share within the successful and within the failed episodes
-        sel_all = np.where(arm, 1, 0)
-        trajectories = [{"selected": sel_all[episode == i], "goal_distance_2d": dist[episode == i],
-                         "length": int((episode == i).sum()), "success": bool(ok[episode == i][0])}
-                        for i in np.unique(episode)]
+    if has_episodes:  # the pooled near share within the successful and within the failed episodes
+        cut = episodes(trace)
         for name, want in (("successful", True), ("failed", False)):
-            stats = arm_selection_stats([t for t in trajectories if t["success"] == want], NEAR_GOAL_M)
+            stats = arm_selection_stats([e for e in cut if e["success"] == want], NEAR_GOAL_M)
             n = stats["arm_selections"]
             out[f"near_share_{name}"] = (round(stats["arm_near_share"], 3) if n else None, n)
     return out

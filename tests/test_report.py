@@ -394,7 +394,8 @@ def test_far_arm_selections_script(tmp_path):
     np.savez(tmp_path / "e.npz", selected=np.array([0, 1, 1, 1, 0, 1]),
              goal_distance_2d=np.array([0.9, 0.5, 0.81, 0.85, 2.0, 1.5]),
              reachable=np.array([1, 1, 1, 0, 0, 0]), episode=np.array([0, 0, 0, 1, 1, 1]),
-             success=np.array([True, False]))
+             success=np.array([True, False]), collision=np.array([False, False]), length=np.array([3, 3]),
+             base_pose=np.zeros((6, 3)))  # the fields of a real traces file (save_traces)
     got = mod.far_selections(str(tmp_path / "e.npz"))
     assert got["near_share_successful"] == (0.5, 2) and got["near_share_failed"] == (0.0, 2)
     assert got["far_stage_starts"] == 2  # episode 1: at 0.85 m (its first step) and at 1.5 m; episode 0 starts near

@@ -15,9 +15,9 @@ never inside another run). What a report reads from it:
 """
 from __future__ import annotations
 
+import functools
 import glob
 import json
-import functools
 import os
 import shutil
 from dataclasses import dataclass, field
