@@ -27,7 +27,8 @@ def title(env: str) -> str:
 
 
 def _curve(ax, label, curve, c):
-    ax.plot(curve["steps"], curve["mean"], "-", color=c, label=f"{label} ({curve['seeds']} seeds)")
+    n = curve["seeds"]
+    ax.plot(curve["steps"], curve["mean"], "-", color=c, label=f"{label} ({n} seed{'s' if n != 1 else ''})")
     if curve["seeds"] > 1:
         ax.fill_between(curve["steps"], curve["lo"], curve["hi"], color=c, alpha=0.2, lw=0)
 
