@@ -29,7 +29,7 @@ def title(env: str) -> str:
 def _curve(ax, label, curve, c):
     n = curve["seeds"]
     ax.plot(curve["steps"], curve["mean"], "-", color=c, label=f"{label} ({n} seed{'s' if n != 1 else ''})")
-    if curve["seeds"] > 1:
+    if n > 1:
         ax.fill_between(curve["steps"], curve["lo"], curve["hi"], color=c, alpha=0.2, lw=0)
 
 
