@@ -22,6 +22,7 @@ import mmdirector
 from mmdirector.agent import Agent
 from mmdirector.behavior.config import BehaviorConfig
 from mmdirector.data.replay import to_torch
+from mmdirector.experiments.tables import count
 from mmdirector.sim import actions
 from mmdirector.train.options import BEHAVIOR_PRESETS, TrainOptions
 from mmdirector.worldmodel.presets import resolve
@@ -119,7 +120,7 @@ def main():
     with open(base + ".md", "w") as f:
         f.write(f"# One training iteration, preset `{args.preset}`\n\n`{meta['command']}`\n\n")
         f.write(f"Imagination starts {meta['imagination_starts']}, batch {cfg.batch_size} x {cfg.seq_len}, "
-                f"{args.threads} thread{'' if args.threads == 1 else 's'}, {'bf16 autocast' if args.amp else 'fp32'}. Medians of {args.repeats} repeats.\n\n| part | seconds | share of an update |\n|---|---|---|\n")
+                f"{count(args.threads, 'thread')}, {'bf16 autocast' if args.amp else 'fp32'}. Medians of {args.repeats} repeats.\n\n| part | seconds | share of an update |\n|---|---|---|\n")
         for k, v in rows.items():
             f.write(f"| {k} | {v:.4f} | {v / update:.0%} |\n")
         f.write(f"\nAt train_ratio {ratio}: {per_step_updates:.4f} updates per environment step, "

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from mmdirector.experiments.paper import AGENT_TITLES, ENV_TITLES
+from mmdirector.experiments.tables import count
 
 _COLORS = {"mmdirector": "tab:red", "director": "tab:blue", "dreamerv2": "tab:green", "de": "tab:purple",
            "dg": "tab:orange", "no": "tab:brown", "flat": "tab:pink", "explore": "tab:olive", "modified": "tab:cyan",
@@ -27,9 +28,8 @@ def title(env: str) -> str:
 
 
 def _curve(ax, label, curve, c):
-    n = curve["seeds"]
-    ax.plot(curve["steps"], curve["mean"], "-", color=c, label=f"{label} ({n} seed{'s' if n != 1 else ''})")
-    if n > 1:
+    ax.plot(curve["steps"], curve["mean"], "-", color=c, label=f"{label} ({count(curve['seeds'], 'seed')})")
+    if curve["seeds"] > 1:
         ax.fill_between(curve["steps"], curve["lo"], curve["hi"], color=c, alpha=0.2, lw=0)
 
 

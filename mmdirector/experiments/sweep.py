@@ -39,17 +39,13 @@ from mmdirector import config
 from mmdirector.checkpoint import FolderBusyError, lock_folder
 from mmdirector.config import ConfigError, option
 from mmdirector.experiments.runners import Job, LocalRunner, RayRunner
+from mmdirector.experiments.tables import count
 from mmdirector.train.variants import protocol_agents
 
 # TrainOptions fields that the sweep sets per run (and the sweep option that sets each)
 GRID_KEYS = {"env": "envs", "agent": "agents", "seed": "seeds", "start_area": "start_areas", "preset": "preset",
              "run": "out"}
 MAIN_AREA = "far"  # the paper's main experiments; other areas are marked in the run name
-
-
-def _count(n, noun):
-    """'1 run', '2 runs'."""
-    return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
 def _run_overrides_class():
@@ -282,10 +278,10 @@ def run_sweep(opts: SweepOptions) -> dict:
     jobs += [Job(r["name"], r["command"], os.path.join(r["folder"], "train.log"), threads_per_run(opts),
                  after=f"demos/{r['demos']}" if any(j.name == f"demos/{r['demos']}" for j in jobs) else None,
                  info=r) for r in todo]
-    print(f"sweep: {_count(len(selected), 'run')} in {out}: {len(skipped)} finished (skipped), {len(todo)} to run"
-          + (f", {_count(len(jobs) - len(todo), 'demonstration set')} first" if len(jobs) > len(todo) else "")
+    print(f"sweep: {count(len(selected), 'run')} in {out}: {len(skipped)} finished (skipped), {len(todo)} to run"
+          + (f", {count(len(jobs) - len(todo), 'demonstration set')} first" if len(jobs) > len(todo) else "")
           + (f"; on Ray at {opts.ray_address}" if opts.ray_address else
-             f"; {opts.parallel} at a time, {_count(threads_per_run(opts), 'thread')} each"))
+             f"; {opts.parallel} at a time, {count(threads_per_run(opts), 'thread')} each"))
     if opts.dry_run:
         for j in jobs:
             print(f"  {j.name}: mmdirector {' '.join(j.command)}")

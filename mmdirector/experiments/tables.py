@@ -17,6 +17,11 @@ def fmt(v) -> str:
     return str(v)
 
 
+def count(n: int, noun: str) -> str:
+    """'1 run', '2 runs'."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def raw(v):
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return ""
