@@ -13,10 +13,10 @@ trap 'rm -rf /tmp/s0mod /tmp/both' EXIT
 
 for s in sweep_empty30k sweep_empty30k_fix sweep_empty30k_mod sweep_empty30k_r78 sweep_empty30k_u2 sweep_empty30k_v2 \
          sweep_empty30k_v3 sweep_oarm30k sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase30k sweep_obase30k_probes \
-         sweep_room20k; do
+         sweep_obase_u2 sweep_room20k; do
   report dir=results/$s/runs out=results/$s/report
 done
-for s in sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase30k sweep_room20k; do
+for s in sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase30k sweep_obase_u2 sweep_room20k; do
   report dir=results/$s/runs out=results/$s/report_eval200 evaluation=eval
 done
 mkdir /tmp/s0mod && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_mod/runs/empty_modified_s0 /tmp/s0mod/
