@@ -9,6 +9,7 @@ back: loading a checkpoint never executes code from the file. A file that cannot
 """
 from __future__ import annotations
 
+import atexit
 import fcntl
 import os
 
@@ -49,6 +50,14 @@ def lock_folder(folder: str, name: str, what: str):
 
 
 _HELD: dict = {}  # lock file path -> the open handle holding it in this process
+
+
+@atexit.register
+def _release_locks():
+    """Close the held lock files at a normal exit (the OS would release them anyway; closing them
+    here keeps Python from warning about unclosed files)."""
+    for handle in _HELD.values():
+        handle.close()
 
 
 def save_checkpoint(path: str, tree: dict):
