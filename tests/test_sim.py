@@ -270,6 +270,17 @@ def test_oracle_agrees_with_brute_force(envs, name):
     assert agree >= 25 and boundary <= 15
 
 
+@pytest.mark.parametrize("name", ["empty", "obstacle_arm"])
+def test_batched_oracle_gives_the_single_pose_answers(envs, name):
+    env = envs[name]
+    poses = np.array(_sample_near_goal(env, np.random.default_rng(3), 150, 0.2, 1.2))
+    single = np.array([env.reachable(p) for p in poses])
+    assert 10 <= single.sum() <= len(poses) - 10  # both answers occur
+    assert (env.reachable_many(poses) == single).all()
+    assert (env.oracle.reachable_many(poses, chunk=7) == single).all()  # chunking changes nothing
+    assert env.reachable_many(np.zeros((0, 3))).shape == (0,)
+
+
 def test_ik_solves_exactly_inside_the_workspace():
     rng = np.random.default_rng(0)
     q = rng.uniform(robot.JOINT_LOW, robot.JOINT_HIGH, (30, 3))

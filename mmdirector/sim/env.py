@@ -191,6 +191,10 @@ class MMDirectorEnv(gym.Env):
         the fingertip midpoint within 0.1 m of the goal?"""
         return self.oracle.reachable(base_pose)
 
+    def reachable_many(self, base_poses):
+        """`reachable` for an (N, 3) array of base poses at once (N,) bool."""
+        return self.oracle.reachable_many(base_poses)
+
     def path_reachable(self, base_pose) -> bool:
         """As `reachable`, with a collision-free joint path from the stowed arm (action lattice)."""
         return self.oracle.path_reachable(base_pose)

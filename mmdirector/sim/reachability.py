@@ -122,6 +122,24 @@ class ReachabilityOracle:
         q, err = self.ik(np.asarray(base_pose, dtype=np.float64))
         return bool(len(err) and err[0] <= self.tolerance)
 
+    def reachable_many(self, base_poses, chunk=4096) -> np.ndarray:
+        """`reachable` for many base poses, (N, 3) -> (N,) bool, with the same answers: one
+        vectorised IK over all of them, collision checks only where a solution is in tolerance
+        (an evaluation's thousands of decisions in seconds instead of minutes)."""
+        poses = np.asarray(base_poses, dtype=np.float64).reshape(-1, 3)
+        out = np.zeros(len(poses), bool)
+        free = self.world.scene_body is None
+        for lo in range(0, len(poses), chunk):
+            part = poses[lo:lo + chunk]
+            g = robot.world_to_base(part, self.goal)
+            q, err = solve_ik(np.stack([g[:, 0], g[:, 2]], -1))
+            err = np.sqrt(err ** 2 + (g[:, 1] - robot.FLEX_OFFSET[1])[:, None] ** 2)
+            for n in np.flatnonzero((err <= self.tolerance).any(-1)):
+                ok = np.flatnonzero(err[n] <= self.tolerance)
+                out[lo + n] = free or any(not self.world.collides(part[n], q[n, i])
+                                          for i in ok[np.argsort(err[n, ok])])
+        return out
+
     def plan_arm(self, base_pose, max_steps=actions.MAX_ARM_STEPS, margin=0.0):
         """Shortest collision-free path of arm actions from the stowed pose to a lattice
         configuration within tolerance - margin of the goal; action indices, or None."""

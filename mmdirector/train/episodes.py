@@ -125,9 +125,10 @@ def selection_metrics(episodes: list, env=None, near: float = NEAR_GOAL_M) -> di
            **arm_selection_stats([dict(e["trace"], length=e["length"]) for e in episodes], near)}
     if env is not None:
         arm = np.concatenate([e["trace"]["selected"] for e in episodes]) == 1
-        for e in episodes:  # kept on the episodes for the traces file and the failure breakdown
-            e["trace"]["reachable"] = np.array([env.unwrapped.reachable(p) for p in e["trace"]["base_pose"]], bool)
-        reach = np.concatenate([e["trace"]["reachable"] for e in episodes])
+        reach = env.unwrapped.reachable_many(np.concatenate([e["trace"]["base_pose"] for e in episodes]))
+        ends = np.cumsum([len(e["trace"]["base_pose"]) for e in episodes])
+        for e, part in zip(episodes, np.split(reach, ends[:-1])):  # for the traces file and the failure breakdown
+            e["trace"]["reachable"] = part
         tp = float((arm & reach).sum())
         out["oracle_precision"] = tp / arm.sum() if arm.any() else float("nan")
         out["oracle_recall"] = tp / reach.sum() if reach.any() else float("nan")
