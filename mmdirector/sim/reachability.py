@@ -236,15 +236,11 @@ class ReachabilityOracle:
             for i, j in np.ndindex(X.shape):
                 yaw = aim_yaw((X[i, j], Y[i, j]), self.goal)
                 free[i, j] = not self.world.collides((X[i, j], Y[i, j], yaw), robot.STOWED)
-        # Vectorised IK over every (cell, yaw) near the goal; collisions checked per candidate.
+        # every (cell, yaw) near the goal through the vectorised oracle; paths planned per reachable pose
         poses = np.array([(X[i, j], Y[i, j], aim_yaw((X[i, j], Y[i, j]), self.goal) + o)
                           for i, j in cells for o in yaw_offsets]).reshape(-1, 3)
         if len(poses):
-            g = robot.world_to_base(poses, self.goal)
-            lateral = g[:, 1] - robot.FLEX_OFFSET[1]
-            _, err = solve_ik(np.stack([g[:, 0], g[:, 2]], -1))
-            err = np.sqrt(err ** 2 + lateral[:, None] ** 2)
-            candidate = (err <= self.tolerance).any(-1)
+            ok = self.reachable_many(poses)
             it = range(len(cells))
             if progress:
                 from tqdm import tqdm
@@ -254,15 +250,14 @@ class ReachabilityOracle:
                 i, j = cells[c]
                 for k in range(no):
                     pose = poses[c * no + k]
-                    if not candidate[c * no + k]:
+                    if not ok[c * no + k]:
                         continue
-                    if self.world.scene_body is None or self.reachable(pose):
-                        reach[i, j] = True
-                        if not path or self.path_reachable(pose):
-                            preach[i, j] = True
-                            best_yaw[i, j] = pose[2]
-                            break
-                        if np.isnan(best_yaw[i, j]):
-                            best_yaw[i, j] = pose[2]
+                    reach[i, j] = True
+                    if not path or self.path_reachable(pose):
+                        preach[i, j] = True
+                        best_yaw[i, j] = pose[2]
+                        break
+                    if np.isnan(best_yaw[i, j]):
+                        best_yaw[i, j] = pose[2]
         return {"xs": xs, "ys": ys, "free": free, "reachable": reach & free,
                 "path_reachable": preach & free, "yaw": best_yaw}
