@@ -7,16 +7,16 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
 report() { echo "report: $*" >&2; "$M" report "$@" >/dev/null; }
-# /tmp/s0mod and /tmp/both: the folders of the READMEs' commands (the reports name the folder they read)
-rm -rf /tmp/s0mod /tmp/both
-trap 'rm -rf /tmp/s0mod /tmp/both' EXIT
+# /tmp/s0mod, /tmp/both and /tmp/ob_s0: the folders of the READMEs' commands (the reports name the folder they read)
+rm -rf /tmp/s0mod /tmp/both /tmp/ob_s0
+trap 'rm -rf /tmp/s0mod /tmp/both /tmp/ob_s0' EXIT
 
 for s in sweep_empty30k sweep_empty30k_fix sweep_empty30k_mod sweep_empty30k_r78 sweep_empty30k_u2 sweep_empty30k_v2 \
          sweep_empty30k_v3 sweep_oarm30k sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase30k sweep_obase30k_probes \
          sweep_obase_u2 sweep_room20k; do
   report dir=results/$s/runs out=results/$s/report
 done
-for s in sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase30k sweep_obase_u2 sweep_room20k; do
+for s in sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase_u2 sweep_room20k; do
   report dir=results/$s/runs out=results/$s/report_eval200 evaluation=eval
 done
 mkdir /tmp/s0mod && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_mod/runs/empty_modified_s0 /tmp/s0mod/
@@ -24,3 +24,6 @@ report dir=/tmp/s0mod out=results/sweep_empty30k_mod/report_seed0_eval200 evalua
 mkdir /tmp/both && cp -r results/sweep_empty30k_v2/runs /tmp/both/s0 && cp -r results/sweep_empty30k_v3/runs /tmp/both/s1
 report dir=/tmp/both out=results/sweep_empty30k_v3/report_seeds01
 report dir=/tmp/both out=results/sweep_empty30k_v3/report_seeds01_eval200 evaluation=eval
+# ObstacleBase's 200-episode report: seed 0 only (MMDirector seed 1 has no 200-episode evaluation)
+mkdir /tmp/ob_s0 && cp -r results/sweep_obase30k/runs/obstacle_base_*_s0 results/sweep_obase30k/runs/sweep.json /tmp/ob_s0/
+report dir=/tmp/ob_s0 out=results/sweep_obase30k/report_eval200 evaluation=eval
