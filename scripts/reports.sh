@@ -7,9 +7,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
 report() { echo "report: $*" >&2; "$M" report "$@" >/dev/null; }
-# /tmp/s0mod, /tmp/both and /tmp/ob_s0: the folders of the READMEs' commands (the reports name the folder they read)
-rm -rf /tmp/s0mod /tmp/both /tmp/ob_s0
-trap 'rm -rf /tmp/s0mod /tmp/both /tmp/ob_s0' EXIT
+# /tmp/s0mod, /tmp/both, /tmp/ob_s0 and /tmp/abl_all: the folders of the READMEs' commands (the reports name the folder they read)
+rm -rf /tmp/s0mod /tmp/both /tmp/ob_s0 /tmp/abl_all
+trap 'rm -rf /tmp/s0mod /tmp/both /tmp/ob_s0 /tmp/abl_all' EXIT
 
 for s in sweep_empty30k sweep_empty30k_fix sweep_empty30k_mod sweep_empty30k_r78 sweep_empty30k_u2 sweep_empty30k_v2 \
          sweep_empty30k_v3 sweep_oarm30k sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase30k sweep_obase30k_probes \
@@ -27,3 +27,6 @@ report dir=/tmp/both out=results/sweep_empty30k_v3/report_seeds01_eval200 evalua
 # ObstacleBase's 200-episode report: seed 0 only (MMDirector seed 1 has no 200-episode evaluation)
 mkdir /tmp/ob_s0 && cp -r results/sweep_obase30k/runs/obstacle_base_*_s0 results/sweep_obase30k/runs/sweep.json /tmp/ob_s0/
 report dir=/tmp/ob_s0 out=results/sweep_obase30k/report_eval200 evaluation=eval
+mkdir /tmp/abl_all && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_abl/runs/empty_flat_s0 /tmp/abl_all/
+report dir=/tmp/abl_all out=results/sweep_empty30k_abl/report
+report dir=/tmp/abl_all out=results/sweep_empty30k_abl/report_eval200 evaluation=eval
