@@ -1,4 +1,5 @@
-"""The ground-truth oracle over an evaluation's decisions: one pose at a time against reachable_many.
+"""The ground-truth oracle over an evaluation's decisions: one pose at a time (`ik`, what
+`reachable` did before it called `reachable_many`) against reachable_many.
 
     .venv/bin/python benchmarks/oracle_batch.py [--poses 2000] [--repeats 3]
 
@@ -39,10 +40,12 @@ def main():
     trace = np.load(TRACE)
     poses = trace["base_pose"][: a.poses].astype(np.float64)
     env = mmdirector.make_env("obstacle_base").unwrapped
-    t_single, single = timed(lambda: np.array([env.reachable(p) for p in poses]), a.repeats)
+    tol = env.oracle.tolerance  # one pose at a time: ik() checks every solution in tolerance
+    t_single, single = timed(lambda: np.array([len(e) > 0 and e[0] <= tol for _, e in map(env.oracle.ik, poses)]),
+                             a.repeats)
     t_many, many = timed(lambda: env.reachable_many(poses), a.repeats)
     if not (single == many).all():
-        raise SystemExit("reachable_many disagrees with reachable: not a benchmark, a bug")
+        raise SystemExit("reachable_many disagrees with ik: not a benchmark, a bug")
     res = {"poses": len(poses), "reachable_poses": int(single.sum()), "repeats": a.repeats,
            "single_pose_s": t_single, "reachable_many_s": t_many, "speedup": t_single / t_many,
            "trace": TRACE, "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"}
@@ -55,7 +58,7 @@ def main():
                 f"{res['machine']}; medians of {a.repeats}. The first {len(poses)} base poses of `{TRACE}` "
                 f"({res['reachable_poses']} of them reachable); both methods give the same answers.\n\n"
                 "| method | seconds | ms per pose |\n|---|---|---|\n"
-                f"| `reachable`, one pose at a time | {t_single:.2f} | {1e3 * t_single / len(poses):.2f} |\n"
+                f"| one pose at a time (`ik`, the former `reachable`) | {t_single:.2f} | {1e3 * t_single / len(poses):.2f} |\n"
                 f"| `reachable_many` | {t_many:.2f} | {1e3 * t_many / len(poses):.2f} |\n\n"
                 f"Speed-up {res['speedup']:.1f}x.\n")
     print(json.dumps(res, indent=1))

@@ -8,8 +8,9 @@ cd "$(dirname "$0")/.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
 report() { echo "report: $*" >&2; "$M" report "$@" >/dev/null; }
 # /tmp/s0mod, /tmp/both, /tmp/ob_s0 and /tmp/abl_all: the folders of the READMEs' commands (the reports name the folder they read)
-rm -rf /tmp/s0mod /tmp/both /tmp/ob_s0 /tmp/abl_all
-trap 'rm -rf /tmp/s0mod /tmp/both /tmp/ob_s0 /tmp/abl_all' EXIT
+TMP="/tmp/s0mod /tmp/both /tmp/ob_s0 /tmp/abl_all"
+rm -rf $TMP
+trap 'rm -rf $TMP' EXIT
 
 for s in sweep_empty30k sweep_empty30k_fix sweep_empty30k_mod sweep_empty30k_r78 sweep_empty30k_u2 sweep_empty30k_v2 \
          sweep_empty30k_v3 sweep_oarm30k sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase30k sweep_obase30k_probes \

@@ -274,9 +274,11 @@ def test_oracle_agrees_with_brute_force(envs, name):
 def test_batched_oracle_gives_the_single_pose_answers(envs, name):
     env = envs[name]
     poses = np.array(_sample_near_goal(env, np.random.default_rng(3), 150, 0.2, 1.2))
-    single = np.array([env.reachable(p) for p in poses])
+    # the single-pose answer from ik(): every collision-free solution, best first
+    single = np.array([len(err) > 0 and err[0] <= env.oracle.tolerance for _, err in map(env.oracle.ik, poses)])
     assert 10 <= single.sum() <= len(poses) - 10  # both answers occur
     assert (env.reachable_many(poses) == single).all()
+    assert [env.reachable(p) for p in poses] == single.tolist()
     assert (env.oracle.reachable_many(poses, chunk=7) == single).all()  # chunking changes nothing
     assert env.reachable_many(np.zeros((0, 3))).shape == (0,)
 

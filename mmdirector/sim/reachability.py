@@ -124,13 +124,13 @@ class ReachabilityOracle:
         return q, np.sqrt(err ** 2 + (g[:, 1] - robot.FLEX_OFFSET[1])[:, None] ** 2)
 
     def reachable(self, base_pose) -> bool:
-        q, err = self.ik(np.asarray(base_pose, dtype=np.float64))
-        return bool(len(err) and err[0] <= self.tolerance)
+        """Is there a collision-free IK solution within tolerance from base_pose?"""
+        return bool(self.reachable_many(base_pose)[0])
 
     def reachable_many(self, base_poses, chunk=4096) -> np.ndarray:
-        """`reachable` for many base poses, (N, 3) -> (N,) bool, with the same answers: one
-        vectorised IK over all of them, collision checks only where a solution is in tolerance
-        (12x faster than one pose at a time: benchmarks/oracle_batch.py)."""
+        """`reachable` for many base poses, (N, 3) -> (N,) bool: one vectorised IK over all of
+        them, collision checks only where a solution is in tolerance, best first, until one is
+        free (12x faster than `ik` one pose at a time: benchmarks/oracle_batch.py)."""
         poses = np.asarray(base_poses, dtype=np.float64).reshape(-1, 3)
         out = np.zeros(len(poses), bool)
         free = self.world.scene_body is None
