@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Create .venv (once) and install the project into it. On a machine without an NVIDIA GPU the
-# CPU PyTorch wheel is installed (torch==2.13.0), never a multi-GB CUDA build. A GPU user who
-# already has torch in the venv (or sets MMDIRECTOR_TORCH="torch==X") keeps their own build.
+# Create .venv (once) and install the project into it, with torch==2.13.0 unless the venv has a
+# torch already (pip's configuration on this project's CPU machines and CI resolves the pin to the
+# CPU wheel; elsewhere set MMDIRECTOR_TORCH="torch==2.13.0 --index-url
+# https://download.pytorch.org/whl/cpu" to avoid the CUDA build). A GPU user who already has torch
+# in the venv (or sets MMDIRECTOR_TORCH="torch==X") keeps their own build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
@@ -11,7 +13,9 @@ if [ ! -x .venv/bin/python ]; then
 fi
 if ! .venv/bin/python -c "import torch" 2>/dev/null; then
   if [ -n "${MMDIRECTOR_TORCH:-}" ]; then
-    .venv/bin/pip install -q "$MMDIRECTOR_TORCH"
+    # unquoted on purpose: MMDIRECTOR_TORCH may carry pip options, e.g. "torch==2.13.0 --index-url URL"
+    # shellcheck disable=SC2086
+    .venv/bin/pip install -q $MMDIRECTOR_TORCH
   else
     .venv/bin/pip install -q torch==2.13.0
   fi
