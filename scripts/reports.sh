@@ -28,6 +28,6 @@ report dir=/tmp/both out=results/sweep_empty30k_v3/report_seeds01_eval200 evalua
 # ObstacleBase's 200-episode report: seed 0 only (MMDirector seed 1 has no 200-episode evaluation)
 mkdir /tmp/ob_s0 && cp -r results/sweep_obase30k/runs/obstacle_base_*_s0 results/sweep_obase30k/runs/sweep.json /tmp/ob_s0/
 report dir=/tmp/ob_s0 out=results/sweep_obase30k/report_eval200 evaluation=eval
-mkdir /tmp/abl_all && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_abl/runs/empty_flat_s0 /tmp/abl_all/
+mkdir /tmp/abl_all && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_abl/runs/empty_flat_s0 results/sweep_empty30k_abl/runs/empty_explore_s0 /tmp/abl_all/
 report dir=/tmp/abl_all out=results/sweep_empty30k_abl/report
 report dir=/tmp/abl_all out=results/sweep_empty30k_abl/report_eval200 evaluation=eval
