@@ -9,10 +9,12 @@ import json
 import os
 import sys
 
+from mmdirector.sim.scenes import SCENES
+
 
 def main(root):
     rows = []
-    for env in ("empty", "obstacle_base", "obstacle_arm", "room"):
+    for env in SCENES:
         path = os.path.join(root, env, "metadata.json")
         if not os.path.exists(path):
             continue
