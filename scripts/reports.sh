@@ -7,8 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
 report() { echo "report: $*" >&2; "$M" report "$@" >/dev/null; }
-# /tmp/s0mod, /tmp/both, /tmp/ob_s0 and /tmp/abl_all: the folders of the READMEs' commands (the reports name the folder they read)
-TMP="/tmp/s0mod /tmp/both /tmp/ob_s0 /tmp/abl_all"
+# /tmp/s0mod, /tmp/both, /tmp/ob_s0, /tmp/abl_all and /tmp/du_all: the folders of the READMEs' commands (the reports name the folder they read)
+TMP="/tmp/s0mod /tmp/both /tmp/ob_s0 /tmp/abl_all /tmp/du_all"
 rm -rf $TMP
 trap 'rm -rf $TMP' EXIT
 
@@ -31,3 +31,5 @@ report dir=/tmp/ob_s0 out=results/sweep_obase30k/report_eval200 evaluation=eval
 mkdir /tmp/abl_all && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_abl/runs/empty_flat_s0 results/sweep_empty30k_abl/runs/empty_explore_s0 /tmp/abl_all/
 report dir=/tmp/abl_all out=results/sweep_empty30k_abl/report
 report dir=/tmp/abl_all out=results/sweep_empty30k_abl/report_eval200 evaluation=eval
+mkdir /tmp/du_all && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_demouse/runs/empty_dg_s0 /tmp/du_all/
+report dir=/tmp/du_all out=results/sweep_empty30k_demouse/report

@@ -399,3 +399,21 @@ def test_far_arm_selections_script(tmp_path):
     got = mod.far_selections(str(tmp_path / "e.npz"))
     assert got["near_share_successful"] == (0.5, 2) and got["near_share_failed"] == (0.0, 2)
     assert got["far_stage_starts"] == 2  # episode 1: at 0.85 m (its first step) and at 1.5 m; episode 0 starts near
+
+
+def test_base_progress_script(tmp_path):
+    """scripts/base_progress.py: training episodes that met the task reward, and how close the
+    base came to the goal in an evaluation's traces."""
+    mod = load_script("base_progress")
+    os.makedirs(tmp_path / "episodes")
+    for i, rewards in enumerate([[0, 0, 0], [0, 0, 1], [0, 0.0, 0]]):
+        np.savez(tmp_path / "episodes" / f"episode_{i:06d}.npz", reward=np.array(rewards, np.float32))
+    assert mod.training_successes(str(tmp_path)) == {"training_episodes": 3, "with_task_reward": 1}
+    np.savez(tmp_path / "t.npz", selected=np.zeros(5, int), goal_distance_2d=np.array([3.0, 2.0, 2.5, 3.2, 3.4]),
+             reachable=np.array([0, 1, 0, 0, 0]), episode=np.array([0, 0, 0, 1, 1]),
+             success=np.array([False, False]), collision=np.array([False, False]), length=np.array([3, 2]),
+             base_pose=np.zeros((5, 3)))
+    assert mod.distances(str(tmp_path / "t.npz")) == {"episodes": 2, "start_m": 3.1, "closest_m": 2.6,
+                                                       "end_m": 2.95, "reached_reachable_pose": 1}
+    with pytest.raises(SystemExit, match="no training episodes"):
+        mod.training_successes(str(tmp_path / "missing"))
