@@ -5,19 +5,20 @@ how many episodes ever stood at a pose the oracle calls reachable.
 
   python scripts/base_progress.py RUN_DIR [RUN_DIR/eval_traces/final_00030020.npz ...]
 """
-import glob
 import os
 import sys
 
 import numpy as np
 
+from mmdirector.data.episodes import EpisodeError, list_episodes
 from mmdirector.experiments.runs import episodes
 
 
 def training_successes(run: str) -> dict:
-    files = sorted(glob.glob(os.path.join(run, "episodes", "*.npz")))
-    if not files:
-        raise SystemExit(f"{run}: no training episodes in {os.path.join(run, 'episodes')}")
+    try:
+        files = list_episodes(os.path.join(run, "episodes"))
+    except EpisodeError as e:
+        raise SystemExit(f"{run}: no training episodes ({e})") from None
     rewarded = 0
     for path in files:
         with np.load(path) as f:
