@@ -46,9 +46,30 @@ class Agent:
             embed = wm.encode(inputs["pixels"], inputs["vector"])[:, 0]  # (1, E)
             post, _ = wm.rssm.obs_step(state, inputs["action"][:, 0], embed, inputs["is_first"][:, 0])
         feat = wm.rssm.feat(post).float()  # (1, F)
+        info = {}
+        if mask is None and self.beh_cfg.select_rollouts and self.beh_cfg.selector:
+            mask, info["arm_value"] = self.imagined_selection(post, self.beh_cfg.select_rollouts)
         action, mask, subgoal = self.beh.act(feat, greedy, None if mask is None else mask.to(feat.device))
         index = int(action[0].argmax())
-        return index, (post, action.cpu()), {"mask": mask[0].cpu().numpy(), "subgoal": subgoal[0], "feat": feat}
+        return index, (post, action.cpu()), {"mask": mask[0].cpu().numpy(), "subgoal": subgoal[0], "feat": feat, **info}
+
+    @torch.no_grad()
+    def imagined_selection(self, post: dict, rollouts: int):
+        """`beh.select_rollouts` = N > 0 (ours): choose the embodiment by predictive reachability
+        itself instead of the selector's policy. N = rollouts imagined arm rollouts from the posterior state
+        (B = 1), as in training (manager and worker sampled, worker epsilon); the arm where the
+        mean reachability reward over them, P r_reachable + (1 - P) r_unreachable, exceeds r_base
+        (P > 1/3 with the paper's table): the Monte-Carlo estimate of what q(s, m) learns.
+        Returns the mask (1, M) and that mean."""
+        c, n = self.beh_cfg, rollouts
+        start = {k: v.expand(n, *v.shape[1:]) for k, v in post.items()}
+        arm = torch.zeros(n, 2, device=post["deter"].device)
+        arm[:, 1] = 1.0
+        roll = self.beh.imagine(self.wm, start, mask=arm)
+        p = self.beh.reachable(roll["reward"], roll["collision"]).float().mean()
+        value = float(p * c.reward_arm_reachable + (1 - p) * c.reward_arm_unreachable)
+        mask = arm[:1] if value > c.reward_base else 1.0 - arm[:1]
+        return mask, value
 
     # ----------------------------------------------------------------------- training
     def train_step(self, batch: dict) -> dict:

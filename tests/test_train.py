@@ -56,6 +56,15 @@ def test_end_to_end_and_resume(tmp_path, demos):
     latest = json.load(open(run / "eval_latest.json"))
     assert latest["env_steps"] == 90 and "success_rate" in latest
     assert main(["eval", f"run={tmp_path / 'nothing'}"]) == 2
+    # another selection rule under its own tag: the tag's traces carry the imagined arm values,
+    # and the run's own evaluation (eval_latest.json, eval traces) stays as it was
+    assert main(["eval", f"run={run}", "episodes=1", "figures=false", "select_rollouts=4", "tag=imagined"]) == 0
+    assert json.load(open(run / "eval_latest.json")) == latest
+    with np.load(run / "eval_traces" / "imagined_00000090.npz") as d:
+        assert len(d["arm_value"]) == len(d["selected"]) and set(np.unique(d["arm_value"])) <= {-1.0, -0.25, 0.5, 1.25, 2.0}
+        assert np.all(d["selected"] == (d["arm_value"] > 0))  # the arm exactly where the imagined value beats the base's 0
+    assert json.load(open(run / "imagined_latest.json"))["episodes"] == 1
+    assert main(["eval", f"run={run}", "episodes=1", "tag=final"]) == 2
     # a preset value changed since the run trained (here: its resolved file edited): eval uses the
     # run's value and leaves its option files as they are (training would refuse, see below)
     path = run / "worldmodel.json"
@@ -69,6 +78,7 @@ def test_end_to_end_and_resume(tmp_path, demos):
     _check_worker_inputs_script(str(run))
     _check_stuck_base_script(str(run))
     _check_forced_arm_script(str(run))
+    _check_imagined_reachability_script(str(run), tmp_path)
     # scripts/wm_quality.py on a training run: its world model after RL, on the run's demos
     from mmdirector.data.episodes import list_episodes, load_dataset
     quality = load_script("wm_quality").main(str(run), demos)
@@ -77,6 +87,18 @@ def test_end_to_end_and_resume(tmp_path, demos):
     assert quality["probes"] == quality["near_miss"]["episodes"] == probes > 0
     successes = sum(int((ep["reward"] > 0.5).sum()) for ep in load_dataset(demos))
     assert quality["success_step_prediction"]["steps"] == quality["reward_demos_only"]["posterior"]["true_steps"] == successes
+
+
+def _check_imagined_reachability_script(run, tmp_path):
+    """scripts/imagined_reachability.py: the selector drives as in `mmdirector eval` (the same
+    selections at the same start pose), and every step carries the imagined arm value."""
+    out = str(tmp_path / "imagined.npz")
+    t = load_script("imagined_reachability").main(run, 1, 4, out)
+    assert len(t["value"]) == len(t["selected"]) == len(t["oracle"]) == len(t["distance"]) > 0
+    assert set(np.unique(t["value"])) <= {-1.0, -0.25, 0.5, 1.25, 2.0}
+    with np.load(out) as d, np.load(os.path.join(run, "eval_traces", "eval_00000090.npz")) as e:
+        first = e["episode"] == 0
+        assert np.array_equal(d["selected"], e["selected"][first]) and np.array_equal(d["action"], e["action"][first])
 
 
 def _check_forced_arm_script(run):

@@ -8,6 +8,7 @@ import torch
 import mmdirector
 from mmdirector.agent import Agent
 from mmdirector.behavior.actor_critic import SplitActorCritic
+from mmdirector.config import ConfigError
 from mmdirector.sim import actions
 from mmdirector.train.options import TrainOptions, resolve_behavior
 from mmdirector.train.variants import VARIANTS, get_variant
@@ -132,3 +133,26 @@ def test_imitation_uses_the_inputs_the_policies_act_on(name, monkeypatch):
         outputs = torch.cat([d.detach().reshape(-1, D) for d in decoded])
         assert torch.cdist(goal.detach(), outputs, compute_mode="donot_use_mm_for_euclid_dist").min(-1).values.max() < 1e-5
     env.close()
+
+
+@pytest.mark.parametrize("threshold, arm", [(-1e9, True), (1e9, False)])
+def test_select_rollouts_chooses_by_imagined_reachability(threshold, arm):
+    """beh.select_rollouts = N: the embodiment follows N imagined arm rollouts, not the selector's
+    policy: every rollout reachable (a reward threshold below any prediction) -> the arm, with the
+    mean reachability reward 2; none reachable -> the base, -1."""
+    torch.manual_seed(0)
+    beh = dataclasses.replace(resolve_behavior(TrainOptions(env="empty", preset="tiny")), select_rollouts=3,
+                              reward_threshold=threshold, collision_threshold=1e9)
+    wm = resolve("tiny")
+    env = mmdirector.make_env("empty", resolution=wm.resolution)
+    agent = Agent(wm, beh, env.num_rays)
+    obs, _ = env.reset(seed=0)
+    carry = None
+    for t in range(3):
+        a, carry, out = agent.act(obs, carry, t == 0, greedy=True)
+        assert out["arm_value"] == (2.0 if arm else -1.0)
+        assert int(np.argmax(out["mask"])) == int(arm) == actions.GROUP[a]
+        obs = env.step(a)[0]
+    env.close()
+    with pytest.raises(ConfigError, match="select_rollouts"):
+        dataclasses.replace(beh, select_rollouts=-1).validate()

@@ -32,6 +32,7 @@ class BehaviorConfig:
     reward_arm_reachable: float = option(2.0, "reachability reward, arm selected and reachable (paper)")
     reward_arm_unreachable: float = option(-1.0, "reachability reward, arm selected and not reachable (paper)")
     reward_base: float = option(0.0, "reachability reward, base selected (paper)")
+    select_rollouts: int = option(0, "(ours) 0: the selector's policy chooses the embodiment in the environment (paper); N > 0: N imagined arm rollouts from the current state choose it, the arm where their mean reachability reward beats reward_base (the value the selector's critic learns); docs/behavior.md")
     # selector critic target Q = mu r + (1 - mu) Q_slow, mu = mu_predefined - mu_loss_scale * l_rew
     mu_predefined: float = option(0.3, "(ours; the paper gives no value) see docs/behavior.md")
     mu_loss_scale: float = option(10.0, "the factor on l_rew in mu (paper)")
@@ -75,6 +76,8 @@ class BehaviorConfig:
             raise ConfigError(f"option 'worker_imitation_on' must be arm or all, got {self.worker_imitation_on!r}")
         if self.selector_actor not in ("paper", "baseline", "boltzmann"):
             raise ConfigError(f"option 'selector_actor' must be paper, baseline or boltzmann, got {self.selector_actor!r}")
+        if self.select_rollouts < 0:
+            raise ConfigError(f"option 'select_rollouts' must be >= 0 (0 = the selector's policy), got {self.select_rollouts}")
         if self.selector_temperature <= 0:
             raise ConfigError(f"option 'selector_temperature' must be > 0, got {self.selector_temperature}")
         if self.manager_reward not in ("progress", "explore"):

@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import re
 import time
 from dataclasses import dataclass, field
 
@@ -294,6 +295,11 @@ class EvalOptions:
     episodes: int = field(default=50, metadata={"help": "evaluation episodes (greedy, end at success or collision)"})
     figures: bool = field(default=True, metadata={"help": "regenerate the figures"})
     threads: int = field(default=0, metadata={"help": "torch CPU threads (0 = the run's own setting)"})
+    select_rollouts: int = field(default=-1, metadata={"help": "(ours) -1: the run's own beh.select_rollouts; 0: the "
+                                                              "selector's policy chooses the embodiment (paper); N > 0: "
+                                                              "N imagined arm rollouts choose it (docs/behavior.md)"})
+    tag: str = field(default="eval", metadata={"help": "name of this evaluation: eval_traces/<tag>_<steps>.npz, its "
+                                                       "eval.jsonl rows and <tag>_latest.json (reports read tag eval)"})
 
 
 def trainer_on_copy(src: str) -> Trainer:
@@ -324,13 +330,18 @@ def eval_command(opts: EvalOptions) -> int:
         raise ConfigError(f"{path}: no such file; is {opts.run!r} a run folder of `mmdirector train`?")
     if not os.path.exists(os.path.join(opts.run, "checkpoint.pt")):
         raise ConfigError(f"{opts.run}: no checkpoint.pt yet")
+    if not re.fullmatch(r"[A-Za-z0-9_]+", opts.tag) or opts.tag in ("final", "pretrained", "periodic"):
+        raise ConfigError(f"option 'tag' must be letters, digits and _ and not final, pretrained or periodic "
+                          f"(the training run's own evaluations), got {opts.tag!r}")
     train_opts = config.load_json(TrainOptions, path)
     import dataclasses
     train_opts = dataclasses.replace(train_opts, run=opts.run, figures=opts.figures,
                                      threads=opts.threads or train_opts.threads)
     trainer = Trainer(as_trained(opts.run, train_opts), evaluation=True)
-    metrics = trainer.evaluate(opts.episodes, "eval")
-    config.write_json(os.path.join(opts.run, "eval_latest.json"), {
+    if opts.select_rollouts >= 0:  # evaluation only: the trained networks, another selection rule
+        trainer.agent.beh_cfg = trainer.beh_cfg = dataclasses.replace(trainer.beh_cfg, select_rollouts=opts.select_rollouts)
+    metrics = trainer.evaluate(opts.episodes, opts.tag)
+    config.write_json(os.path.join(opts.run, f"{opts.tag}_latest.json"), {
         "env_steps": trainer.counters["env_steps"], "updates": trainer.counters["updates"], "episodes": opts.episodes,
         **metrics})
     print(json.dumps(metrics, indent=2))

@@ -1,0 +1,76 @@
+"""Predictive reachability itself against the selector and the oracle, along greedy evaluation
+episodes of a trained run (the run's selector decides; nothing in the run folder changes).
+
+At every step N imagined arm rollouts from the current posterior state give the mean
+reachability reward (beh.select_rollouts' value: the arm wins where it exceeds the base's 0,
+P > 1/3 with the paper's table). Prints, per bin of base-goal distance, the steps, the oracle's
+reachable share, the selector's arm share, the imagined value's mean and its arm share; then
+precision / recall against the oracle of the selector and of the imagined rule. Where the
+imagined rule agrees with the oracle and the selector does not, the selector's amortisation
+fails; where neither does, the world model (or the arm worker it imagines) does.
+
+  python scripts/imagined_reachability.py RUN_DIR [episodes=20] [rollouts=32] [out.npz]
+"""
+import sys
+
+import numpy as np
+import torch
+
+from mmdirector.train.episodes import run_episode, save_traces, selection_metrics
+from mmdirector.train.loop import trainer_on_copy
+
+BINS = (0.0, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0, 99.0)
+
+
+class Shadow:
+    """The run's agent, acting as trained, with the imagined arm value of every step in out."""
+
+    def __init__(self, agent, rollouts):
+        self.agent, self.beh_cfg, self.rollouts = agent, agent.beh_cfg, rollouts
+
+    def act(self, obs, carry, is_first, greedy):
+        action, carry, out = self.agent.act(obs, carry, is_first, greedy)
+        cuda = [self.agent.device] if self.agent.device.type == "cuda" else []
+        with torch.random.fork_rng(devices=cuda):  # the episode itself draws what `mmdirector eval` draws
+            out["arm_value"] = self.agent.imagined_selection(carry[0], self.rollouts)[1]
+        return action, carry, out
+
+
+def precision_recall(chosen, truth):
+    tp = int((chosen & truth).sum())
+    return tp / max(int(chosen.sum()), 1), tp / max(int(truth.sum()), 1)
+
+
+def main(src, episodes=20, rollouts=32, out=None):
+    tr = trainer_on_copy(src)
+    agent = tr.agent
+    shadow = Shadow(agent, rollouts)
+    # the start poses of `mmdirector eval` (its first `episodes`; see Trainer.evaluate)
+    seeds = 10_000_000 + np.arange(episodes) + 1000 * tr.counters["episodes"]
+    results = [run_episode(tr.eval_env, shadow, s, greedy=True) for s in seeds]
+    metrics = selection_metrics(results, tr.eval_env)  # also the oracle's reachability of every step
+    t = {k: np.concatenate([r["trace"][k] for r in results]) for k in ("goal_distance_2d", "selected", "arm_value", "reachable")}
+    dist, sel, value, oracle = t["goal_distance_2d"], t["selected"] == 1, t["arm_value"], t["reachable"].astype(bool)
+    imagined = value > tr.beh_cfg.reward_base
+    print(f"{src}: {tr.counters['env_steps']} env steps; {episodes} episodes, success "
+          f"{metrics['success_rate']:.2f}; {rollouts} imagined arm rollouts per step")
+    print("| base-goal distance (m) | steps | oracle reachable | selector: arm | imagined value (mean) | imagined: arm |")
+    print("|---|---|---|---|---|---|")
+    for lo, hi in zip(BINS[:-1], BINS[1:]):
+        m = (dist >= lo) & (dist < hi)
+        if m.any():
+            print(f"| {lo:.1f}-{hi:.1f} | {int(m.sum())} | {oracle[m].mean():.2f} | {sel[m].mean():.2f} | "
+                  f"{value[m].mean():.2f} | {imagined[m].mean():.2f} |")
+    for name, chosen in (("selector", sel), ("imagined", imagined)):
+        p, r = precision_recall(chosen, oracle)
+        print(f"{name}: arm at {int(chosen.sum())} of {len(chosen)} steps; oracle precision {p:.2f}, recall {r:.2f}")
+    agree = (sel == imagined).mean()
+    print(f"selector and imagined rule agree at {agree:.2f} of the steps")
+    if out:
+        save_traces(out, results)
+    return {"distance": dist, "selected": sel, "value": value, "oracle": oracle}
+
+
+if __name__ == "__main__":
+    args = sys.argv[1:]
+    main(args[0], *(int(a) for a in args[1:3]), *args[3:4])
