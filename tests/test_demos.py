@@ -286,3 +286,26 @@ def test_show_demos_writes_gif_and_plot(dataset, tmp_path):
     assert len(frames) == len(load_episode(list_episodes(str(folder))[0])["reward"])
     assert frames[0].shape[:2] == (64, 128)
     assert os.path.getsize(tmp_path / "figs" / "empty" / "base_paths.png") > 10_000
+
+
+def test_far_miss_probes_on_request(tmp_path):
+    """probe_kinds=far_miss: the base stops 1.1-2.2 m from the goal, out of the oracle's reach,
+    the arm stretches towards the goal and the episode ends without success or contact; kinds a
+    scene cannot have are refused by name."""
+    from mmdirector.demos.probes import FAR_MISS
+    out = str(tmp_path / "obstacle_base")
+    meta = collect(DemoOptions(env="obstacle_base", episodes=1, probes=2, probe_kinds="far_miss", out=out,
+                               workers=1), progress=False)["obstacle_base"]["probes"]
+    assert meta["probe_kinds"] == {"far_miss": 2} and meta["options"]["probe_kinds"] == "far_miss"
+    goal = np.asarray(get_scene("obstacle_base").goal)
+    oracle = mmdirector.make_env("obstacle_base").unwrapped.oracle
+    for ep in load_dataset(os.path.join(out, "probes"), demo=True):
+        end = int(ep["stage_ends"][0])
+        base = ep["priv_base_pose"][-1].astype(float)
+        assert FAR_MISS[0] - 0.15 <= np.linalg.norm(base[:2] - goal[:2]) <= FAR_MISS[1] + 0.15
+        assert not oracle.reachable(base) and ep["reward"].sum() == 0 and ep["collision"].sum() == 0
+        assert len(ep["reward"]) - 1 - end > 0  # an arm stage
+    with pytest.raises(ConfigError, match="probe_kinds.*arm_contact.*empty has none"):
+        DemoOptions(env="empty", probe_kinds="near_miss,arm_contact").validate()
+    with pytest.raises(ConfigError, match="probe_kinds.*'far'"):
+        DemoOptions(env="empty", probe_kinds="far").validate()

@@ -32,7 +32,7 @@ from mmdirector.config import ConfigError, to_dict, write_json
 from mmdirector.data.episodes import SUBGOAL_K, save_episode
 from mmdirector.demos import planner
 from mmdirector.demos.expert import STOP_RADII, demo_episode, stop_candidates
-from mmdirector.demos.probes import probe_episode, probe_kinds
+from mmdirector.demos.probes import check_probe_kinds, probe_episode, probe_kinds
 from mmdirector.demos.rollout import ExpertFailure, Rollout
 from mmdirector.sim import actions, robot
 from mmdirector.sim.scenes import SCENES, get_scene
@@ -48,6 +48,9 @@ class DemoOptions:
     env: str = field(default="empty", metadata={"help": "environment (empty, obstacle_base, obstacle_arm, room) or all"})
     episodes: int = field(default=100, metadata={"help": "demonstrations per environment"})
     probes: int = field(default=20, metadata={"help": "probe episodes (negatives) per environment, in <out>/probes"})
+    probe_kinds: str = field(default="", metadata={"help": "comma-separated probe kinds, taken in turn (near_miss, "
+                                                           "far_miss, arm_contact, base_contact); empty = the scene's "
+                                                           "mix: near_miss, and both contacts where it has obstacles"})
     out: str = field(default="", metadata={"help": "dataset folder (env=all: parent folder); default data/demos[/<env>]"})
     seed: int = field(default=0, metadata={"help": "episode i uses seeds derived from (seed, i)"})
     workers: int = field(default=0, metadata={"help": "worker processes; 0 = one per CPU core, 1 = in this process"})
@@ -67,9 +70,20 @@ class DemoOptions:
             raise ConfigError(f"workers and seed must be >= 0 and resolution >= 8, got workers={self.workers}, "
                               f"seed={self.seed}, resolution={self.resolution}")
         for name in self.envs():
+            try:
+                self.kinds(name)
+            except ValueError as e:
+                raise ConfigError(f"option 'probe_kinds': {e}") from None
             if self.start_area not in get_scene(name).start_areas:
                 raise ConfigError(f"option 'start_area': {name} has no start area {self.start_area!r}; valid: "
                                   f"{', '.join(get_scene(name).start_areas)}")
+
+    def kinds(self, env: str) -> tuple:
+        """The probe kinds of env, taken in turn by episode index."""
+        scene = get_scene(env)
+        if not self.probe_kinds:
+            return probe_kinds(scene)
+        return check_probe_kinds(scene, [k.strip() for k in self.probe_kinds.split(",") if k.strip()])
 
     def envs(self):
         return list(SCENES) if self.env == "all" else [get_scene(self.env).name]
@@ -98,11 +112,11 @@ def _rollout(env_name, resolution, start_area):
 def collect_one(task) -> dict:
     """Make and save one episode; returns its summary (lengths, attempts, rejection reasons).
 
-    task: (env_name, stream "demos"/"probes", index, seed, resolution, start_area, path).
+    task: (env_name, stream "demos"/"probes", index, seed, resolution, start_area, path, probe kinds).
     """
-    env_name, stream, index, seed, resolution, start_area, path = task
+    env_name, stream, index, seed, resolution, start_area, path, kinds = task
     rollout, candidates = _rollout(env_name, resolution, start_area)
-    kinds = ("demo",) if stream == "demos" else probe_kinds(rollout.env.scene)
+    kinds = ("demo",) if stream == "demos" else kinds
     kind = kinds[index % len(kinds)]
     rejections = []
     for attempt in range(MAX_ATTEMPTS):
@@ -239,7 +253,7 @@ def collect(opts: DemoOptions, progress=True) -> dict:
             run = lambda fn, tasks: pool.imap(fn, tasks, chunksize=1)  # noqa: E731 (ordered results)
         for env_name, stream, folder, count in jobs:
             tasks = [(env_name, stream, i, opts.seed, opts.resolution, opts.start_area,
-                      os.path.join(folder, f"episode_{i:06d}.npz")) for i in range(count)]
+                      os.path.join(folder, f"episode_{i:06d}.npz"), opts.kinds(env_name)) for i in range(count)]
             start = time.perf_counter()
             summaries = list(tqdm(run(collect_one, tasks), total=count, desc=f"{env_name} {stream}",
                                   disable=not progress, leave=True))

@@ -8,6 +8,10 @@ labels included) but ends without success:
                 plane turned 0.3-0.6 rad away from the goal; the arm stage then makes its best
                 collision-free attempt (the oracle's lattice path to the closest configuration it
                 can reach) and ends short of the 0.1 m success radius.
+  far_miss      (every scene; not in the default mix, `mmdirector demos probe_kinds=...`) the same
+                with the base stopped well out of reach (1.1-2.2 m from the goal), aimed at it: the
+                arm stretched towards a goal it cannot reach, where an RL world model of
+                ObstacleBase imagined success (results/sweep_obase_u2/).
   arm_contact   (scenes with obstacles) the base stops beside an obstacle, the arm's plane aimed at
                 it; the arm moves along a straight lattice path to a configuration inside it and the
                 episode ends at the first step that touches it (collision = 1 at the last step).
@@ -31,20 +35,35 @@ from mmdirector.sim.reachability import aim_yaw
 NEAR_MISS_FAR = (0.85, 1.0)  # [m] base-goal distance just beyond the arm's reach
 NEAR_MISS_BAND = (0.45, 0.70)  # [m] inside the band, but misaimed by ...
 NEAR_MISS_YAW = (0.3, 0.6)  # [rad] ... this much
+FAR_MISS = (1.1, 2.2)  # [m] base-goal distance of the far misses
 ARM_CONTACT_CLEARANCE = (0.06, 0.35)  # [m] base clearance of arm-contact poses (an obstacle within reach)
 BASE_CONTACT_CLEARANCE = (0.10, 0.30)  # [m] where the base starts its straight drive into an obstacle
 TASK_REGION_SCALE = 0.6  # [m] length scale of the preference for the start-goal stretch
 
 
+KINDS = ("near_miss", "far_miss", "arm_contact", "base_contact")
+
+
 def probe_kinds(scene) -> tuple:
+    """The default mix of a scene (far_miss only on request)."""
     return ("near_miss", "arm_contact", "base_contact") if scene.obstacles else ("near_miss",)
+
+
+def check_probe_kinds(scene, kinds) -> tuple:
+    """kinds (names) checked against the scene: a tuple, or ValueError naming the bad one."""
+    for kind in kinds:
+        if kind not in KINDS:
+            raise ValueError(f"unknown probe kind {kind!r}; valid kinds: {', '.join(KINDS)}")
+        if kind.endswith("_contact") and not scene.obstacles:
+            raise ValueError(f"probe kind {kind!r} needs obstacles; {scene.name} has none")
+    return tuple(kinds)
 
 
 def probe_episode(rollout: Rollout, kind: str, rng) -> dict:
     """One probe episode of `kind` (see the module docstring), or ExpertFailure."""
     rollout.reset(int(rng.integers(2 ** 31)))
-    if kind == "near_miss":
-        base_end = _near_miss_base(rollout, rng)
+    if kind in ("near_miss", "far_miss"):
+        base_end = _near_miss_base(rollout, rng, far_miss=kind == "far_miss")
         _arm_attempt(rollout)
     elif kind == "arm_contact":
         base_end = _arm_contact_base(rollout, rng)
@@ -53,27 +72,27 @@ def probe_episode(rollout: Rollout, kind: str, rng) -> dict:
         base_end = _base_into_obstacle(rollout, rng)
         rollout.step(actions.ARM_HOLD)
     else:
-        raise ValueError(f"unknown probe kind {kind!r}; valid kinds: near_miss, arm_contact, base_contact")
+        raise ValueError(f"unknown probe kind {kind!r}; valid kinds: {', '.join(KINDS)}")
     if any(rollout.successes()):
         raise ExpertFailure("probe_reached_goal", kind)
     return rollout.episode(base_end)
 
 
 # ---------------------------------------------------------------------------------- base stages
-def _near_miss_base(rollout: Rollout, rng) -> int:
+def _near_miss_base(rollout: Rollout, rng, far_miss: bool = False) -> int:
     goal = rollout.goal
-    far = rng.random() < 0.5
-    radius = rng.uniform(*(NEAR_MISS_FAR if far else NEAR_MISS_BAND))
+    far = far_miss or rng.random() < 0.5
+    radius = rng.uniform(*(FAR_MISS if far_miss else NEAR_MISS_FAR if far else NEAR_MISS_BAND))
     offset = 0.0 if far else rng.choice((-1, 1)) * rng.uniform(*NEAR_MISS_YAW)
     pos = goal[:2] + radius * np.stack([np.cos(STOP_ANGLES), np.sin(STOP_ANGLES)], -1)
     pos = pos[rollout.grid.in_bounds(pos) & (rollout.grid.clearance_at(pos) >= STOP_CLEARANCE)]
     if not len(pos):
-        raise ExpertFailure("probe_no_pose", f"near_miss at {radius:.2f} m")
+        raise ExpertFailure("probe_no_pose", f"{'far' if far_miss else 'near'}_miss at {radius:.2f} m")
     target = choose_near(pos, rollout.pose, rng)
     rollout.follow(rollout.plan_path(target, rng, PATH_NOISE), tolerance=ARRIVE_TOLERANCE)
     rollout.turn_to(aim_yaw(rollout.pose[:2], goal) + offset)
     if rollout.oracle.reachable(rollout.pose) or rollout.oracle.path_reachable(rollout.pose):
-        raise ExpertFailure("probe_pose_reachable", f"near_miss at {np.round(rollout.pose, 3).tolist()}")
+        raise ExpertFailure("probe_pose_reachable", f"{'far' if far_miss else 'near'}_miss at {np.round(rollout.pose, 3).tolist()}")
     return rollout.t
 
 
