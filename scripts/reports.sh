@@ -7,17 +7,17 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
 report() { echo "report: $*" >&2; "$M" report "$@" >/dev/null; }
-# /tmp/s0mod, /tmp/both, /tmp/ob_s0, /tmp/abl_all and /tmp/du_all: the folders of the READMEs' commands (the reports name the folder they read)
-TMP="/tmp/s0mod /tmp/both /tmp/ob_s0 /tmp/abl_all /tmp/du_all"
+# /tmp/s0mod, /tmp/both, /tmp/ob_s0, /tmp/abl_all, /tmp/du_all and /tmp/oa01: the folders of the READMEs' commands (the reports name the folder they read)
+TMP="/tmp/s0mod /tmp/both /tmp/ob_s0 /tmp/abl_all /tmp/du_all /tmp/oa01"
 rm -rf $TMP
 trap 'rm -rf $TMP' EXIT
 
 for s in sweep_empty30k sweep_empty30k_fix sweep_empty30k_mod sweep_empty30k_r78 sweep_empty30k_u2 sweep_empty30k_v2 \
          sweep_empty30k_v3 sweep_oarm30k sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase30k sweep_obase30k_probes \
-         sweep_obase_u2 sweep_room20k; do
+         sweep_obase_u2 sweep_room20k sweep_oarm30k_s1; do
   report dir=results/$s/runs out=results/$s/report
 done
-for s in sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase_u2 sweep_room20k; do
+for s in sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase_u2 sweep_room20k sweep_oarm30k_s1; do
   report dir=results/$s/runs out=results/$s/report_eval200 evaluation=eval
 done
 mkdir /tmp/s0mod && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_mod/runs/empty_modified_s0 /tmp/s0mod/
@@ -33,3 +33,6 @@ report dir=/tmp/abl_all out=results/sweep_empty30k_abl/report
 report dir=/tmp/abl_all out=results/sweep_empty30k_abl/report_eval200 evaluation=eval
 mkdir /tmp/du_all && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_demouse/runs/empty_dg_s0 /tmp/du_all/
 report dir=/tmp/du_all out=results/sweep_empty30k_demouse/report
+mkdir /tmp/oa01 && cp -r results/sweep_oarm30k_v2/runs /tmp/oa01/s0 && cp -r results/sweep_oarm30k_s1/runs /tmp/oa01/s1
+report dir=/tmp/oa01 out=results/sweep_oarm30k_s1/report_seeds01
+report dir=/tmp/oa01 out=results/sweep_oarm30k_s1/report_seeds01_eval200 evaluation=eval
