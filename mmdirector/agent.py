@@ -47,7 +47,7 @@ class Agent:
             post, _ = wm.rssm.obs_step(state, inputs["action"][:, 0], embed, inputs["is_first"][:, 0])
         feat = wm.rssm.feat(post).float()  # (1, F)
         info = {}
-        if mask is None and self.beh_cfg.select_rollouts and self.beh_cfg.selector:
+        if mask is None and self.beh_cfg.select_rollouts:
             mask, info["arm_value"] = self.imagined_selection(post, self.beh_cfg.select_rollouts)
         action, mask, subgoal = self.beh.act(feat, greedy, None if mask is None else mask.to(feat.device))
         index = int(action[0].argmax())

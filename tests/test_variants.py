@@ -156,3 +156,5 @@ def test_select_rollouts_chooses_by_imagined_reachability(threshold, arm):
     env.close()
     with pytest.raises(ConfigError, match="select_rollouts"):
         dataclasses.replace(beh, select_rollouts=-1).validate()
+    with pytest.raises(ConfigError, match="select_rollouts.*no selector"):
+        dataclasses.replace(resolve_behavior(TrainOptions(agent="director", preset="tiny")), select_rollouts=3).validate()

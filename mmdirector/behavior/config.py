@@ -78,6 +78,9 @@ class BehaviorConfig:
             raise ConfigError(f"option 'selector_actor' must be paper, baseline or boltzmann, got {self.selector_actor!r}")
         if self.select_rollouts < 0:
             raise ConfigError(f"option 'select_rollouts' must be >= 0 (0 = the selector's policy), got {self.select_rollouts}")
+        if self.select_rollouts and not self.selector:
+            raise ConfigError("option 'select_rollouts' chooses between base and arm; this agent has no selector "
+                              "(director, dreamerv2: the embodiment is the action's group)")
         if self.selector_temperature <= 0:
             raise ConfigError(f"option 'selector_temperature' must be > 0, got {self.selector_temperature}")
         if self.manager_reward not in ("progress", "explore"):

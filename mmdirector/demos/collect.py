@@ -252,8 +252,9 @@ def collect(opts: DemoOptions, progress=True) -> dict:
             pool = stack.enter_context(multiprocessing.get_context("spawn").Pool(workers))
             run = lambda fn, tasks: pool.imap(fn, tasks, chunksize=1)  # noqa: E731 (ordered results)
         for env_name, stream, folder, count in jobs:
+            kinds = opts.kinds(env_name)
             tasks = [(env_name, stream, i, opts.seed, opts.resolution, opts.start_area,
-                      os.path.join(folder, f"episode_{i:06d}.npz"), opts.kinds(env_name)) for i in range(count)]
+                      os.path.join(folder, f"episode_{i:06d}.npz"), kinds) for i in range(count)]
             start = time.perf_counter()
             summaries = list(tqdm(run(collect_one, tasks), total=count, desc=f"{env_name} {stream}",
                                   disable=not progress, leave=True))

@@ -339,7 +339,9 @@ def eval_command(opts: EvalOptions) -> int:
                                      threads=opts.threads or train_opts.threads)
     trainer = Trainer(as_trained(opts.run, train_opts), evaluation=True)
     if opts.select_rollouts >= 0:  # evaluation only: the trained networks, another selection rule
-        trainer.agent.beh_cfg = trainer.beh_cfg = dataclasses.replace(trainer.beh_cfg, select_rollouts=opts.select_rollouts)
+        cfg = dataclasses.replace(trainer.beh_cfg, select_rollouts=opts.select_rollouts)
+        cfg.validate()
+        trainer.agent.beh_cfg = trainer.beh_cfg = cfg
     metrics = trainer.evaluate(opts.episodes, opts.tag)
     config.write_json(os.path.join(opts.run, f"{opts.tag}_latest.json"), {
         "env_steps": trainer.counters["env_steps"], "updates": trainer.counters["updates"], "episodes": opts.episodes,
