@@ -7,17 +7,17 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
 report() { echo "report: $*" >&2; "$M" report "$@" >/dev/null; }
-# /tmp/s0mod, /tmp/both, /tmp/ob_s0, /tmp/abl_all, /tmp/du_all and /tmp/oa01: the folders of the READMEs' commands (the reports name the folder they read)
-TMP="/tmp/s0mod /tmp/both /tmp/ob_s0 /tmp/abl_all /tmp/du_all /tmp/oa01"
+# /tmp/s0mod, /tmp/both, /tmp/ob_s0, /tmp/abl_all, /tmp/du_all, /tmp/oa01 and /tmp/obfc: the folders of the READMEs' commands (the reports name the folder they read)
+TMP="/tmp/s0mod /tmp/both /tmp/ob_s0 /tmp/abl_all /tmp/du_all /tmp/oa01 /tmp/obfc"
 rm -rf $TMP
 trap 'rm -rf $TMP' EXIT
 
 for s in sweep_empty30k sweep_empty30k_fix sweep_empty30k_mod sweep_empty30k_r78 sweep_empty30k_u2 sweep_empty30k_v2 \
          sweep_empty30k_v3 sweep_oarm30k sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase30k sweep_obase30k_probes \
-         sweep_obase_u2 sweep_room20k sweep_oarm30k_s1; do
+         sweep_obase_u2 sweep_room20k sweep_oarm30k_s1 sweep_obase30k_far; do
   report dir=results/$s/runs out=results/$s/report
 done
-for s in sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase_u2 sweep_room20k sweep_oarm30k_s1; do
+for s in sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase_u2 sweep_room20k sweep_oarm30k_s1 sweep_obase30k_far; do
   report dir=results/$s/runs out=results/$s/report_eval200 evaluation=eval
 done
 mkdir /tmp/s0mod && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_mod/runs/empty_modified_s0 /tmp/s0mod/
@@ -36,3 +36,7 @@ report dir=/tmp/du_all out=results/sweep_empty30k_demouse/report
 mkdir /tmp/oa01 && cp -r results/sweep_oarm30k_v2/runs /tmp/oa01/s0 && cp -r results/sweep_oarm30k_s1/runs /tmp/oa01/s1
 report dir=/tmp/oa01 out=results/sweep_oarm30k_s1/report_seeds01
 report dir=/tmp/oa01 out=results/sweep_oarm30k_s1/report_seeds01_eval200 evaluation=eval
+mkdir -p /tmp/obfc/base && cp -r results/sweep_obase30k/runs/obstacle_base_{director,director_relaxed,dreamerv2,dreamerv2_relaxed}_s0 \
+  results/sweep_obase30k/runs/sweep.json /tmp/obfc/base/ && cp -r results/sweep_obase30k_far/runs /tmp/obfc/far
+report dir=/tmp/obfc out=results/sweep_obase30k_far/report_vs_baselines
+report dir=/tmp/obfc out=results/sweep_obase30k_far/report_vs_baselines_eval200 evaluation=eval
