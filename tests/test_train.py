@@ -65,6 +65,15 @@ def test_end_to_end_and_resume(tmp_path, demos):
         assert np.all(d["selected"] == (d["arm_value"] > 0))  # the arm exactly where the imagined value beats the base's 0
     assert json.load(open(run / "imagined_latest.json"))["episodes"] == 1
     assert main(["eval", f"run={run}", "episodes=1", "tag=final"]) == 2
+    # levels that sample in evaluation (Director's: the manager): each episode's draws follow its
+    # seed, so the same command gives the same traces; an unknown level is refused
+    for tag in ("sampled", "sampled_again"):
+        assert main(["eval", f"run={run}", "episodes=2", "figures=false", "sample=manager", f"tag={tag}"]) == 0
+    with np.load(run / "eval_traces" / "sampled_00000090.npz") as a, \
+            np.load(run / "eval_traces" / "sampled_again_00000090.npz") as b:
+        assert all(np.array_equal(a[k], b[k]) for k in a.files)
+    assert json.loads(next(line for line in open(run / "eval.jsonl") if '"sampled"' in line))["eval_sample"] == "manager"
+    assert main(["eval", f"run={run}", "episodes=1", "sample=critic"]) == 2
     # a preset value changed since the run trained (here: its resolved file edited): eval uses the
     # run's value and leaves its option files as they are (training would refuse, see below)
     path = run / "worldmodel.json"

@@ -158,3 +158,28 @@ def test_select_rollouts_chooses_by_imagined_reachability(threshold, arm):
         dataclasses.replace(beh, select_rollouts=-1).validate()
     with pytest.raises(ConfigError, match="select_rollouts.*no selector"):
         dataclasses.replace(resolve_behavior(TrainOptions(agent="director", preset="tiny")), select_rollouts=3).validate()
+
+
+def test_eval_sample_names_the_levels_that_sample_in_greedy_acting():
+    """beh.eval_sample: in greedy (evaluation) acting every level takes its mode, so repeated calls
+    on one state agree; a level named by eval_sample draws instead (Director's evaluation samples
+    the manager's skill), the others still take their mode; an unknown level is refused by name."""
+    wm = resolve("tiny")
+    base = resolve_behavior(TrainOptions(env="empty", preset="tiny"))
+    feat = torch.randn(64, Agent(wm, base, 4).wm.rssm.feat_dim)
+
+    def act(eval_sample, greedy=True):
+        torch.manual_seed(0)
+        agent = Agent(wm, dataclasses.replace(base, eval_sample=eval_sample), 4)
+        torch.manual_seed(1)
+        return [agent.beh.act(feat, greedy) for _ in range(2)]
+
+    (a1, m1, g1), (a2, m2, g2) = act("")
+    assert torch.equal(a1, a2) and torch.equal(m1, m2) and torch.equal(g1, g2)
+    (a1, m1, g1), (a2, m2, g2) = act("manager")
+    assert torch.equal(m1, m2) and not torch.equal(g1, g2)  # the selector's mode, the manager's draws
+    (a1, m1, g1), (a2, m2, g2) = act("selector, manager,worker")
+    assert not torch.equal(m1, m2) and not torch.equal(a1, a2)
+    assert dataclasses.replace(base, eval_sample="worker,manager").sampled_in_eval() == {"manager", "worker"}
+    with pytest.raises(ConfigError, match="eval_sample.*'critic'.*selector, manager, worker"):
+        dataclasses.replace(base, eval_sample="manager,critic").validate()

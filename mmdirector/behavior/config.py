@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from mmdirector.config import ConfigError, option
 
+EVAL_LEVELS = ("selector", "manager", "worker")
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,7 @@ class BehaviorConfig:
     reward_arm_unreachable: float = option(-1.0, "reachability reward, arm selected and not reachable (paper)")
     reward_base: float = option(0.0, "reachability reward, base selected (paper)")
     select_rollouts: int = option(0, "(ours) 0: the selector's policy chooses the embodiment in the environment (paper); N > 0: N imagined arm rollouts from the current state choose it, the arm where their mean reachability reward beats reward_base (the value the selector's critic learns); docs/behavior.md")
+    eval_sample: str = option("", "(ours) the levels that sample their output in evaluation instead of taking the mode: a comma list of selector, manager, worker; '' = every level takes its mode. Director's evaluation samples the manager's skill and takes the worker's mode (eval_sample=manager); docs/behavior.md")
     # selector critic target Q = mu r + (1 - mu) Q_slow, mu = mu_predefined - mu_loss_scale * l_rew
     mu_predefined: float = option(0.3, "(ours; the paper gives no value) see docs/behavior.md")
     mu_loss_scale: float = option(10.0, "the factor on l_rew in mu (paper)")
@@ -71,7 +73,17 @@ class BehaviorConfig:
     goal_layers: int = option(0, "goal autoencoder MLP depth (Director: 4); 0 = layers")
     goal_lr: float = option(1e-4, "goal autoencoder learning rate (Director)")
 
+    def sampled_in_eval(self) -> frozenset:
+        """The levels named by eval_sample (validated)."""
+        levels = frozenset(x.strip() for x in self.eval_sample.split(",") if x.strip())
+        unknown = sorted(levels - set(EVAL_LEVELS))
+        if unknown:
+            raise ConfigError(f"option 'eval_sample' names {', '.join(map(repr, unknown))}; valid levels are "
+                              f"{', '.join(EVAL_LEVELS)} (a comma list, '' for none)")
+        return levels
+
     def validate(self):
+        self.sampled_in_eval()
         if self.worker_imitation_on not in ("arm", "all"):
             raise ConfigError(f"option 'worker_imitation_on' must be arm or all, got {self.worker_imitation_on!r}")
         if self.selector_actor not in ("paper", "baseline", "boltzmann"):

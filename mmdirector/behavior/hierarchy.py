@@ -106,10 +106,13 @@ class Hierarchy(nn.Module):
         feat (N, F) -> action one-hot (N, A), mask (N, M), subgoal (N, D). mask (N, M) fixes the
         embodiment instead of the selector (diagnostics: drive the base, then force the arm)."""
         c = self.cfg
+        # greedy (evaluation): every level takes its mode except those named by beh.eval_sample
+        sample = c.sampled_in_eval() if greedy else frozenset()
         if mask is None:
-            mask = self.choose_mask(feat, 0.0 if greedy else c.epsilon_selector, greedy)
-        _, subgoal = self.choose_subgoal(feat, mask, greedy)
-        action = self.choose_action(feat, subgoal, mask, 0.0 if greedy else c.epsilon_worker, greedy)
+            mask = self.choose_mask(feat, 0.0 if greedy else c.epsilon_selector, greedy and "selector" not in sample)
+        _, subgoal = self.choose_subgoal(feat, mask, greedy and "manager" not in sample)
+        action = self.choose_action(feat, subgoal, mask, 0.0 if greedy else c.epsilon_worker,
+                                    greedy and "worker" not in sample)
         return action, mask, subgoal
 
     def reachable(self, reward: torch.Tensor, collision: torch.Tensor) -> torch.Tensor:

@@ -216,12 +216,24 @@ class Trainer:
         seeds = 10_000_000 + np.arange(episodes) + (0 if tag == "final" else 1000 * c["episodes"])
         # a bar for the long evaluations (final, `mmdirector eval`), not the short periodic ones
         bar = tqdm(seeds, desc=f"eval {tag}", unit="ep", leave=False, disable=episodes < 20)
-        results = [run_episode(self.eval_env, self.agent, s, greedy=True, keep_frames=(i == 0))
-                   for i, s in enumerate(bar)]
+        if self.beh_cfg.sampled_in_eval():
+            # levels that sample in evaluation (beh.eval_sample): each episode's draws follow its seed,
+            # and the training's own random stream is left as it was
+            devices = [self.device.index or 0] if self.device.type == "cuda" else []
+            with torch.random.fork_rng(devices=devices):
+                results = []
+                for i, s in enumerate(bar):
+                    torch.manual_seed(int(s))
+                    results.append(run_episode(self.eval_env, self.agent, s, greedy=True, keep_frames=(i == 0)))
+        else:
+            results = [run_episode(self.eval_env, self.agent, s, greedy=True, keep_frames=(i == 0))
+                       for i, s in enumerate(bar)]
         metrics = selection_metrics(results, self.eval_env)
         os.makedirs(os.path.join(self.run, "eval_traces"), exist_ok=True)
         save_traces(os.path.join(self.run, "eval_traces", f"{tag}_{c['env_steps']:08d}.npz"), results)
         row = {"env_steps": c["env_steps"], "updates": c["updates"], "tag": tag, "episodes": episodes, **metrics}
+        if self.beh_cfg.sampled_in_eval():
+            row["eval_sample"] = ",".join(sorted(self.beh_cfg.sampled_in_eval()))
         with open(os.path.join(self.run, "eval.jsonl"), "a") as f:
             f.write(json.dumps(row) + "\n")
         self.logger.log(c["env_steps"], {k: v for k, v in metrics.items() if isinstance(v, (int, float))}, "eval")
@@ -298,6 +310,9 @@ class EvalOptions:
     select_rollouts: int = field(default=-1, metadata={"help": "(ours) -1: the run's own beh.select_rollouts; 0: the "
                                                               "selector's policy chooses the embodiment (paper); N > 0: "
                                                               "N imagined arm rollouts choose it (docs/behavior.md)"})
+    sample: str = field(default="run", metadata={"help": "(ours) run: the run's own beh.eval_sample; none: every level "
+                                                        "takes its mode; or a comma list of the levels that sample "
+                                                        "(selector, manager, worker; Director's evaluation: manager)"})
     tag: str = field(default="eval", metadata={"help": "name of this evaluation: eval_traces/<tag>_<steps>.npz, its "
                                                        "eval.jsonl rows and <tag>_latest.json (reports read tag eval)"})
 
@@ -342,6 +357,14 @@ def eval_command(opts: EvalOptions) -> int:
         cfg = dataclasses.replace(trainer.beh_cfg, select_rollouts=opts.select_rollouts)
         cfg.validate()
         trainer.agent.beh_cfg = trainer.beh_cfg = cfg
+    if opts.sample != "run":  # evaluation only: the trained networks, other levels sampling
+        cfg = dataclasses.replace(trainer.beh_cfg, eval_sample="" if opts.sample == "none" else opts.sample)
+        try:
+            cfg.validate()
+        except ConfigError as e:
+            raise ConfigError(f"option 'sample': {e}") from None
+        trainer.agent.beh_cfg = trainer.beh_cfg = cfg
+        trainer.agent.beh.cfg = cfg
     metrics = trainer.evaluate(opts.episodes, opts.tag)
     config.write_json(os.path.join(opts.run, f"{opts.tag}_latest.json"), {
         "env_steps": trainer.counters["env_steps"], "updates": trainer.counters["updates"], "episodes": opts.episodes,
