@@ -2,7 +2,11 @@
 e.g. one 200-episode evaluation that `mmdirector eval` writes (`mmdirector report
 evaluation=eval` gives the same counts pooled per agent).
 
-  python scripts/failure_counts.py RUN_DIR/eval_traces/eval_00030020.npz [...]
+  python scripts/failure_counts.py [--held] RUN_DIR/eval_traces/eval_00030020.npz [...]
+
+--held adds held_after_arm: the failed episodes without a collision that selected the arm and
+then played base_hold at every step after their last arm step (the greedy policy's absorbing
+state, docs/behavior.md#sampling-in-evaluation-behevalsample-ours), and the steps so held.
 """
 import collections
 import sys
@@ -11,15 +15,33 @@ import numpy as np
 
 from mmdirector.experiments.metrics import failure_kind
 from mmdirector.experiments.runs import episodes
+from mmdirector.sim.actions import ARM, BASE_HOLD
 
 
-def counts(path: str) -> dict:
+def held_after_arm(e: dict) -> int:
+    """Steps of base_hold after the last arm step of a failed, collision-free episode that ends
+    holding (0 if it does not)."""
+    arm = np.flatnonzero(e["selected"] == ARM)
+    if e["success"] or e["collision"] or not len(arm):
+        return 0
+    tail = e["action"][arm[-1] + 1:]
+    return len(tail) if len(tail) and np.all(tail == BASE_HOLD) else 0
+
+
+def counts(path: str, held: bool = False) -> dict:
     with np.load(path) as f:
         eps = episodes(dict(f))
     kinds = collections.Counter(failure_kind(e) for e in eps if not e["success"])
-    return {"episodes": len(eps), "successes": sum(e["success"] for e in eps), **kinds}
+    out = {"episodes": len(eps), "successes": sum(e["success"] for e in eps), **kinds}
+    if held:
+        steps = [held_after_arm(e) for e in eps]
+        out["held_after_arm"] = sum(s > 0 for s in steps)
+        out["held_steps"] = sum(steps)
+    return out
 
 
 if __name__ == "__main__":
-    for p in sys.argv[1:]:
-        print(p, counts(p))
+    args = sys.argv[1:]
+    held = "--held" in args
+    for p in (a for a in args if a != "--held"):
+        print(p, counts(p, held))

@@ -296,6 +296,16 @@ def test_selection_sequences_script(tmp_path, capsys):
     assert "other.npz: 4 episodes, 1 successful" in capsys.readouterr().out
     fc = load_script("failure_counts")
     assert fc.counts(str(other)) == {"episodes": 4, "successes": 1, "arm_failed": 2, "missed_selection": 1}
+    from mmdirector.sim.actions import BASE_HOLD
+    hold, fwd, arm = BASE_HOLD, 1, 10
+    ep = lambda sel, act, success=False, collision=False: {"selected": np.array(sel), "action": np.array(act),
+                                                           "success": success, "collision": collision}
+    assert fc.held_after_arm(ep([0, 1, 1, 0, 0, 0], [fwd, arm, arm, hold, hold, hold])) == 3
+    assert fc.held_after_arm(ep([0, 1, 0, 0], [fwd, arm, hold, fwd])) == 0  # moves again
+    assert fc.held_after_arm(ep([0, 1, 0, 0], [fwd, arm, hold, hold], success=True)) == 0
+    assert fc.held_after_arm(ep([0, 1, 0], [fwd, arm, hold], collision=True)) == 0
+    assert fc.held_after_arm(ep([0, 0, 0], [fwd, hold, hold])) == 0  # never the arm
+    assert fc.held_after_arm(ep([0, 1, 1], [fwd, arm, arm])) == 0  # ends in the arm stage
     with pytest.raises(SystemExit, match="no such traces file"):
         mod.main(os.path.join(tmp_path, "r"), trace_file=str(tmp_path / "missing.npz"))
 
