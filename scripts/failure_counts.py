@@ -6,7 +6,7 @@ evaluation=eval` gives the same counts pooled per agent).
 
 --held adds held_after_arm: the failed episodes without a collision that selected the arm and
 then played base_hold at every step after their last arm step (the greedy policy's absorbing
-state, docs/behavior.md#sampling-in-evaluation-behevalsample-ours), and the steps so held.
+state, docs/behavior.md#sampling-in-evaluation-beheval_sample-ours), and the steps so held.
 """
 import collections
 import sys
