@@ -40,3 +40,5 @@ mkdir -p /tmp/obfc/base && cp -r results/sweep_obase30k/runs/obstacle_base_{dire
   results/sweep_obase30k/runs/sweep.json /tmp/obfc/base/ && cp -r results/sweep_obase30k_far/runs /tmp/obfc/far
 report dir=/tmp/obfc out=results/sweep_obase30k_far/report_vs_baselines
 report dir=/tmp/obfc out=results/sweep_obase30k_far/report_vs_baselines_eval200 evaluation=eval
+# results/sweep_obase30k_far2: seeds 0 and 1 (its finalize.sh, which also writes the comparisons)
+bash results/sweep_obase30k_far2/finalize.sh
