@@ -15,6 +15,7 @@ process training a run holds `<run>/.train.lock`; a second one on the same folde
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import random
@@ -216,24 +217,22 @@ class Trainer:
         seeds = 10_000_000 + np.arange(episodes) + (0 if tag == "final" else 1000 * c["episodes"])
         # a bar for the long evaluations (final, `mmdirector eval`), not the short periodic ones
         bar = tqdm(seeds, desc=f"eval {tag}", unit="ep", leave=False, disable=episodes < 20)
-        if self.beh_cfg.sampled_in_eval():
-            # levels that sample in evaluation (beh.eval_sample): each episode's draws follow its seed,
-            # and the training's own random stream is left as it was
-            devices = [self.device.index or 0] if self.device.type == "cuda" else []
-            with torch.random.fork_rng(devices=devices):
-                results = []
-                for i, s in enumerate(bar):
+        # levels that sample in evaluation (beh.eval_sample): each episode's draws follow its seed,
+        # and the training's own random stream is left as it was
+        sampled = sorted(self.beh_cfg.sampled_in_eval())
+        devices = [self.device.index or 0] if self.device.type == "cuda" else []
+        results = []
+        with torch.random.fork_rng(devices=devices) if sampled else contextlib.nullcontext():
+            for i, s in enumerate(bar):
+                if sampled:
                     torch.manual_seed(int(s))
-                    results.append(run_episode(self.eval_env, self.agent, s, greedy=True, keep_frames=(i == 0)))
-        else:
-            results = [run_episode(self.eval_env, self.agent, s, greedy=True, keep_frames=(i == 0))
-                       for i, s in enumerate(bar)]
+                results.append(run_episode(self.eval_env, self.agent, s, greedy=True, keep_frames=(i == 0)))
         metrics = selection_metrics(results, self.eval_env)
         os.makedirs(os.path.join(self.run, "eval_traces"), exist_ok=True)
         save_traces(os.path.join(self.run, "eval_traces", f"{tag}_{c['env_steps']:08d}.npz"), results)
         row = {"env_steps": c["env_steps"], "updates": c["updates"], "tag": tag, "episodes": episodes, **metrics}
-        if self.beh_cfg.sampled_in_eval():
-            row["eval_sample"] = ",".join(sorted(self.beh_cfg.sampled_in_eval()))
+        if sampled:
+            row["eval_sample"] = ",".join(sampled)
         with open(os.path.join(self.run, "eval.jsonl"), "a") as f:
             f.write(json.dumps(row) + "\n")
         self.logger.log(c["env_steps"], {k: v for k, v in metrics.items() if isinstance(v, (int, float))}, "eval")
@@ -353,18 +352,16 @@ def eval_command(opts: EvalOptions) -> int:
     train_opts = dataclasses.replace(train_opts, run=opts.run, figures=opts.figures,
                                      threads=opts.threads or train_opts.threads)
     trainer = Trainer(as_trained(opts.run, train_opts), evaluation=True)
-    if opts.select_rollouts >= 0:  # evaluation only: the trained networks, another selection rule
-        cfg = dataclasses.replace(trainer.beh_cfg, select_rollouts=opts.select_rollouts)
+    # evaluation only: the trained networks, another selection rule or other levels sampling
+    changes = {}
+    if opts.select_rollouts >= 0:
+        changes["select_rollouts"] = opts.select_rollouts
+    if opts.sample != "run":
+        changes["eval_sample"] = "" if opts.sample == "none" else opts.sample
+    if changes:
+        cfg = dataclasses.replace(trainer.beh_cfg, **changes)
         cfg.validate()
-        trainer.agent.beh_cfg = trainer.beh_cfg = cfg
-    if opts.sample != "run":  # evaluation only: the trained networks, other levels sampling
-        cfg = dataclasses.replace(trainer.beh_cfg, eval_sample="" if opts.sample == "none" else opts.sample)
-        try:
-            cfg.validate()
-        except ConfigError as e:
-            raise ConfigError(f"option 'sample': {e}") from None
-        trainer.agent.beh_cfg = trainer.beh_cfg = cfg
-        trainer.agent.beh.cfg = cfg
+        trainer.agent.beh_cfg = trainer.agent.beh.cfg = trainer.beh_cfg = cfg
     metrics = trainer.evaluate(opts.episodes, opts.tag)
     config.write_json(os.path.join(opts.run, f"{opts.tag}_latest.json"), {
         "env_steps": trainer.counters["env_steps"], "updates": trainer.counters["updates"], "episodes": opts.episodes,
