@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Collects the MMDirector seed 1 run of this folder (README.md has the training and evaluation
+# Collects the MMDirector seed 1 and Director seed 0 runs of this folder (README.md has the training and evaluation
 # commands) into runs/ and writes the reports and comparisons. Run from the repository root.
 set -euo pipefail
 M=${MMDIRECTOR:-.venv/bin/mmdirector}; PY=${PYTHON:-.venv/bin/python}
@@ -13,9 +13,17 @@ if [ -d "$A/obstacle_base_mmdirector_s1" ]; then  # the training machine: export
   cp $A/obstacle_base_mmdirector_s1/eval_traces/sampled_*.npz $MS1/eval_traces/
   cp $A/obstacle_base_mmdirector_s1/sampled_latest.json $MS1/
 fi
+AD=runs/sweep_obase30k_far_dir
+DS0=$F/director_s0/obstacle_base_director_s0
+if [ -f "$AD/obstacle_base_director_s0/final_eval.json" ]; then  # Director seed 0, resumed to 30000 steps
+  rm -rf /tmp/f2d_export $F/director_s0
+  $M report dir=$AD out=/tmp/f2d export=/tmp/f2d_export >/dev/null
+  cp -r /tmp/f2d_export $F/director_s0
+fi
 MS0=results/sweep_obase30k_far/runs/obstacle_base_mmdirector_s0
-# the report: MMDirector with probes + far misses, seeds 0 (../sweep_obase30k_far) and 1
-rm -rf /tmp/obf2 && mkdir -p /tmp/obf2 && cp -r results/sweep_obase30k_far/runs /tmp/obf2/s0 && cp -r $F/runs /tmp/obf2/s1
+# the report: MMDirector with probes + far misses, seeds 0 (../sweep_obase30k_far) and 1, and Director seed 0
+rm -rf /tmp/obf2 && mkdir -p /tmp/obf2 && cp -r results/sweep_obase30k_far/runs /tmp/obf2/s0 && cp -r $F/runs /tmp/obf2/s1 \
+  && cp -r $F/director_s0 /tmp/obf2/d0
 $M report dir=/tmp/obf2 out=$F/report >/dev/null
 $M report dir=/tmp/obf2 out=$F/report_eval200 evaluation=eval >/dev/null
 rm -rf /tmp/obf2
@@ -28,6 +36,10 @@ pair() { $PY scripts/paired_success.py "$@" 2>&1 | grep -v "argv\[0\]"; }
   pair $P/obstacle_base_director_s1/eval_traces/final_00030000.npz $MS1/eval_traces/final_00030000.npz
   echo "## MMDirector seed 1, greedy against the manager sampled, the same 200 start poses"
   pair $MS1/eval_traces/eval_00030000.npz $MS1/eval_traces/sampled_00030000.npz
+  echo "## Director seed 0 against MMDirector seed 0 (../sweep_obase30k_far), both with probes + far misses (final 50)"
+  pair $DS0/eval_traces/final_00030000.npz $MS0/eval_traces/final_00030000.npz
+  echo "## the same, 200 further episodes (the same 200 start poses)"
+  pair $DS0/eval_traces/eval_00030000.npz $MS0/eval_traces/eval_00030000.npz
 } > $F/paired.txt
-$PY scripts/failure_counts.py --held $MS1/eval_traces/*.npz 2>&1 | grep -v "argv\[0\]" > $F/failure_counts.txt
+$PY scripts/failure_counts.py --held $MS1/eval_traces/*.npz $DS0/eval_traces/*.npz 2>&1 | grep -v "argv\[0\]" > $F/failure_counts.txt
 $PY scripts/far_arm_selections.py $MS1/eval_traces/*.npz 2>&1 | grep -v "argv\[0\]" > $F/far_arm_selections.txt
