@@ -54,18 +54,19 @@ class Agent:
         return index, (post, action.cpu()), {"mask": mask[0].cpu().numpy(), "subgoal": subgoal[0], "feat": feat, **info}
 
     @torch.no_grad()
-    def imagined_selection(self, post: dict, rollouts: int):
+    def imagined_selection(self, post: dict, rollouts: int, greedy: bool = False):
         """`beh.select_rollouts` = N > 0 (ours): choose the embodiment by predictive reachability
         itself instead of the selector's policy. N = rollouts imagined arm rollouts from the posterior state
         (B = 1), as in training (manager and worker sampled, worker epsilon); the arm where the
         mean reachability reward over them, P r_reachable + (1 - P) r_unreachable, exceeds r_base
         (P > 1/3 with the paper's table): the Monte-Carlo estimate of what q(s, m) learns.
+        greedy (diagnostics): the arm rollouts' manager and worker take their modes, as in evaluation.
         Returns the mask (1, M) and that mean."""
         c, n = self.beh_cfg, rollouts
         start = {k: v.expand(n, *v.shape[1:]) for k, v in post.items()}
         arm = torch.zeros(n, 2, device=post["deter"].device)
         arm[:, 1] = 1.0
-        roll = self.beh.imagine(self.wm, start, mask=arm)
+        roll = self.beh.imagine(self.wm, start, mask=arm, greedy=greedy)
         p = self.beh.reachable(roll["reward"], roll["collision"]).float().mean()
         value = float(p * c.reward_arm_reachable + (1 - p) * c.reward_arm_unreachable)
         mask = arm[:1] if value > c.reward_base else 1.0 - arm[:1]

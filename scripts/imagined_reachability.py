@@ -8,6 +8,10 @@ reachable share, the selector's arm share, the imagined value's mean and its arm
 precision / recall against the oracle of the selector and of the imagined rule. Where the
 imagined rule agrees with the oracle and the selector does not, the selector's amortisation
 fails; where neither does, the world model (or the arm worker it imagines) does.
+The greedy columns imagine the same number of arm rollouts with the manager and worker taking
+their modes (no worker epsilon), as the arm acts in evaluation: where they are far more
+optimistic than the sampled ones (training's rollouts, which q(s, m) learns from), the
+selector's pessimism near the goal comes from the exploration in imagination.
 
   python scripts/imagined_reachability.py RUN_DIR [episodes=20] [rollouts=32] [out.npz]
 """
@@ -33,6 +37,7 @@ class Shadow:
         cuda = [self.agent.device] if self.agent.device.type == "cuda" else []
         with torch.random.fork_rng(devices=cuda):  # the episode itself draws what `mmdirector eval` draws
             out["arm_value"] = self.agent.imagined_selection(carry[0], self.rollouts)[1]
+            out["arm_value_greedy"] = self.agent.imagined_selection(carry[0], self.rollouts, greedy=True)[1]
         return action, carry, out
 
 
@@ -49,26 +54,30 @@ def main(src, episodes=20, rollouts=32, out=None):
     seeds = 10_000_000 + np.arange(episodes) + 1000 * tr.counters["episodes"]
     results = [run_episode(tr.eval_env, shadow, s, greedy=True) for s in seeds]
     metrics = selection_metrics(results, tr.eval_env)  # also the oracle's reachability of every step
-    t = {k: np.concatenate([r["trace"][k] for r in results]) for k in ("goal_distance_2d", "selected", "arm_value", "reachable")}
+    t = {k: np.concatenate([r["trace"][k] for r in results]) for k in ("goal_distance_2d", "selected", "arm_value", "arm_value_greedy", "reachable")}
     dist, sel, value, oracle = t["goal_distance_2d"], t["selected"] == 1, t["arm_value"], t["reachable"].astype(bool)
     imagined = value > tr.beh_cfg.reward_base
+    value_greedy = t["arm_value_greedy"]
+    imagined_greedy = value_greedy > tr.beh_cfg.reward_base
     print(f"{src}: {tr.counters['env_steps']} env steps; {episodes} episodes, success "
           f"{metrics['success_rate']:.2f}; {rollouts} imagined arm rollouts per step")
-    print("| base-goal distance (m) | steps | oracle reachable | selector: arm | imagined value (mean) | imagined: arm |")
-    print("|---|---|---|---|---|---|")
+    print("| base-goal distance (m) | steps | oracle reachable | selector: arm | imagined value (mean) | imagined: arm "
+          "| greedy imagined value (mean) | greedy imagined: arm |")
+    print("|---|---|---|---|---|---|---|---|")
     for lo, hi in zip(BINS[:-1], BINS[1:]):
         m = (dist >= lo) & (dist < hi)
         if m.any():
             print(f"| {lo:.1f}-{hi:.1f} | {int(m.sum())} | {oracle[m].mean():.2f} | {sel[m].mean():.2f} | "
-                  f"{value[m].mean():.2f} | {imagined[m].mean():.2f} |")
-    for name, chosen in (("selector", sel), ("imagined", imagined)):
+                  f"{value[m].mean():.2f} | {imagined[m].mean():.2f} | {value_greedy[m].mean():.2f} | "
+                  f"{imagined_greedy[m].mean():.2f} |")
+    for name, chosen in (("selector", sel), ("imagined", imagined), ("greedy imagined", imagined_greedy)):
         p, r = precision_recall(chosen, oracle)
         print(f"{name}: arm at {int(chosen.sum())} of {len(chosen)} steps; oracle precision {p:.2f}, recall {r:.2f}")
     agree = (sel == imagined).mean()
     print(f"selector and imagined rule agree at {agree:.2f} of the steps")
     if out:
         save_traces(out, results)
-    return {"distance": dist, "selected": sel, "value": value, "oracle": oracle}
+    return {"distance": dist, "selected": sel, "value": value, "value_greedy": value_greedy, "oracle": oracle}
 
 
 if __name__ == "__main__":

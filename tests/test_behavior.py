@@ -119,6 +119,12 @@ def test_imagination_respects_the_mask_and_shapes():
     roll = h.imagine(wm, start, mask=arm)
     assert torch.equal(roll["mask"], arm)
     assert torch.all(torch.as_tensor(actions.GROUP)[roll["action"].argmax(-1)] == actions.ARM)
+    # greedy (diagnostics): from one start state every rollout takes the same first subgoal and
+    # action (the modes); sampled rollouts (training's) spread over the arm's actions
+    greedy = h.imagine(wm, start, mask=arm, greedy=True)
+    first = greedy["action"][0].argmax(-1)
+    assert torch.all(first == first[0]) and torch.equal(greedy["code"][0], greedy["code"][0][:1].expand_as(greedy["code"][0]))
+    assert len(torch.unique(roll["action"][0].argmax(-1))) > 1
 
 
 def test_train_step_updates_every_level():

@@ -104,8 +104,11 @@ def _check_imagined_reachability_script(run, tmp_path):
     out = str(tmp_path / "imagined.npz")
     t = load_script("imagined_reachability").main(run, 1, 4, out)
     assert len(t["value"]) == len(t["selected"]) == len(t["oracle"]) == len(t["distance"]) > 0
-    assert set(np.unique(t["value"])) <= {-1.0, -0.25, 0.5, 1.25, 2.0}
+    assert len(t["value_greedy"]) == len(t["value"])
+    for v in (t["value"], t["value_greedy"]):  # 4 rollouts: P in {0, 1/4, ..., 1}
+        assert set(np.unique(v)) <= {-1.0, -0.25, 0.5, 1.25, 2.0}
     with np.load(out) as d, np.load(os.path.join(run, "eval_traces", "eval_00000090.npz")) as e:
+        assert np.array_equal(d["arm_value_greedy"], t["value_greedy"])
         first = e["episode"] == 0
         assert np.array_equal(d["selected"], e["selected"][first]) and np.array_equal(d["action"], e["action"][first])
 

@@ -123,12 +123,15 @@ class Hierarchy(nn.Module):
 
     # --------------------------------------------------------------------- imagination
     @torch.no_grad()
-    def imagine(self, wm, start: dict, mask: torch.Tensor | None = None) -> dict:
+    def imagine(self, wm, start: dict, mask: torch.Tensor | None = None, greedy: bool = False) -> dict:
         """Roll out H steps from start states (N, ...). Returns feat (H+1, N, F), deter (H+1, N, D),
         action (H, N, A), mask (N, M), code (J, N, G, C) or None, subgoal (J, N, D),
         reward / collision (H+1, N) predictions. mask (N, M) fixes the embodiment instead of the
-        selector (diagnostics: what would the arm do from here)."""
+        selector (diagnostics: what would the arm do from here). greedy (diagnostics): manager and
+        worker take their modes without epsilon, as they act in evaluation; the world model's
+        latent still samples."""
         c = self.cfg
+        epsilon = 0.0 if greedy else c.epsilon_worker
         state = start
         feat = wm.rssm.feat(state)
         if mask is None:
@@ -136,10 +139,10 @@ class Hierarchy(nn.Module):
         feats, deters, acts, codes, goals = [feat], [state["deter"]], [], [], []
         for t in range(c.horizon):
             if t % c.subgoal_every == 0:
-                code, subgoal = self.choose_subgoal(feat, mask, False)
+                code, subgoal = self.choose_subgoal(feat, mask, greedy)
                 codes.append(code)
                 goals.append(subgoal)
-            action = self.choose_action(feat, subgoal, mask, c.epsilon_worker, False)
+            action = self.choose_action(feat, subgoal, mask, epsilon, greedy)
             with wm._autocast():
                 state = wm.rssm.img_step(state, action)
             feat = wm.rssm.feat(state).float()

@@ -49,8 +49,9 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False) 
         trace["selected"].append(selected)
         trace["action"].append(action)
         trace["goal_distance_2d"].append(info["goal_distance_2d"])
-        if "arm_value" in out:  # beh.select_rollouts: the imagined arm rollouts' mean reachability reward
-            trace.setdefault("arm_value", []).append(out["arm_value"])
+        for key in ("arm_value", "arm_value_greedy"):  # beh.select_rollouts / diagnostics: the imagined arm rollouts' mean reachability reward
+            if key in out:
+                trace.setdefault(key, []).append(out[key])
         if keep_frames:
             frames.append((obs["image"], out["subgoal"]))
         obs, reward, terminated, truncated, info = env.step(action)
