@@ -48,7 +48,7 @@ class Agent:
         feat = wm.rssm.feat(post).float()  # (1, F)
         info = {}
         if mask is None and self.beh_cfg.select_rollouts:
-            mask, info["arm_value"] = self.imagined_selection(post, self.beh_cfg.select_rollouts)
+            mask, info["arm_value"] = self.imagined_selection(post, self.beh_cfg.select_rollouts, self.beh_cfg.select_greedy)
         action, mask, subgoal = self.beh.act(feat, greedy, None if mask is None else mask.to(feat.device))
         index = int(action[0].argmax())
         return index, (post, action.cpu()), {"mask": mask[0].cpu().numpy(), "subgoal": subgoal[0], "feat": feat, **info}

@@ -64,6 +64,14 @@ def test_end_to_end_and_resume(tmp_path, demos):
         assert len(d["arm_value"]) == len(d["selected"]) and set(np.unique(d["arm_value"])) <= {-1.0, -0.25, 0.5, 1.25, 2.0}
         assert np.all(d["selected"] == (d["arm_value"] > 0))  # the arm exactly where the imagined value beats the base's 0
     assert json.load(open(run / "imagined_latest.json"))["episodes"] == 1
+    # the same rollouts with the arm's modes (beh.select_greedy); the rule and the draws are logged
+    assert main(["eval", f"run={run}", "episodes=1", "figures=false", "select_rollouts=4", "select_greedy=true",
+                 "tag=imagined_greedy"]) == 0
+    rows = [json.loads(line) for line in open(run / "eval.jsonl")]
+    assert [(r["select_rollouts"], r["select_greedy"]) for r in rows if r["tag"].startswith("imagined")] == [(4, False), (4, True)]
+    with np.load(run / "eval_traces" / "imagined_greedy_00000090.npz") as d:
+        assert np.all(d["selected"] == (d["arm_value"] > 0))
+    assert main(["eval", f"run={run}", "episodes=1", "select_greedy=true"]) == 2  # without select_rollouts: refused
     assert main(["eval", f"run={run}", "episodes=1", "tag=final"]) == 2
     # levels that sample in evaluation (Director's: the manager): each episode's draws follow its
     # seed, so the same command gives the same traces; an unknown level is refused

@@ -156,8 +156,29 @@ def test_select_rollouts_chooses_by_imagined_reachability(threshold, arm):
     env.close()
     with pytest.raises(ConfigError, match="select_rollouts"):
         dataclasses.replace(beh, select_rollouts=-1).validate()
+    with pytest.raises(ConfigError, match="select_greedy.*select_rollouts"):
+        dataclasses.replace(beh, select_rollouts=0, select_greedy=True).validate()
     with pytest.raises(ConfigError, match="select_rollouts.*no selector"):
         dataclasses.replace(resolve_behavior(TrainOptions(agent="director", preset="tiny")), select_rollouts=3).validate()
+
+
+def test_select_greedy_imagines_the_arm_with_the_modes(monkeypatch):
+    """beh.select_greedy: the imagined arm rollouts of select_rollouts take the manager's and the
+    worker's modes (no epsilon), as the arm acts in evaluation; without it they are drawn as in training."""
+    beh = dataclasses.replace(resolve_behavior(TrainOptions(env="empty", preset="tiny")), select_rollouts=8)
+    wm = resolve("tiny")
+    env = mmdirector.make_env("empty", resolution=wm.resolution)
+    obs, _ = env.reset(seed=0)
+    for greedy in (False, True):
+        torch.manual_seed(0)
+        agent = Agent(wm, dataclasses.replace(beh, select_greedy=greedy), env.num_rays)
+        first = []
+        imagine = agent.beh.imagine
+        monkeypatch.setattr(agent.beh, "imagine", lambda *a, **k: first.append((out := imagine(*a, **k))["action"][0].argmax(-1)) or out)
+        agent.act(obs, None, True, greedy=True)
+        (actions_0,) = first
+        assert (len(torch.unique(actions_0)) == 1) == greedy  # 8 rollouts from one state: one first action iff greedy
+    env.close()
 
 
 def test_eval_sample_names_the_levels_that_sample_in_greedy_acting():

@@ -34,6 +34,7 @@ class BehaviorConfig:
     reward_arm_unreachable: float = option(-1.0, "reachability reward, arm selected and not reachable (paper)")
     reward_base: float = option(0.0, "reachability reward, base selected (paper)")
     select_rollouts: int = option(0, "(ours) 0: the selector's policy chooses the embodiment in the environment (paper); N > 0: N imagined arm rollouts from the current state choose it, the arm where their mean reachability reward beats reward_base (the value the selector's critic learns); docs/behavior.md")
+    select_greedy: bool = option(False, "(ours) with select_rollouts: the arm rollouts' manager and worker take their modes without epsilon, as the arm acts in evaluation (false: drawn as in training); docs/behavior.md")
     eval_sample: str = option("", "(ours) the levels that sample their output in evaluation instead of taking the mode: a comma list of selector, manager, worker; '' = every level takes its mode. Director's evaluation samples the manager's skill and takes the worker's mode (eval_sample=manager); docs/behavior.md")
     # selector critic target Q = mu r + (1 - mu) Q_slow, mu = mu_predefined - mu_loss_scale * l_rew
     mu_predefined: float = option(0.3, "(ours; the paper gives no value) see docs/behavior.md")
@@ -90,6 +91,8 @@ class BehaviorConfig:
             raise ConfigError(f"option 'selector_actor' must be paper, baseline or boltzmann, got {self.selector_actor!r}")
         if self.select_rollouts < 0:
             raise ConfigError(f"option 'select_rollouts' must be >= 0 (0 = the selector's policy), got {self.select_rollouts}")
+        if self.select_greedy and not self.select_rollouts:
+            raise ConfigError("option 'select_greedy' shapes the imagined arm rollouts of select_rollouts; set select_rollouts=N > 0 with it")
         if self.select_rollouts and not self.selector:
             raise ConfigError("option 'select_rollouts' chooses between base and arm; this agent has no selector "
                               "(director, dreamerv2: the embodiment is the action's group)")

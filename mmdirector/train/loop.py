@@ -217,14 +217,15 @@ class Trainer:
         seeds = 10_000_000 + np.arange(episodes) + (0 if tag == "final" else 1000 * c["episodes"])
         # a bar for the long evaluations (final, `mmdirector eval`), not the short periodic ones
         bar = tqdm(seeds, desc=f"eval {tag}", unit="ep", leave=False, disable=episodes < 20)
-        # levels that sample in evaluation (beh.eval_sample): each episode's draws follow its seed,
-        # and the training's own random stream is left as it was
+        # levels that sample in evaluation (beh.eval_sample) or imagined selection (beh.select_rollouts):
+        # each episode's draws follow its seed, and the training's own random stream is left as it was
         sampled = sorted(self.beh_cfg.sampled_in_eval())
+        draws = bool(sampled) or self.beh_cfg.select_rollouts > 0
         devices = [self.device.index or 0] if self.device.type == "cuda" else []
         results = []
-        with torch.random.fork_rng(devices=devices) if sampled else contextlib.nullcontext():
+        with torch.random.fork_rng(devices=devices) if draws else contextlib.nullcontext():
             for i, s in enumerate(bar):
-                if sampled:
+                if draws:
                     torch.manual_seed(int(s))
                 results.append(run_episode(self.eval_env, self.agent, s, greedy=True, keep_frames=(i == 0)))
         metrics = selection_metrics(results, self.eval_env)
@@ -233,6 +234,8 @@ class Trainer:
         row = {"env_steps": c["env_steps"], "updates": c["updates"], "tag": tag, "episodes": episodes, **metrics}
         if sampled:
             row["eval_sample"] = ",".join(sampled)
+        if self.beh_cfg.select_rollouts:
+            row["select_rollouts"], row["select_greedy"] = self.beh_cfg.select_rollouts, self.beh_cfg.select_greedy
         with open(os.path.join(self.run, "eval.jsonl"), "a") as f:
             f.write(json.dumps(row) + "\n")
         self.logger.log(c["env_steps"], {k: v for k, v in metrics.items() if isinstance(v, (int, float))}, "eval")
@@ -309,6 +312,9 @@ class EvalOptions:
     select_rollouts: int = field(default=-1, metadata={"help": "(ours) -1: the run's own beh.select_rollouts; 0: the "
                                                               "selector's policy chooses the embodiment (paper); N > 0: "
                                                               "N imagined arm rollouts choose it (docs/behavior.md)"})
+    select_greedy: bool = field(default=False, metadata={"help": "(ours) with select_rollouts: the arm rollouts' manager "
+                                                                "and worker take their modes, as the arm acts here "
+                                                                "(false: the run's own beh.select_greedy)"})
     sample: str = field(default="run", metadata={"help": "(ours) run: the run's own beh.eval_sample; none: every level "
                                                         "takes its mode; or a comma list of the levels that sample "
                                                         "(selector, manager, worker; Director's evaluation: manager)"})
@@ -356,6 +362,8 @@ def eval_command(opts: EvalOptions) -> int:
     changes = {}
     if opts.select_rollouts >= 0:
         changes["select_rollouts"] = opts.select_rollouts
+    if opts.select_greedy:
+        changes["select_greedy"] = True
     if opts.sample != "run":
         changes["eval_sample"] = "" if opts.sample == "none" else opts.sample
     if changes:
