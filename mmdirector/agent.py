@@ -60,7 +60,7 @@ class Agent:
         (B = 1), as in training (manager and worker sampled, worker epsilon); the arm where the
         mean reachability reward over them, P r_reachable + (1 - P) r_unreachable, exceeds r_base
         (P > 1/3 with the paper's table): the Monte-Carlo estimate of what q(s, m) learns.
-        greedy (diagnostics): the arm rollouts' manager and worker take their modes, as in evaluation.
+        greedy (beh.select_greedy): the arm rollouts' manager and worker take their modes, as in evaluation.
         Returns the mask (1, M) and that mean."""
         c, n = self.beh_cfg, rollouts
         start = {k: v.expand(n, *v.shape[1:]) for k, v in post.items()}
