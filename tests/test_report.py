@@ -390,6 +390,12 @@ def test_paired_success_script(tmp_path):
     assert out["success_a"] == pytest.approx(4 / 6) and out["sign_test_p"] == 1.0
     with pytest.raises(SystemExit, match="seeds differ"):
         mod.main(str(tmp_path / "a.npz"), str(tmp_path / "c.npz"))
+    # a shorter evaluation on the first start poses: the longer one is cut to them
+    np.savez(tmp_path / "d.npz", seed=seeds[:3], success=np.array([0, 0, 1]))
+    out = mod.main(str(tmp_path / "a.npz"), str(tmp_path / "d.npz"))
+    assert (out["episodes"], out["a_only"], out["b_only"], out["success_a"]) == (3, 2, 0, 1.0)
+    with pytest.raises(SystemExit, match="seeds differ"):
+        mod.main(str(tmp_path / "c.npz"), str(tmp_path / "d.npz"))
 
 
 def test_far_arm_selections_script(tmp_path):
