@@ -10,8 +10,10 @@ if [ -d "$A/obstacle_base_mmdirector_s2" ]; then  # the training machine: export
   rm -rf /tmp/fs2_export $F/runs
   $M report dir=$A out=/tmp/fs2 export=/tmp/fs2_export >/dev/null
   cp -r /tmp/fs2_export $F/runs
-  cp $A/obstacle_base_mmdirector_s2/eval_traces/selsampled_*.npz $MS2/eval_traces/
-  cp $A/obstacle_base_mmdirector_s2/selsampled_latest.json $MS2/
+  for t in selsampled imaggreedy imagsampled; do  # the evaluations beside the greedy one (README.md)
+    cp $A/obstacle_base_mmdirector_s2/eval_traces/${t}_*.npz $MS2/eval_traces/
+    cp $A/obstacle_base_mmdirector_s2/${t}_latest.json $MS2/
+  done
 fi
 # the report: MMDirector with probes + far misses, seeds 0 (../sweep_obase30k_far), 1 and Director seed 0
 # (../sweep_obase30k_far2) and 2 (here)
@@ -24,6 +26,12 @@ rm -rf /tmp/obfs2
 {
   echo "## MMDirector seed 2, greedy against the selector sampled, the same 200 start poses"
   $PY scripts/paired_success.py $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/selsampled_00030000.npz 2>&1 | grep -v "argv\[0\]"
+  echo "## MMDirector seed 2, the selector against imagined selection (select_rollouts=16), sampled and greedy rollouts, the first 100 start poses"
+  for t in imagsampled imaggreedy; do
+    $PY scripts/paired_success.py $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/${t}_00030000.npz 2>&1 | grep -v "argv\[0\]"
+  done
+  echo "## imagined selection: sampled against greedy rollouts"
+  $PY scripts/paired_success.py $MS2/eval_traces/imagsampled_00030000.npz $MS2/eval_traces/imaggreedy_00030000.npz 2>&1 | grep -v "argv\[0\]"
 } > $F/paired.txt
 $PY scripts/failure_counts.py --held $MS2/eval_traces/*.npz 2>&1 | grep -v "argv\[0\]" > $F/failure_counts.txt
 $PY scripts/far_arm_selections.py $MS2/eval_traces/*.npz 2>&1 | grep -v "argv\[0\]" > $F/far_arm_selections.txt
