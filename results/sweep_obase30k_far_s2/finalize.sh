@@ -10,7 +10,7 @@ if [ -d "$A/obstacle_base_mmdirector_s2" ]; then  # the training machine: export
   rm -rf /tmp/fs2_export $F/runs
   $M report dir=$A out=/tmp/fs2 export=/tmp/fs2_export >/dev/null
   cp -r /tmp/fs2_export $F/runs
-  for t in selsampled imaggreedy imagsampled; do  # the evaluations beside the greedy one (README.md)
+  for t in selsampled sampled imaggreedy imagsampled; do  # the evaluations beside the greedy one (README.md)
     cp $A/obstacle_base_mmdirector_s2/eval_traces/${t}_*.npz $MS2/eval_traces/
     cp $A/obstacle_base_mmdirector_s2/${t}_latest.json $MS2/
   done
@@ -26,6 +26,8 @@ rm -rf /tmp/obfs2
 {
   echo "## MMDirector seed 2, greedy against the selector sampled, the same 200 start poses"
   $PY scripts/paired_success.py $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/selsampled_00030000.npz 2>&1 | grep -v "argv\[0\]"
+  echo "## MMDirector seed 2, greedy against the manager sampled (Director's evaluation rule), the same 200 start poses"
+  $PY scripts/paired_success.py $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/sampled_00030000.npz 2>&1 | grep -v "argv\[0\]"
   echo "## MMDirector seed 2, the selector against imagined selection (select_rollouts=16), sampled and greedy rollouts, the first 100 start poses"
   for t in imagsampled imaggreedy; do
     $PY scripts/paired_success.py $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/${t}_00030000.npz 2>&1 | grep -v "argv\[0\]"
