@@ -210,6 +210,17 @@ def test_report_on_the_latest_mmdirector_eval(tmp_path, capsys):
     assert sorted(os.listdir(os.path.join(dest, "empty_mmdirector_s0", "eval_traces"))) == \
         ["eval_00000100.npz", "final_00000100.npz"]
     assert load_runs(dest, "eval")[1].evaluation == "eval"
+    # another tag's evaluation (e.g. `mmdirector eval sample=manager tag=sampled`) travels too, with
+    # its summary; a summary whose traces are gone carries nothing
+    write_trace(os.path.join(mmd, "eval_traces", "sampled_00000100.npz"), later)
+    for tag in ("sampled", "lost"):
+        with open(os.path.join(mmd, f"{tag}_latest.json"), "w") as f:
+            json.dump({"env_steps": 100, "episodes": 3, "success_rate": 2 / 3}, f)
+    dest = str(tmp_path / "carried_tags")
+    assert main(["report", f"dir={root}", f"out={tmp_path / 'r_tags'}", "maps=false", f"export={dest}"]) == 0
+    got = os.path.join(dest, "empty_mmdirector_s0")
+    assert sorted(os.listdir(os.path.join(got, "eval_traces"))) == ["eval_00000100.npz", "final_00000100.npz", "sampled_00000100.npz"]
+    assert os.path.isfile(os.path.join(got, "sampled_latest.json")) and not os.path.exists(os.path.join(got, "lost_latest.json"))
     # an eval of an earlier checkpoint, or one whose traces are gone, leaves the final evaluation
     with open(os.path.join(mmd, "eval_latest.json"), "w") as f:
         json.dump({"env_steps": 50, "episodes": 3, "success_rate": 2 / 3}, f)

@@ -127,7 +127,7 @@ class Hierarchy(nn.Module):
         """Roll out H steps from start states (N, ...). Returns feat (H+1, N, F), deter (H+1, N, D),
         action (H, N, A), mask (N, M), code (J, N, G, C) or None, subgoal (J, N, D),
         reward / collision (H+1, N) predictions. mask (N, M) fixes the embodiment instead of the
-        selector (diagnostics: what would the arm do from here). greedy (diagnostics): manager and
+        selector (diagnostics: what would the arm do from here). greedy (beh.select_greedy): manager and
         worker take their modes without epsilon, as they act in evaluation; the world model's
         latent still samples."""
         c = self.cfg

@@ -122,14 +122,14 @@ def final_trace_file(folder: str) -> str | None:
     return os.path.join(d, files[-1]) if files else None
 
 
-def latest_eval(folder: str, at_least: int = 0):
-    """The latest `mmdirector eval` of a run: (eval_latest.json, its traces' path), or None where
-    either is missing or it evaluated fewer than `at_least` environment steps (an earlier
-    checkpoint than the final evaluation's)."""
-    latest = _json(os.path.join(folder, "eval_latest.json"))
+def latest_eval(folder: str, at_least: int = 0, tag: str = "eval"):
+    """The latest `mmdirector eval` of a run under a tag: (<tag>_latest.json, its traces' path), or
+    None where either is missing or it evaluated fewer than `at_least` environment steps (an
+    earlier checkpoint than the final evaluation's)."""
+    latest = _json(os.path.join(folder, f"{tag}_latest.json"))
     if not isinstance(latest, dict) or not isinstance(latest.get("env_steps"), int) or latest["env_steps"] < at_least:
         return None
-    path = os.path.join(folder, "eval_traces", f"eval_{latest['env_steps']:08d}.npz")
+    path = os.path.join(folder, "eval_traces", f"{tag}_{latest['env_steps']:08d}.npz")
     return (latest, path) if os.path.isfile(path) else None
 
 
@@ -185,8 +185,8 @@ def episodes(trace: dict) -> list:
 
 def export_runs(root: str, dest: str) -> list:
     """Copy the small files of every run folder below root (EXPORT_FILES, its PNG figures, the
-    final evaluation's traces and those of the latest `mmdirector eval`) into dest, same layout,
-    plus the sweep's sweep.json / status.json.
+    final evaluation's traces and those of the latest `mmdirector eval` under each tag, with its
+    <tag>_latest.json) into dest, same layout, plus the sweep's sweep.json / status.json.
     `mmdirector report dir=<dest>` gives the same report, and copying dest into a sweep folder lets
     a rerun of the sweep skip these runs (they hold final_eval.json). Returns the copied paths."""
     copied = []
@@ -207,7 +207,13 @@ def export_runs(root: str, dest: str) -> list:
                 copy(os.path.join(run.folder, name), os.path.join(rel, name))
         for png in sorted(glob.glob(os.path.join(run.folder, "*.png"))):
             copy(png, os.path.join(rel, os.path.basename(png)))
-        latest = latest_eval(run.folder)
-        for trace in filter(None, (run.trace_file, latest and latest[1])):
-            copy(trace, os.path.join(rel, "eval_traces", os.path.basename(trace)))
+        if run.trace_file:
+            copy(run.trace_file, os.path.join(rel, "eval_traces", os.path.basename(run.trace_file)))
+        for summary in sorted(glob.glob(os.path.join(run.folder, "*_latest.json"))):  # eval, sampled, imagined, ...
+            tag = os.path.basename(summary)[: -len("_latest.json")]
+            latest = latest_eval(run.folder, tag=tag)
+            if latest:
+                if tag != "eval":  # eval_latest.json is one of EXPORT_FILES
+                    copy(summary, os.path.join(rel, os.path.basename(summary)))
+                copy(latest[1], os.path.join(rel, "eval_traces", os.path.basename(latest[1])))
     return copied

@@ -9,9 +9,7 @@ MS1=$F/runs/obstacle_base_mmdirector_s1
 if [ -d "$A/obstacle_base_mmdirector_s1" ]; then  # the training machine: export the run folder's small files
   rm -rf /tmp/f2a_export $F/runs
   $M report dir=$A out=/tmp/f2a export=/tmp/f2a_export >/dev/null
-  cp -r /tmp/f2a_export $F/runs
-  cp $A/obstacle_base_mmdirector_s1/eval_traces/sampled_*.npz $MS1/eval_traces/
-  cp $A/obstacle_base_mmdirector_s1/sampled_latest.json $MS1/
+  cp -r /tmp/f2a_export $F/runs  # with the tagged evaluation sampled
 fi
 AD=runs/sweep_obase30k_far_dir
 DS0=$F/director_s0/obstacle_base_director_s0

@@ -9,11 +9,7 @@ MS2=$F/runs/obstacle_base_mmdirector_s2
 if [ -d "$A/obstacle_base_mmdirector_s2" ]; then  # the training machine: export the run folder's small files
   rm -rf /tmp/fs2_export $F/runs
   $M report dir=$A out=/tmp/fs2 export=/tmp/fs2_export >/dev/null
-  cp -r /tmp/fs2_export $F/runs
-  for t in selsampled sampled imaggreedy imagsampled; do  # the evaluations beside the greedy one (README.md)
-    cp $A/obstacle_base_mmdirector_s2/eval_traces/${t}_*.npz $MS2/eval_traces/
-    cp $A/obstacle_base_mmdirector_s2/${t}_latest.json $MS2/
-  done
+  cp -r /tmp/fs2_export $F/runs  # with every tagged evaluation (selsampled, sampled, imaggreedy, imagsampled)
 fi
 # the report: MMDirector with probes + far misses, seeds 0 (../sweep_obase30k_far), 1 and Director seed 0
 # (../sweep_obase30k_far2) and 2 (here)
