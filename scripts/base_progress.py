@@ -5,8 +5,8 @@ how many episodes ever stood at a pose the oracle calls reachable.
 
   python scripts/base_progress.py RUN_DIR [RUN_DIR/eval_traces/final_00030020.npz ...]
 """
+from _args import arguments
 import os
-import sys
 
 import numpy as np
 
@@ -38,8 +38,7 @@ def distances(path: str) -> dict:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 2:
-        raise SystemExit(__doc__)
-    print(sys.argv[1], training_successes(sys.argv[1]))
-    for p in sys.argv[2:]:
+    args = arguments(__doc__, 1)
+    print(args[0], training_successes(args[0]))
+    for p in args[1:]:
         print(p, distances(p))

@@ -4,9 +4,9 @@ base action and those whose action was an arm action.
 
   python scripts/collision_counts.py runs/sweep_oarm30k/obstacle_arm_mmdirector_s0
 """
+from _args import arguments, integer
 import glob
 import os
-import sys
 
 import numpy as np
 
@@ -37,4 +37,5 @@ def main(run, parts=4):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 4)
+    args = arguments(__doc__, 1, 2)
+    main(args[0], integer(args[1], "episodes") if len(args) > 1 else 4)

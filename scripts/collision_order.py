@@ -10,8 +10,8 @@ under `collision_until_success`.
 
   python scripts/collision_order.py runs/sweep_oarm30k/obstacle_arm_mmdirector_s0 [episodes]
 """
+from _args import arguments, integer
 import json
-import sys
 
 import torch
 
@@ -61,4 +61,5 @@ def main(src, episodes=5, reps=64, steps=3):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 5)
+    args = arguments(__doc__, 1, 2)
+    main(args[0], integer(args[1], "episodes") if len(args) > 1 else 5)

@@ -6,7 +6,7 @@ Reads each run's eval.jsonl (its own evaluations: after pre-training, periodic, 
 mmdirector.experiments.runs; the final evaluation is drawn as a larger marker with its episode
 count. Prints one line per run: its evaluations as steps:success.
 """
-import sys
+from _args import arguments
 
 import matplotlib
 
@@ -41,6 +41,5 @@ def main(out, specs):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 3:
-        raise SystemExit(__doc__)
-    main(sys.argv[1], sys.argv[2:])
+    args = arguments(__doc__, 2)
+    main(args[0], args[1:])

@@ -5,6 +5,7 @@
 Prints a markdown table: demos (rejected attempts), base and arm stage lengths min/mean/max,
 goal-in-view fraction, and the generation time with the workers it used.
 """
+from _args import arguments
 import json
 import os
 import sys
@@ -32,6 +33,4 @@ def main(root):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
-        sys.exit(__doc__)
-    main(sys.argv[1])
+    main(arguments(__doc__, 1, 1)[0])

@@ -8,8 +8,8 @@ evaluation=eval` gives the same counts pooled per agent).
 then played base_hold at every step after their last arm step (the greedy policy's absorbing
 state, docs/behavior.md#sampling-in-evaluation-beheval_sample-ours), and the steps so held.
 """
+from _args import arguments
 import collections
-import sys
 
 import numpy as np
 
@@ -41,7 +41,7 @@ def counts(path: str, held: bool = False) -> dict:
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
+    args = arguments(__doc__, 1)
     held = "--held" in args
     for p in (a for a in args if a != "--held"):
         print(p, counts(p, held))

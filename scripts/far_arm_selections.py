@@ -5,7 +5,7 @@ near share within the successful and within the failed episodes (with the number
 
   python scripts/far_arm_selections.py RUN_DIR/eval_traces/eval_00030005.npz [...]
 """
-import sys
+from _args import arguments
 
 import numpy as np
 
@@ -40,5 +40,5 @@ def far_selections(path: str) -> dict:
 
 
 if __name__ == "__main__":
-    for p in sys.argv[1:]:
+    for p in arguments(__doc__, 1):
         print(p, far_selections(p))

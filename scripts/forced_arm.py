@@ -9,8 +9,8 @@ actor (pi) and the arm worker (success when forced).
 
   python scripts/forced_arm.py runs/empty_mmd_v3 [episodes]
 """
+from _args import arguments, integer
 import json
-import sys
 
 import numpy as np
 import torch
@@ -69,4 +69,5 @@ def main(src, episodes=10, reps=32):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 10)
+    args = arguments(__doc__, 1, 2)
+    main(args[0], integer(args[1], "episodes") if len(args) > 1 else 10)

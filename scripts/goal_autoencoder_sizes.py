@@ -7,7 +7,7 @@ test states' variance; lower is better). The run's own autoencoder is measured o
 
 Nothing in RUN_DIR changes (a temporary copy is loaded).
 """
-import sys
+from _args import arguments, integer
 import time
 
 import torch
@@ -45,6 +45,5 @@ def main(src, updates=2000):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 2:
-        raise SystemExit(__doc__)
-    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 2000)
+    args = arguments(__doc__, 1, 2)
+    main(args[0], integer(args[1], "updates") if len(args) > 1 else 2000)

@@ -8,7 +8,7 @@ Prints per setting the success rate and, over the decisions where the arm was se
 the arm action repeats the one two steps earlier but not the previous one (a two-step cycle).
 Nothing in RUN_DIR changes (the run is loaded from a temporary copy without its episodes).
 """
-import sys
+from _args import arguments, integer
 
 import numpy as np
 import torch
@@ -55,7 +55,6 @@ def main(src, episodes=20, holds=(1, 6)):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 2:
-        raise SystemExit(__doc__)
-    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 20,
-         tuple(int(h) for h in sys.argv[3:]) or (1, 6))
+    args = arguments(__doc__, 1)
+    main(args[0], integer(args[1], "episodes") if len(args) > 1 else 20,
+         tuple(integer(h, "hold") for h in args[2:]) or (1, 6))

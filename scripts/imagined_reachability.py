@@ -15,7 +15,7 @@ selector's pessimism near the goal comes from the exploration in imagination.
 
   python scripts/imagined_reachability.py RUN_DIR [episodes=20] [rollouts=32] [out.npz]
 """
-import sys
+from _args import arguments, integer
 
 import numpy as np
 import torch
@@ -81,5 +81,5 @@ def main(src, episodes=20, rollouts=32, out=None):
 
 
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    main(args[0], *(int(a) for a in args[1:3]), *args[3:4])
+    args = arguments(__doc__, 1, 4)
+    main(args[0], *(integer(a, n) for a, n in zip(args[1:3], ("episodes", "rollouts"))), *args[3:4])

@@ -6,8 +6,8 @@ Reads two evaluation trace files (`mmdirector eval` writes them; equal episode c
 start poses, and a longer one is cut to the shorter one's first episodes), checks that their episode seeds agree, and prints each success rate, the episodes
 where only A or only B succeeded, and the two-sided exact sign test over those (binomial, p = 1/2).
 """
+from _args import arguments
 import json
-import sys
 from math import comb
 
 import numpy as np
@@ -37,4 +37,4 @@ def main(path_a, path_b):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    main(*arguments(__doc__, 2, 2))

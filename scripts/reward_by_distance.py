@@ -12,7 +12,7 @@ shows how often the model claims success where there is none.
 
   python scripts/reward_by_distance.py RUN_DIR [episodes]
 """
-import sys
+from _args import arguments, integer
 
 import numpy as np
 import torch
@@ -53,4 +53,5 @@ def main(src, episodes=20):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 20)
+    args = arguments(__doc__, 1, 2)
+    main(args[0], integer(args[1], "episodes") if len(args) > 1 else 20)

@@ -13,6 +13,7 @@ distance shows there.
 
   python scripts/selection_sequences.py runs/empty_mmdirector_cpu_s0 [--all] [--trace=FILE]
 """
+from _args import arguments
 import collections
 import os
 import sys
@@ -107,8 +108,7 @@ def main(run: str, show_all: bool = False, trace_file: str | None = None):
 
 
 if __name__ == "__main__":
-    args = [a for a in sys.argv[1:] if not a.startswith("--")]
-    traces = [a.split("=", 1)[1] for a in sys.argv[1:] if a.startswith("--trace=")]
-    if len(args) != 1:
-        sys.exit(__doc__)
-    main(args[0], "--all" in sys.argv, traces[0] if traces else None)
+    flags = arguments(__doc__, 1, 1)
+    args = [a for a in flags if not a.startswith("--")]
+    traces = [a.split("=", 1)[1] for a in flags if a.startswith("--trace=")]
+    main(args[0], "--all" in flags, traces[0] if traces else None)

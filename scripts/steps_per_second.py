@@ -6,8 +6,8 @@ Each logged row carries the environment step and the wall time; between two cons
 boundaries (e.g. where a run was resumed with other threads) this prints the steps over the
 seconds of the first and last row logged in that span (periodic evaluations included).
 """
+from _args import arguments, integer
 import json
-import sys
 
 
 def main(path: str, bounds: list) -> None:
@@ -23,6 +23,5 @@ def main(path: str, bounds: list) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 4:
-        sys.exit(__doc__)
-    main(sys.argv[1], [int(b) for b in sys.argv[2:]])
+    args = arguments(__doc__, 3)
+    main(args[0], [integer(b, "step") for b in args[1:]])

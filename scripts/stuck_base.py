@@ -14,7 +14,7 @@ the run) the seeds of its failed episodes.
 
 Nothing in RUN_DIR changes (the run is loaded from a temporary copy without its episodes).
 """
-import sys
+from _args import arguments, integer
 
 import numpy as np
 import torch
@@ -106,4 +106,5 @@ def main(src, episodes=20, trace=None, reps=32):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 20, sys.argv[3] if len(sys.argv) > 3 else None)
+    args = arguments(__doc__, 1, 3)
+    main(args[0], integer(args[1], "episodes") if len(args) > 1 else 20, args[2] if len(args) > 2 else None)

@@ -12,9 +12,9 @@ r_hat > 0.7, collision c_hat >= 0.3, one step of tolerance; posterior and 18-ste
 Where the probes hold contacts (scenes with obstacles), also the collision predictor on them,
 split into base and arm contacts (evaluate.contact_report).
 """
+from _args import arguments, integer
 import json
 import os
-import sys
 
 import torch
 
@@ -86,4 +86,5 @@ def main(run, folder, out=None, seed=0):
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:4], *map(int, sys.argv[4:5]))
+    args = arguments(__doc__, 2, 4)
+    main(*args[:3], *(integer(a, "seed") for a in args[3:4]))

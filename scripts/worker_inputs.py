@@ -10,7 +10,7 @@ Prints, per subgoal kind, the share of demo steps where the worker's greedy acti
 demo's (all steps and arm-stage steps), and the goal autoencoder's reconstruction error of the
 K-step targets relative to their spread. Nothing in RUN_DIR changes (a temporary copy is loaded).
 """
-import sys
+from _args import arguments, integer
 
 import numpy as np
 import torch
@@ -62,6 +62,5 @@ def main(src, count=40):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 2:
-        raise SystemExit(__doc__)
-    main(sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 40)
+    args = arguments(__doc__, 1, 2)
+    main(args[0], integer(args[1], "demos") if len(args) > 1 else 40)

@@ -1,0 +1,25 @@
+"""The command line of the diagnostic scripts: their positional arguments, or their usage.
+
+Each script's docstring is its usage; `--help`, `-h` or a wrong number of positional arguments
+(those not starting with "--") prints it and exits with status 2, and `integer` names the
+argument that is not a whole number.
+"""
+import sys
+
+
+def arguments(doc: str, least: int, most: int | None = None) -> list[str]:
+    """sys.argv[1:] (flags included) when --help is absent and least <= positional count <= most."""
+    args = sys.argv[1:]
+    positional = [a for a in args if not a.startswith("--") and a != "-h"]
+    if "--help" in args or "-h" in args or len(positional) < least or (most is not None and len(positional) > most):
+        sys.stderr.write(doc.rstrip() + "\n")
+        raise SystemExit(2)
+    return args
+
+
+def integer(value: str, name: str) -> int:
+    """value as an int, or exit naming the argument."""
+    try:
+        return int(value)
+    except ValueError:
+        raise SystemExit(f"{name}: expected a whole number, got {value!r}") from None
