@@ -1,17 +1,23 @@
 """The command line of the diagnostic scripts: their positional arguments, or their usage.
 
 Each script's docstring is its usage; `--help`, `-h` or a wrong number of positional arguments
-(those not starting with "--") prints it and exits with status 2, and `integer` names the
+(those not starting with "--") or an option it does not take prints it and exits with status 2, and `integer` names the
 argument that is not a whole number.
 """
 import sys
 
 
-def arguments(doc: str, least: int, most: int | None = None) -> list[str]:
-    """sys.argv[1:] (flags included) when --help is absent and least <= positional count <= most."""
+def arguments(doc: str, least: int, most: int | None = None, flags: tuple[str, ...] = ()) -> list[str]:
+    """sys.argv[1:] (flags included) when --help is absent, least <= positional count <= most and
+    every "--" argument is one of flags (a flag ending in "=" takes a value: "--trace=FILE")."""
     args = sys.argv[1:]
     positional = [a for a in args if not a.startswith("--") and a != "-h"]
-    if "--help" in args or "-h" in args or len(positional) < least or (most is not None and len(positional) > most):
+    unknown = [a for a in args if a.startswith("--") and a != "--help" and a not in flags
+               and not any(f.endswith("=") and a.startswith(f) for f in flags)]
+    if unknown:
+        sys.stderr.write(f"unknown option {unknown[0]!r}\n")
+    if ("--help" in args or "-h" in args or unknown or len(positional) < least
+            or (most is not None and len(positional) > most)):
         sys.stderr.write(doc.rstrip() + "\n")
         raise SystemExit(2)
     return args

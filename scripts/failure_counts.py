@@ -41,7 +41,7 @@ def counts(path: str, held: bool = False) -> dict:
 
 
 if __name__ == "__main__":
-    args = arguments(__doc__, 1)
+    args = arguments(__doc__, 1, flags=("--held",))
     held = "--held" in args
     for p in (a for a in args if a != "--held"):
         print(p, counts(p, held))

@@ -450,7 +450,8 @@ def test_base_progress_script(tmp_path):
 
 def test_scripts_print_their_usage_on_bad_command_lines(tmp_path):
     """Every diagnostic script takes its command line from scripts/_args.py: --help, too few or too
-    many arguments print its docstring and exit 2; a non-integer count names the argument."""
+    many arguments or an unknown option print its docstring and exit 2; a non-integer count names
+    the argument."""
     scripts = os.path.join(os.path.dirname(__file__), "..", "scripts")
     for name in sorted(os.listdir(scripts)):
         if name.endswith(".py") and name != "_args.py":
@@ -460,10 +461,12 @@ def test_scripts_print_their_usage_on_bad_command_lines(tmp_path):
     def run(*args):
         return subprocess.run([sys.executable, os.path.join(scripts, args[0]), *args[1:]],
                               capture_output=True, text=True, timeout=60)
-    for bad in (["--help"], [], ["a.npz"], ["a.npz", "b.npz", "c.npz"]):
+    for bad in (["--help"], [], ["a.npz"], ["a.npz", "b.npz", "c.npz"], ["a.npz", "b.npz", "--all"]):
         r = run("paired_success.py", *bad)
         assert r.returncode == 2 and "python scripts/paired_success.py A/" in r.stderr, (bad, r.stderr)
     metrics = tmp_path / "metrics.jsonl"
     metrics.write_text("")
     r = run("steps_per_second.py", str(metrics), "935", "many")
     assert r.returncode == 1 and "step: expected a whole number, got 'many'" in r.stderr
+    r = run("failure_counts.py", "--hold", "a.npz")  # a flag the script does not take
+    assert r.returncode == 2 and "unknown option '--hold'" in r.stderr
