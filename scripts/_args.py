@@ -1,8 +1,8 @@
 """The command line of the diagnostic scripts: their positional arguments, or their usage.
 
-Each script's docstring is its usage; `--help`, `-h` or a wrong number of positional arguments
-(those not starting with "--") or an option it does not take prints it and exits with status 2, and `integer` names the
-argument that is not a whole number.
+Each script's docstring is its usage; `--help`, `-h`, a wrong number of positional arguments
+(those not starting with "--") or an option the script does not take prints it and exits with
+status 2; `integer` names the argument that is not a whole number.
 """
 import sys
 

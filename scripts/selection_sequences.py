@@ -108,7 +108,7 @@ def main(run: str, show_all: bool = False, trace_file: str | None = None):
 
 
 if __name__ == "__main__":
-    flags = arguments(__doc__, 1, 1, flags=("--all", "--trace="))
-    args = [a for a in flags if not a.startswith("--")]
-    traces = [a.split("=", 1)[1] for a in flags if a.startswith("--trace=")]
-    main(args[0], "--all" in flags, traces[0] if traces else None)
+    argv = arguments(__doc__, 1, 1, flags=("--all", "--trace="))
+    run = next(a for a in argv if not a.startswith("--"))
+    traces = [a.split("=", 1)[1] for a in argv if a.startswith("--trace=")]
+    main(run, "--all" in argv, traces[0] if traces else None)
