@@ -2,21 +2,17 @@
 # Collects the MMDirector seed 1 and Director seed 0 runs of this folder (README.md has the training and evaluation
 # commands) into runs/ and writes the reports and comparisons. Run from the repository root.
 set -euo pipefail
-M=${MMDIRECTOR:-.venv/bin/mmdirector}; PY=${PYTHON:-.venv/bin/python}
+source scripts/finalize_common.sh  # M, PY, export_runs, pair, counts, far_arms
 F=results/sweep_obase30k_far2
 A=runs/sweep_obase30k_far
 MS1=$F/runs/obstacle_base_mmdirector_s1
 if [ -d "$A/obstacle_base_mmdirector_s1" ]; then  # the training machine: export the run folder's small files
-  rm -rf /tmp/f2a_export $F/runs
-  $M report dir=$A out=/tmp/f2a export=/tmp/f2a_export >/dev/null
-  cp -r /tmp/f2a_export $F/runs  # with the tagged evaluation sampled
+  export_runs $A $F/runs  # with the tagged evaluation sampled
 fi
 AD=runs/sweep_obase30k_far_dir
 DS0=$F/director_s0/obstacle_base_director_s0
 if [ -f "$AD/obstacle_base_director_s0/final_eval.json" ]; then  # Director seed 0, resumed to 30000 steps
-  rm -rf /tmp/f2d_export $F/director_s0
-  $M report dir=$AD out=/tmp/f2d export=/tmp/f2d_export >/dev/null
-  cp -r /tmp/f2d_export $F/director_s0
+  export_runs $AD $F/director_s0
 fi
 MS0=results/sweep_obase30k_far/runs/obstacle_base_mmdirector_s0
 # the report: MMDirector with probes + far misses, seeds 0 (../sweep_obase30k_far) and 1, and Director seed 0
@@ -26,7 +22,6 @@ $M report dir=/tmp/obf2 out=$F/report >/dev/null
 $M report dir=/tmp/obf2 out=$F/report_eval200 evaluation=eval >/dev/null
 rm -rf /tmp/obf2
 P=results/sweep_obase30k_probes/runs
-pair() { $PY scripts/paired_success.py "$@" 2>&1 | grep -v "argv\[0\]"; }
 {
   echo "## MMDirector seed 1: 150 probes (../sweep_obase30k_probes) against 150 probes + 60 far misses (final 50)"
   pair $P/obstacle_base_mmdirector_s1/eval_traces/final_00030000.npz $MS1/eval_traces/final_00030000.npz
@@ -39,5 +34,5 @@ pair() { $PY scripts/paired_success.py "$@" 2>&1 | grep -v "argv\[0\]"; }
   echo "## the same, 200 further episodes (the same 200 start poses)"
   pair $DS0/eval_traces/eval_00030000.npz $MS0/eval_traces/eval_00030000.npz
 } > $F/paired.txt
-$PY scripts/failure_counts.py --held $MS1/eval_traces/*.npz $DS0/eval_traces/*.npz 2>&1 | grep -v "argv\[0\]" > $F/failure_counts.txt
-$PY scripts/far_arm_selections.py $MS1/eval_traces/*.npz 2>&1 | grep -v "argv\[0\]" > $F/far_arm_selections.txt
+counts $F $MS1/eval_traces/*.npz $DS0/eval_traces/*.npz
+far_arms $F $MS1/eval_traces/*.npz

@@ -2,14 +2,12 @@
 # Collects the MMDirector seed 2 run of this folder (README.md has the training and evaluation commands) into
 # runs/ and writes the reports (seeds 0, 1, 2 with Director seed 0) and the comparisons. Run from the repository root.
 set -euo pipefail
-M=${MMDIRECTOR:-.venv/bin/mmdirector}; PY=${PYTHON:-.venv/bin/python}
+source scripts/finalize_common.sh  # M, PY, export_runs, pair, counts, far_arms
 F=results/sweep_obase30k_far_s2
 A=runs/sweep_obase30k_far_s2
 MS2=$F/runs/obstacle_base_mmdirector_s2
 if [ -d "$A/obstacle_base_mmdirector_s2" ]; then  # the training machine: export the run folder's small files
-  rm -rf /tmp/fs2_export $F/runs
-  $M report dir=$A out=/tmp/fs2 export=/tmp/fs2_export >/dev/null
-  cp -r /tmp/fs2_export $F/runs  # with every tagged evaluation (selsampled, sampled, imaggreedy, imagsampled)
+  export_runs $A $F/runs  # with every tagged evaluation (selsampled, sampled, imaggreedy, imagsampled)
 fi
 # the report: MMDirector with probes + far misses, seeds 0 (../sweep_obase30k_far), 1 and Director seed 0
 # (../sweep_obase30k_far2) and 2 (here)
@@ -21,15 +19,15 @@ $M report dir=/tmp/obfs2 out=$F/report_eval200 evaluation=eval >/dev/null
 rm -rf /tmp/obfs2
 {
   echo "## MMDirector seed 2, greedy against the selector sampled, the same 200 start poses"
-  $PY scripts/paired_success.py $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/selsampled_00030000.npz 2>&1 | grep -v "argv\[0\]"
+  pair $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/selsampled_00030000.npz
   echo "## MMDirector seed 2, greedy against the manager sampled (Director's evaluation rule), the same 200 start poses"
-  $PY scripts/paired_success.py $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/sampled_00030000.npz 2>&1 | grep -v "argv\[0\]"
+  pair $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/sampled_00030000.npz
   echo "## MMDirector seed 2, the selector against imagined selection (select_rollouts=16), sampled and greedy rollouts, the first 100 start poses"
   for t in imagsampled imaggreedy; do
-    $PY scripts/paired_success.py $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/${t}_00030000.npz 2>&1 | grep -v "argv\[0\]"
+    pair $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/${t}_00030000.npz
   done
   echo "## imagined selection: sampled against greedy rollouts"
-  $PY scripts/paired_success.py $MS2/eval_traces/imagsampled_00030000.npz $MS2/eval_traces/imaggreedy_00030000.npz 2>&1 | grep -v "argv\[0\]"
+  pair $MS2/eval_traces/imagsampled_00030000.npz $MS2/eval_traces/imaggreedy_00030000.npz
 } > $F/paired.txt
-$PY scripts/failure_counts.py --held $MS2/eval_traces/*.npz 2>&1 | grep -v "argv\[0\]" > $F/failure_counts.txt
-$PY scripts/far_arm_selections.py $MS2/eval_traces/*.npz 2>&1 | grep -v "argv\[0\]" > $F/far_arm_selections.txt
+counts $F $MS2/eval_traces/*.npz
+far_arms $F $MS2/eval_traces/*.npz

@@ -3,14 +3,12 @@
 # and writes the reports (MMDirector seeds 0, 1, 2 with Director seeds 0 and 2) and the paired comparisons.
 # Run from the repository root.
 set -euo pipefail
-M=${MMDIRECTOR:-.venv/bin/mmdirector}; PY=${PYTHON:-.venv/bin/python}
+source scripts/finalize_common.sh  # M, PY, export_runs, pair, counts, far_arms
 F=results/sweep_obase30k_far_s2_director
 A=runs/sweep_obase30k_far_s2b
 DS2=$F/runs/obstacle_base_director_s2
 if [ -f "$A/obstacle_base_director_s2/final_eval.json" ]; then  # the training machine: export the run's small files
-  rm -rf /tmp/fs2d_export $F/runs
-  $M report dir=$A out=/tmp/fs2d export=/tmp/fs2d_export >/dev/null
-  cp -r /tmp/fs2d_export $F/runs
+  export_runs $A $F/runs
 fi
 # the report: MMDirector with probes + far misses, seeds 0 (../sweep_obase30k_far), 1 (../sweep_obase30k_far2),
 # 2 (../sweep_obase30k_far_s2), Director seeds 0 (../sweep_obase30k_far2) and 2 (here)
@@ -22,7 +20,6 @@ $M report dir=/tmp/obfs2d out=$F/report_eval200 evaluation=eval >/dev/null
 rm -rf /tmp/obfs2d
 MS2=results/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces
 DS0=results/sweep_obase30k_far2/director_s0/obstacle_base_director_s0/eval_traces
-pair() { $PY scripts/paired_success.py "$@" 2>&1 | grep -v "argv\[0\]"; }
 {
   echo "## MMDirector seed 2 against Director seed 2, final 50 (the same start poses)"
   pair $MS2/final_00030000.npz $DS2/eval_traces/final_*.npz
@@ -31,5 +28,5 @@ pair() { $PY scripts/paired_success.py "$@" 2>&1 | grep -v "argv\[0\]"; }
   echo "## Director seed 0 against Director seed 2, 200 further episodes"
   pair $DS0/eval_00030000.npz $DS2/eval_traces/eval_*.npz
 } > $F/paired.txt
-$PY scripts/failure_counts.py --held $DS2/eval_traces/*.npz 2>&1 | grep -v "argv\[0\]" > $F/failure_counts.txt
-$PY scripts/far_arm_selections.py $DS2/eval_traces/*.npz 2>&1 | grep -v "argv\[0\]" > $F/far_arm_selections.txt
+counts $F $DS2/eval_traces/*.npz
+far_arms $F $DS2/eval_traces/*.npz

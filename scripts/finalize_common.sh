@@ -1,0 +1,20 @@
+# The steps results/*/finalize.sh share (sourced from the repository root): the commands, the export
+# of a sweep's run folders and the comparisons on evaluation traces.
+M=${MMDIRECTOR:-.venv/bin/mmdirector}; PY=${PYTHON:-.venv/bin/python}
+
+# export_runs SWEEP_DIR DEST: the small files of the sweep's run folders (with every tagged
+# `mmdirector eval`) into DEST, replacing it
+export_runs() {
+  local tmp; tmp=$(mktemp -d)
+  "$M" report dir="$1" out="$tmp/report" export="$tmp/export" >/dev/null
+  rm -rf "$2" && cp -r "$tmp/export" "$2" && rm -rf "$tmp"
+}
+
+# pair A.npz B.npz: two evaluations on the same start poses (scripts/paired_success.py)
+pair() { "$PY" scripts/paired_success.py "$@" 2>&1 | grep -v "argv\[0\]"; }
+
+# counts FOLDER TRACES...: FOLDER/failure_counts.txt (with the held base, scripts/failure_counts.py)
+counts() { local f=$1; shift; "$PY" scripts/failure_counts.py --held "$@" 2>&1 | grep -v "argv\[0\]" > "$f/failure_counts.txt"; }
+
+# far_arms FOLDER TRACES...: FOLDER/far_arm_selections.txt (scripts/far_arm_selections.py)
+far_arms() { local f=$1; shift; "$PY" scripts/far_arm_selections.py "$@" 2>&1 | grep -v "argv\[0\]" > "$f/far_arm_selections.txt"; }
