@@ -274,6 +274,43 @@ def test_kill_mid_run_resumes_from_the_last_checkpoint(tmp_path, demos, monkeypa
     assert r.counters["env_steps"] == 90
 
 
+def test_a_kill_after_an_evaluation_leaves_one_row_per_step(tmp_path, demos, monkeypatch):
+    """An evaluation made after the last checkpoint is made again on resume: the killed run's row
+    and traces are dropped so the curve has one value per step; `mmdirector eval` of a run leaves
+    its episodes and rows, and its own rows stay on resume."""
+    kw = dict(steps=90, eval_every=30, checkpoint_minutes=1e6)  # checkpoints only after pre-training
+    t = loop.Trainer(_opts(tmp_path, demos, **kw))
+    calls = {"n": 0}
+    real = loop.run_episode
+
+    def dying(*a, **k):
+        calls["n"] += 1
+        if calls["n"] == 4:  # pre-training evaluation, RL episode, periodic evaluation at 30, kill
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    monkeypatch.setattr(loop, "run_episode", dying)
+    with pytest.raises(KeyboardInterrupt):
+        t.train()
+    monkeypatch.setattr(loop, "run_episode", real)
+    run = tmp_path / "run"
+    rows = lambda: [json.loads(line) for line in open(run / "eval.jsonl")]
+    assert [(r["tag"], r["env_steps"]) for r in rows()] == [("pretrained", 0), ("periodic", 30)]
+    # `mmdirector eval` of the checkpoint, as while the run still trains, changes nothing of the run's
+    episodes = sorted(os.listdir(run / "episodes"))
+    assert main(["eval", f"run={run}", "episodes=1", "figures=false"]) == 0
+    assert sorted(os.listdir(run / "episodes")) == episodes and len(rows()) == 3
+    r = loop.Trainer(_opts(tmp_path, demos, **kw))
+    assert r.counters["env_steps"] == 0
+    assert [(x["tag"], x["env_steps"]) for x in rows()] == [("pretrained", 0), ("eval", 0)]
+    assert "periodic_00000030.npz" not in os.listdir(run / "eval_traces")
+    r.train()
+    own = [(x["tag"], x["env_steps"]) for x in rows() if x["tag"] != "eval"]
+    assert own == [("pretrained", 0), ("periodic", 30), ("periodic", 60), ("periodic", 90), ("final", 90)]
+    steps = [json.loads(line)["step"] for line in open(run / "metrics.jsonl")]
+    assert steps == sorted(steps)  # the killed run's lines after the checkpoint are gone
+
+
 def test_resume_with_other_options_is_an_error(tmp_path, demos):
     loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))
     with pytest.raises(ConfigError, match="seed"):

@@ -9,8 +9,9 @@ alternates collecting one fixed-length episode in training-sample mode (epsilon-
 every `eval_every` environment steps.
 
 Resume: rerunning the same command continues from `checkpoint.pt` (model, optimisers,
-normalisers, counters and random generators); online episodes stored after that checkpoint are
-discarded, so a kill at any moment loses at most the steps since the last checkpoint. A
+normalisers, counters and random generators); online episodes, metrics.jsonl lines and the
+run's own evaluations (eval.jsonl rows, traces) written after that checkpoint are discarded, so a
+kill at any moment loses at most the steps since the last checkpoint and no step is logged twice. A
 process training a run holds `<run>/.train.lock`; a second one on the same folder is refused.
 """
 from __future__ import annotations
@@ -33,6 +34,7 @@ from mmdirector.checkpoint import CheckpointError, FolderBusyError, load_checkpo
 from mmdirector.config import ConfigError
 from mmdirector.data.episodes import EpisodeError, list_episodes, load_dataset
 from mmdirector.data.replay import Replay
+from mmdirector.experiments.runs import CURVE_TAGS
 from mmdirector.logger import Logger
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.train.episodes import run_episode, save_traces, selection_metrics
@@ -120,13 +122,17 @@ class Trainer:
         if resumed:
             self._load(ckpt)
         episodes_dir = os.path.join(self.run, "episodes")
-        self._prune_episodes(episodes_dir, self.counters["episodes"])
+        if not evaluation:  # `mmdirector eval` leaves the run it reads (maybe still training) as it is
+            self._prune_episodes(episodes_dir, self.counters["episodes"])
+            self._prune_evaluations()
         self.replay = Replay(episodes_dir, opts.capacity, self.wm_cfg.seq_len, opts.demo_share)
         if self.variant["experience"]:
             self.replay.add_demos(self.demos)
         self.probes = self._load_probes(opts.probes)
         self.replay.add_fixed(self.probes)
-        self.logger = Logger(self.run, opts.tensorboard, resume_step=self.counters["env_steps"] if resumed else None)
+        # a new run drops what an attempt killed before its first checkpoint logged
+        self.logger = Logger(self.run, opts.tensorboard, resume_step=None if evaluation else
+                             self.counters["env_steps"] if resumed else -1)
         self.last_save = time.time()
         if resumed:
             print(f"train: resumed {self.run} at {self.counters['env_steps']} env steps, "
@@ -162,6 +168,34 @@ class Trainer:
         for f in os.listdir(folder):
             if f.startswith("episode_") and f.endswith(".npz") and int(f[8:14]) >= keep:
                 os.remove(os.path.join(folder, f))
+
+    def _prune_evaluations(self):
+        """Drop the training's own evaluations (eval.jsonl rows and traces) made after the
+        checkpoint: they are made again, and a curve must not hold two values for one step.
+        Evaluations of `mmdirector eval` (other tags) are kept."""
+        c = self.counters
+
+        def stale(tag, step):  # after the checkpoint (pretrained: the checkpoint, if any, precedes it)
+            return tag in CURVE_TAGS and (step > c["env_steps"] or (tag == "pretrained" and c["next_eval"] == 0))
+        path = os.path.join(self.run, "eval.jsonl")
+        if os.path.exists(path):
+            keep = []
+            with open(path) as f:
+                for line in f:
+                    try:
+                        row = json.loads(line)
+                    except json.JSONDecodeError:
+                        continue  # a line cut short by a kill
+                    if not stale(row.get("tag", "periodic"), row.get("env_steps", 0)):
+                        keep.append(line)
+            with open(path + ".tmp", "w") as f:
+                f.writelines(keep)
+            os.replace(path + ".tmp", path)
+        traces = os.path.join(self.run, "eval_traces")
+        for f in os.listdir(traces) if os.path.isdir(traces) else ():
+            m = re.fullmatch(r"([A-Za-z0-9_]+)_(\d{8})\.npz", f)
+            if m and stale(m[1], int(m[2])):
+                os.remove(os.path.join(traces, f))
 
     def save(self):
         tree = {"agent": self.agent.checkpoint_state(), "counters": dict(self.counters),
@@ -350,7 +384,7 @@ def eval_command(opts: EvalOptions) -> int:
         raise ConfigError(f"{path}: no such file; is {opts.run!r} a run folder of `mmdirector train`?")
     if not os.path.exists(os.path.join(opts.run, "checkpoint.pt")):
         raise ConfigError(f"{opts.run}: no checkpoint.pt yet")
-    if not re.fullmatch(r"[A-Za-z0-9_]+", opts.tag) or opts.tag in ("final", "pretrained", "periodic"):
+    if not re.fullmatch(r"[A-Za-z0-9_]+", opts.tag) or opts.tag in CURVE_TAGS:
         raise ConfigError(f"option 'tag' must be letters, digits and _ and not final, pretrained or periodic "
                           f"(the training run's own evaluations), got {opts.tag!r}")
     train_opts = config.load_json(TrainOptions, path)
