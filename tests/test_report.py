@@ -257,6 +257,14 @@ def test_failures_oracle_start_areas_and_truncation(sweep):
     assert curve["steps"].max() == 100 and curve["mean"][-1] == pytest.approx(0.3)
 
 
+def test_a_repeated_evaluation_step_counts_once_the_later_row(tmp_path):
+    """Runs resumed before the trainer dropped a killed attempt's evaluations hold two rows for one
+    step (four committed runs do, with equal values): the curve takes the later, the resumed run's."""
+    fake_run(str(tmp_path), "r", "empty", "mmdirector", 0, curve=((0, 0.0), (50, 0.2), (50, 0.6), (100, 0.5)))
+    steps, rates = metrics.seed_curve(load_runs(str(tmp_path))[0], 100)
+    assert list(steps) == [0, 50, 100] and list(rates) == pytest.approx([0.0, 0.6, 0.5])
+
+
 def test_failure_kinds():
     e = lambda sel, reach: {"selected": np.array(sel), "reachable": np.array(reach, bool)}  # noqa: E731
     assert metrics.failure_kind(e([0, 1], [0, 1])) == "arm_failed"

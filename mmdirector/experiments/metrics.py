@@ -42,11 +42,12 @@ def common_budget(runs: list):
 
 def seed_curve(run, budget: int):
     """(steps, success rates) of one run's evaluations up to budget; where two evaluations share a
-    step (the last periodic one and the final one) the one with more episodes counts."""
+    step (the last periodic one and the final one) the one with more episodes counts, and of two
+    alike the later (a run resumed before the trainer dropped a killed attempt's rows repeats one)."""
     best = {}
     for row in run.curve:
         s = row["env_steps"]
-        if s <= budget and (s not in best or row.get("episodes", 0) > best[s].get("episodes", 0)):
+        if s <= budget and (s not in best or row.get("episodes", 0) >= best[s].get("episodes", 0)):
             best[s] = row
     steps = sorted(best)
     return np.array(steps, float), np.array([best[s]["success_rate"] for s in steps], float)
