@@ -352,6 +352,8 @@ def test_logger_writes_jsonl_and_truncates_on_resume(tmp_path):
     log.log(30, {"loss": 9.0}, prefix="train")
     rows = read_metrics(str(tmp_path / "metrics.jsonl"))
     assert [r["step"] for r in rows] == [10, 20, 30] and rows[-1]["train/loss"] == 9.0
+    Logger(str(tmp_path), tensorboard=False, resume_step=-1).close()  # a new run (train: no checkpoint yet)
+    assert read_metrics(str(tmp_path / "metrics.jsonl")) == []
 
 
 # ------------------------------------------------------------------------- end to end
