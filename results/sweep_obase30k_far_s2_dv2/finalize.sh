@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Collects the DreamerV2 seed 2 run of this folder (README.md has the training and evaluation commands) into
+# runs/ and writes the seed-2 reports (MMDirector, Director, modified and DreamerV2) and the paired comparisons.
+# Run from the repository root.
+set -euo pipefail
+source scripts/finalize_common.sh  # M, PY, export_runs, pair, counts, far_arms
+F=results/sweep_obase30k_far_s2_dv2
+A=runs/sweep_obase30k_far_s2_dv2
+DV2=$F/runs/obstacle_base_dreamerv2_s2
+if [ -f "$A/obstacle_base_dreamerv2_s2/final_eval.json" ]; then  # the training machine: export the run's small files
+  export_runs $A $F/runs
+fi
+# the seed-2 report: MMDirector (../sweep_obase30k_far_s2), Director (../sweep_obase30k_far_s2_director),
+# modified (../sweep_obase30k_far_s2_mod), DreamerV2 (here)
+rm -rf /tmp/obfs2v && mkdir -p /tmp/obfs2v && cp -r results/sweep_obase30k_far_s2/runs /tmp/obfs2v/mmd \
+  && cp -r results/sweep_obase30k_far_s2_director/runs /tmp/obfs2v/dir \
+  && cp -r results/sweep_obase30k_far_s2_mod/runs /tmp/obfs2v/mod && cp -r $F/runs /tmp/obfs2v/dv2
+$M report dir=/tmp/obfs2v out=$F/report >/dev/null
+$M report dir=/tmp/obfs2v out=$F/report_eval200 evaluation=eval >/dev/null
+rm -rf /tmp/obfs2v
+MS2=results/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces
+DS2=results/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces
+{
+  echo "## MMDirector seed 2 against DreamerV2 seed 2, final 50 (the same start poses)"
+  pair $MS2/final_00030000.npz $DV2/eval_traces/final_*.npz
+  echo "## MMDirector seed 2 against DreamerV2 seed 2, 200 further episodes (the same start poses)"
+  pair $MS2/eval_00030000.npz $DV2/eval_traces/eval_*.npz
+  echo "## DreamerV2 seed 2 against Director seed 2, final 50"
+  pair $DV2/eval_traces/final_*.npz $DS2/final_*.npz
+  echo "## DreamerV2 seed 2 against Director seed 2, 200 further episodes"
+  pair $DV2/eval_traces/eval_*.npz $DS2/eval_*.npz
+} > $F/paired.txt
+counts $F $DV2/eval_traces/*.npz
+far_arms $F $DV2/eval_traces/*.npz
