@@ -18,3 +18,14 @@ counts() { local f=$1; shift; "$PY" scripts/failure_counts.py --held "$@" 2>&1 |
 
 # far_arms FOLDER TRACES...: FOLDER/far_arm_selections.txt (scripts/far_arm_selections.py)
 far_arms() { local f=$1; shift; "$PY" scripts/far_arm_selections.py "$@" 2>&1 | grep -v "argv\[0\]" > "$f/far_arm_selections.txt"; }
+
+# reports FOLDER TMP NAME=RUNS_DIR...: FOLDER/report and FOLDER/report_eval200 (`evaluation=eval`) over
+# the runs of several folders of runs, each copied to TMP/NAME (the reports name TMP and NAME/run)
+reports() {
+  local f=$1 tmp=$2 s; shift 2
+  rm -rf "$tmp" && mkdir -p "$tmp"
+  for s in "$@"; do cp -r "${s#*=}" "$tmp/${s%%=*}"; done
+  "$M" report dir="$tmp" out="$f/report" >/dev/null
+  "$M" report dir="$tmp" out="$f/report_eval200" evaluation=eval >/dev/null
+  rm -rf "$tmp"
+}

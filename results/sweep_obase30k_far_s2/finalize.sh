@@ -2,7 +2,7 @@
 # Collects the MMDirector seed 2 run of this folder (README.md has the training and evaluation commands) into
 # runs/ and writes the reports (seeds 0, 1, 2 with Director seed 0) and the comparisons. Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh  # M, PY, export_runs, pair, counts, far_arms
+source scripts/finalize_common.sh  # M, PY, export_runs, reports, pair, counts, far_arms
 F=results/sweep_obase30k_far_s2
 A=runs/sweep_obase30k_far_s2
 MS2=$F/runs/obstacle_base_mmdirector_s2
@@ -11,12 +11,8 @@ if [ -d "$A/obstacle_base_mmdirector_s2" ]; then  # the training machine: export
 fi
 # the report: MMDirector with probes + far misses, seeds 0 (../sweep_obase30k_far), 1 and Director seed 0
 # (../sweep_obase30k_far2) and 2 (here)
-rm -rf /tmp/obfs2 && mkdir -p /tmp/obfs2 && cp -r results/sweep_obase30k_far/runs /tmp/obfs2/s0 \
-  && cp -r results/sweep_obase30k_far2/runs /tmp/obfs2/s1 && cp -r $F/runs /tmp/obfs2/s2 \
-  && cp -r results/sweep_obase30k_far2/director_s0 /tmp/obfs2/d0
-$M report dir=/tmp/obfs2 out=$F/report >/dev/null
-$M report dir=/tmp/obfs2 out=$F/report_eval200 evaluation=eval >/dev/null
-rm -rf /tmp/obfs2
+reports $F /tmp/obfs2 s0=results/sweep_obase30k_far/runs s1=results/sweep_obase30k_far2/runs s2=$F/runs \
+  d0=results/sweep_obase30k_far2/director_s0
 {
   echo "## MMDirector seed 2, greedy against the selector sampled, the same 200 start poses"
   pair $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/selsampled_00030000.npz

@@ -3,7 +3,7 @@
 # and writes the reports (MMDirector seeds 0, 1, 2 with Director seeds 0 and 2) and the paired comparisons.
 # Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh  # M, PY, export_runs, pair, counts, far_arms
+source scripts/finalize_common.sh  # M, PY, export_runs, reports, pair, counts, far_arms
 F=results/sweep_obase30k_far_s2_director
 A=runs/sweep_obase30k_far_s2b
 DS2=$F/runs/obstacle_base_director_s2
@@ -12,12 +12,8 @@ if [ -f "$A/obstacle_base_director_s2/final_eval.json" ]; then  # the training m
 fi
 # the report: MMDirector with probes + far misses, seeds 0 (../sweep_obase30k_far), 1 (../sweep_obase30k_far2),
 # 2 (../sweep_obase30k_far_s2), Director seeds 0 (../sweep_obase30k_far2) and 2 (here)
-rm -rf /tmp/obfs2d && mkdir -p /tmp/obfs2d && cp -r results/sweep_obase30k_far/runs /tmp/obfs2d/s0 \
-  && cp -r results/sweep_obase30k_far2/runs /tmp/obfs2d/s1 && cp -r results/sweep_obase30k_far_s2/runs /tmp/obfs2d/s2 \
-  && cp -r results/sweep_obase30k_far2/director_s0 /tmp/obfs2d/d0 && cp -r $F/runs /tmp/obfs2d/d2
-$M report dir=/tmp/obfs2d out=$F/report >/dev/null
-$M report dir=/tmp/obfs2d out=$F/report_eval200 evaluation=eval >/dev/null
-rm -rf /tmp/obfs2d
+reports $F /tmp/obfs2d s0=results/sweep_obase30k_far/runs s1=results/sweep_obase30k_far2/runs \
+  s2=results/sweep_obase30k_far_s2/runs d0=results/sweep_obase30k_far2/director_s0 d2=$F/runs
 MS2=results/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces
 DS0=results/sweep_obase30k_far2/director_s0/obstacle_base_director_s0/eval_traces
 {

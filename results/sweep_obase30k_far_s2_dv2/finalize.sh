@@ -3,7 +3,7 @@
 # runs/ and writes the seed-2 reports (MMDirector, Director, modified and DreamerV2) and the paired comparisons.
 # Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh  # M, PY, export_runs, pair, counts, far_arms
+source scripts/finalize_common.sh  # M, PY, export_runs, reports, pair, counts, far_arms
 F=results/sweep_obase30k_far_s2_dv2
 A=runs/sweep_obase30k_far_s2_dv2
 DV2=$F/runs/obstacle_base_dreamerv2_s2
@@ -12,12 +12,8 @@ if [ -f "$A/obstacle_base_dreamerv2_s2/final_eval.json" ]; then  # the training 
 fi
 # the seed-2 report: MMDirector (../sweep_obase30k_far_s2), Director (../sweep_obase30k_far_s2_director),
 # modified (../sweep_obase30k_far_s2_mod), DreamerV2 (here)
-rm -rf /tmp/obfs2v && mkdir -p /tmp/obfs2v && cp -r results/sweep_obase30k_far_s2/runs /tmp/obfs2v/mmd \
-  && cp -r results/sweep_obase30k_far_s2_director/runs /tmp/obfs2v/dir \
-  && cp -r results/sweep_obase30k_far_s2_mod/runs /tmp/obfs2v/mod && cp -r $F/runs /tmp/obfs2v/dv2
-$M report dir=/tmp/obfs2v out=$F/report >/dev/null
-$M report dir=/tmp/obfs2v out=$F/report_eval200 evaluation=eval >/dev/null
-rm -rf /tmp/obfs2v
+reports $F /tmp/obfs2v mmd=results/sweep_obase30k_far_s2/runs dir=results/sweep_obase30k_far_s2_director/runs \
+  mod=results/sweep_obase30k_far_s2_mod/runs dv2=$F/runs
 MS2=results/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces
 DS2=results/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces
 {

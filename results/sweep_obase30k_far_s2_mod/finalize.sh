@@ -3,7 +3,7 @@
 # runs/ and writes the seed-2 reports (MMDirector, Director and modified) and the paired comparisons.
 # Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh  # M, PY, export_runs, pair, counts, far_arms
+source scripts/finalize_common.sh  # M, PY, export_runs, reports, pair, counts, far_arms
 F=results/sweep_obase30k_far_s2_mod
 A=runs/sweep_obase30k_far_s2_mod
 MOD=$F/runs/obstacle_base_modified_s2
@@ -11,11 +11,7 @@ if [ -f "$A/obstacle_base_modified_s2/final_eval.json" ]; then  # the training m
   export_runs $A $F/runs
 fi
 # the seed-2 report: MMDirector (../sweep_obase30k_far_s2), Director (../sweep_obase30k_far_s2_director), modified (here)
-rm -rf /tmp/obfs2m && mkdir -p /tmp/obfs2m && cp -r results/sweep_obase30k_far_s2/runs /tmp/obfs2m/mmd \
-  && cp -r results/sweep_obase30k_far_s2_director/runs /tmp/obfs2m/dir && cp -r $F/runs /tmp/obfs2m/mod
-$M report dir=/tmp/obfs2m out=$F/report >/dev/null
-$M report dir=/tmp/obfs2m out=$F/report_eval200 evaluation=eval >/dev/null
-rm -rf /tmp/obfs2m
+reports $F /tmp/obfs2m mmd=results/sweep_obase30k_far_s2/runs dir=results/sweep_obase30k_far_s2_director/runs mod=$F/runs
 MS2=results/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces
 DS2=results/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces
 {
