@@ -252,21 +252,26 @@ def test_probes_join_the_online_replay_and_pretraining(tmp_path, demos):
         loop.Trainer(_opts(tmp_path / "other", demos, probes=str(other / "probes")))
 
 
-def test_kill_mid_run_resumes_from_the_last_checkpoint(tmp_path, demos, monkeypatch):
-    t = loop.Trainer(_opts(tmp_path, demos, steps=90, checkpoint_minutes=0.0))  # checkpoint after every episode
+def _train_until_killed(trainer, monkeypatch, episode: int):
+    """Train until a KeyboardInterrupt inside the episode-th episode played (evaluation or RL)."""
     calls = {"n": 0}
     real = loop.run_episode
 
     def dying(*a, **k):
         calls["n"] += 1
-        if calls["n"] == 3:  # the pre-training evaluation, one RL episode, then a kill inside the second
+        if calls["n"] == episode:
             raise KeyboardInterrupt
         return real(*a, **k)
 
     monkeypatch.setattr(loop, "run_episode", dying)
     with pytest.raises(KeyboardInterrupt):
-        t.train()
+        trainer.train()
     monkeypatch.setattr(loop, "run_episode", real)
+
+
+def test_kill_mid_run_resumes_from_the_last_checkpoint(tmp_path, demos, monkeypatch):
+    t = loop.Trainer(_opts(tmp_path, demos, steps=90, checkpoint_minutes=0.0))  # checkpoint after every episode
+    _train_until_killed(t, monkeypatch, 3)  # the pre-training evaluation, one RL episode, then a kill inside the second
     r = loop.Trainer(_opts(tmp_path, demos, steps=90, checkpoint_minutes=0.0))
     assert r.counters["env_steps"] == 30 and r.counters["episodes"] == 1
     assert len(r.replay.online) == 1
@@ -280,19 +285,7 @@ def test_a_kill_after_an_evaluation_leaves_one_row_per_step(tmp_path, demos, mon
     its episodes and rows, and its own rows stay on resume."""
     kw = dict(steps=90, eval_every=30, checkpoint_minutes=1e6)  # checkpoints only after pre-training
     t = loop.Trainer(_opts(tmp_path, demos, **kw))
-    calls = {"n": 0}
-    real = loop.run_episode
-
-    def dying(*a, **k):
-        calls["n"] += 1
-        if calls["n"] == 4:  # pre-training evaluation, RL episode, periodic evaluation at 30, kill
-            raise KeyboardInterrupt
-        return real(*a, **k)
-
-    monkeypatch.setattr(loop, "run_episode", dying)
-    with pytest.raises(KeyboardInterrupt):
-        t.train()
-    monkeypatch.setattr(loop, "run_episode", real)
+    _train_until_killed(t, monkeypatch, 4)  # pre-training evaluation, RL episode, periodic evaluation at 30, kill
     run = tmp_path / "run"
     rows = lambda: [json.loads(line) for line in open(run / "eval.jsonl")]
     assert [(r["tag"], r["env_steps"]) for r in rows()] == [("pretrained", 0), ("periodic", 30)]
