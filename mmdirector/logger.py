@@ -54,20 +54,26 @@ class Logger:
             self.writer.close()
 
     def _truncate(self, resume_step):
-        if not os.path.exists(self.path):
-            return
-        keep = []
-        with open(self.path) as f:
-            for line in f:
-                try:
-                    if json.loads(line)["step"] <= resume_step:
-                        keep.append(line)
-                except (json.JSONDecodeError, KeyError, TypeError):
-                    continue  # a line cut short by a kill
-        tmp = self.path + ".tmp"
-        with open(tmp, "w") as f:
-            f.writelines(keep)
-        os.replace(tmp, self.path)
+        filter_jsonl(self.path, lambda row: row["step"] <= resume_step)
+
+
+def filter_jsonl(path: str, keep):
+    """Rewrite the JSON-lines file `path` (atomically, if it exists) with the rows keep(row) accepts;
+    a line cut short by a kill, or one keep cannot read, is dropped."""
+    if not os.path.exists(path):
+        return
+    kept = []
+    with open(path) as f:
+        for line in f:
+            try:
+                if keep(json.loads(line)):
+                    kept.append(line)
+            except (json.JSONDecodeError, KeyError, TypeError):
+                continue
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.writelines(kept)
+    os.replace(tmp, path)
 
 
 def read_metrics(path: str) -> list:

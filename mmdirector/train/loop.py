@@ -35,7 +35,7 @@ from mmdirector.config import ConfigError
 from mmdirector.data.episodes import EpisodeError, list_episodes, load_dataset
 from mmdirector.data.replay import Replay
 from mmdirector.experiments.runs import CURVE_TAGS
-from mmdirector.logger import Logger
+from mmdirector.logger import Logger, filter_jsonl
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.train.episodes import run_episode, save_traces, selection_metrics
 from mmdirector.train.options import (TrainOptions, as_trained, option_differences, resolve_behavior,
@@ -177,20 +177,8 @@ class Trainer:
 
         def stale(tag, step):  # after the checkpoint (pretrained: the checkpoint, if any, precedes it)
             return tag in CURVE_TAGS and (step > c["env_steps"] or (tag == "pretrained" and c["next_eval"] == 0))
-        path = os.path.join(self.run, "eval.jsonl")
-        if os.path.exists(path):
-            keep = []
-            with open(path) as f:
-                for line in f:
-                    try:
-                        row = json.loads(line)
-                    except json.JSONDecodeError:
-                        continue  # a line cut short by a kill
-                    if not stale(row.get("tag", "periodic"), row.get("env_steps", 0)):
-                        keep.append(line)
-            with open(path + ".tmp", "w") as f:
-                f.writelines(keep)
-            os.replace(path + ".tmp", path)
+        filter_jsonl(os.path.join(self.run, "eval.jsonl"), lambda row: not stale(row.get("tag", "periodic"),
+                                                                                 row.get("env_steps", 0)))
         traces = os.path.join(self.run, "eval_traces")
         for f in os.listdir(traces) if os.path.isdir(traces) else ():
             m = re.fullmatch(r"([A-Za-z0-9_]+)_(\d{8})\.npz", f)
