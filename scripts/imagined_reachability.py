@@ -32,8 +32,8 @@ class Shadow:
     def __init__(self, agent, rollouts):
         self.agent, self.beh_cfg, self.rollouts = agent, agent.beh_cfg, rollouts
 
-    def act(self, obs, carry, is_first, greedy):
-        action, carry, out = self.agent.act(obs, carry, is_first, greedy)
+    def act(self, obs, carry, is_first, greedy, mask=None):
+        action, carry, out = self.agent.act(obs, carry, is_first, greedy, mask=mask)
         cuda = [self.agent.device] if self.agent.device.type == "cuda" else []
         with torch.random.fork_rng(devices=cuda):  # the episode itself draws what `mmdirector eval` draws
             out["arm_value"] = self.agent.imagined_selection(carry[0], self.rollouts)[1]

@@ -438,6 +438,20 @@ def test_far_arm_selections_script(tmp_path):
     assert got["far_stage_starts"] == 2  # episode 1: at 0.85 m (its first step) and at 1.5 m; episode 0 starts near
 
 
+def test_first_arm_distance_script(tmp_path):
+    """scripts/first_arm_distance.py: episodes binned by the distance of their first arm
+    selection (not of later ones), with their successes; episodes without one counted apart."""
+    mod = load_script("first_arm_distance")
+    np.savez(tmp_path / "t.npz", selected=np.array([0, 1, 1, 0, 1, 1, 0, 0, 1]),
+             goal_distance_2d=np.array([1.0, 0.75, 0.4, 0.9, 0.55, 0.3, 2.0, 1.5, 0.72]),
+             reachable=np.zeros(9, bool), episode=np.array([0, 0, 0, 1, 1, 1, 2, 2, 3]),
+             success=np.array([False, True, False, True]), collision=np.zeros(4, bool),
+             length=np.array([3, 3, 2, 1]), base_pose=np.zeros((9, 3)))
+    rows = mod.by_first_arm_distance(str(tmp_path / "t.npz"))
+    assert [r[2:] for r in rows[:-1]] == [(0, 0), (1, 1), (0, 0), (2, 1), (0, 0)]  # 0.55 m won; 0.75 and 0.72 m: one
+    assert rows[-1][2:] == (1, 0)  # episode 2 never selects the arm
+
+
 def test_base_progress_script(tmp_path):
     """scripts/base_progress.py: training episodes that met the task reward, and how close the
     base came to the goal in an evaluation's traces."""

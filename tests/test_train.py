@@ -72,6 +72,13 @@ def test_end_to_end_and_resume(tmp_path, demos):
     with np.load(run / "eval_traces" / "imagined_greedy_00000090.npz") as d:
         assert np.all(d["selected"] == (d["arm_value"] > 0))
     assert main(["eval", f"run={run}", "episodes=1", "select_greedy=true"]) == 2  # without select_rollouts: refused
+    # the first arm selection held (beh.arm_latch): no base selection after an arm one, and the rule is logged
+    assert main(["eval", f"run={run}", "episodes=2", "figures=false", "arm_latch=true", "tag=latch"]) == 0
+    with np.load(run / "eval_traces" / "latch_00000090.npz") as d:
+        for e in range(2):
+            sel = d["selected"][d["episode"] == e]
+            assert not np.any(np.diff(sel) < 0)  # never arm -> base
+    assert [r.get("arm_latch") for r in map(json.loads, open(run / "eval.jsonl")) if r["tag"] == "latch"] == [True]
     assert main(["eval", f"run={run}", "episodes=1", "tag=final"]) == 2
     # levels that sample in evaluation (Director's: the manager): each episode's draws follow its
     # seed, so the same command gives the same traces; an unknown level is refused

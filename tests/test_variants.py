@@ -204,3 +204,36 @@ def test_eval_sample_names_the_levels_that_sample_in_greedy_acting():
     assert dataclasses.replace(base, eval_sample="worker,manager").sampled_in_eval() == {"manager", "worker"}
     with pytest.raises(ConfigError, match="eval_sample.*'critic'.*selector, manager, worker"):
         dataclasses.replace(base, eval_sample="manager,critic").validate()
+
+
+def test_arm_latch_holds_the_first_arm_selection_in_evaluation(monkeypatch):
+    """beh.arm_latch: in a greedy (evaluation) episode the selector's first arm selection holds to
+    the episode's end, the worker only acts with the arm from there; without it, or in a
+    training-sample episode, the selector's mask is taken at every step (paper). An agent
+    without a selector refuses the option by name."""
+    from mmdirector.train.episodes import run_episode
+    wm = resolve("tiny")
+    base = resolve_behavior(TrainOptions(env="empty", preset="tiny"))
+    script = [0, 0, 1, 0, 0, 1, 0, 0]  # the selector's own choices: arm at steps 2 and 5 only
+
+    def selections(arm_latch, greedy):
+        torch.manual_seed(0)
+        env = mmdirector.make_env("empty", resolution=wm.resolution, max_steps=len(script))
+        agent = Agent(wm, dataclasses.replace(base, arm_latch=arm_latch, epsilon_selector=0.0), env.num_rays)
+        act, calls = agent.beh.act, []
+
+        def scripted(feat, greedy, mask=None):
+            calls.append(mask is not None)
+            m = mask if mask is not None else torch.eye(2)[[script[len(calls) - 1]]]
+            return act(feat, greedy, m)
+        monkeypatch.setattr(agent.beh, "act", scripted)
+        out = run_episode(env, agent, seed=0, greedy=greedy)
+        env.close()
+        assert all(actions.GROUP[a] == s for a, s in zip(out["trace"]["action"], out["trace"]["selected"]))
+        return out["trace"]["selected"].tolist()
+
+    assert selections(True, greedy=True) == [0, 0, 1, 1, 1, 1, 1, 1]
+    assert selections(False, greedy=True) == script
+    assert selections(True, greedy=False) == script
+    with pytest.raises(ConfigError, match="arm_latch.*no selector"):
+        dataclasses.replace(resolve_behavior(TrainOptions(agent="director", preset="tiny")), arm_latch=True).validate()

@@ -36,8 +36,10 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False) 
     reward, collision, terminated = 0.0, 0.0, False
     steps, trace, frames = [], {"base_pose": [], "selected": [], "action": [], "goal_distance_2d": []}, []
     uses_selector = agent.beh_cfg.selector
+    latch = greedy and agent.beh_cfg.arm_latch  # beh.arm_latch (evaluation): the first arm selection holds
+    latched = False
     while True:
-        action, carry, out = agent.act(obs, carry, first, greedy)
+        action, carry, out = agent.act(obs, carry, first, greedy, mask=ARM_MASK if latched else None)
         step = {"image": obs["image"], "depth": obs["depth"], "proprio": obs["proprio"],
                 "rays": obs.get("rays", np.zeros(0, np.float32)), "action": prev_action, "mask": prev_mask,
                 "reward": np.float32(reward), "collision": np.float32(collision), "is_first": first,
@@ -45,6 +47,7 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False) 
         steps.append(step)
         # the embodiment selection: the selector's mask, or the action's group (post-hoc) without one
         selected = int(np.argmax(out["mask"])) if uses_selector else int(action_table.GROUP[action])
+        latched = latched or (latch and selected == action_table.ARM)
         trace["base_pose"].append(info["base_pose"])
         trace["selected"].append(selected)
         trace["action"].append(action)

@@ -256,6 +256,8 @@ class Trainer:
         row = {"env_steps": c["env_steps"], "updates": c["updates"], "tag": tag, "episodes": episodes, **metrics}
         if sampled:
             row["eval_sample"] = ",".join(sampled)
+        if self.beh_cfg.arm_latch:
+            row["arm_latch"] = True
         if self.beh_cfg.select_rollouts:
             row["select_rollouts"], row["select_greedy"] = self.beh_cfg.select_rollouts, self.beh_cfg.select_greedy
         with open(os.path.join(self.run, "eval.jsonl"), "a") as f:
@@ -337,6 +339,8 @@ class EvalOptions:
     select_greedy: bool = field(default=False, metadata={"help": "(ours) with select_rollouts: the arm rollouts' manager "
                                                                 "and worker take their modes, as the arm acts here "
                                                                 "(false: the run's own beh.select_greedy)"})
+    arm_latch: bool = field(default=False, metadata={"help": "(ours) once the selector picks the arm it stays selected "
+                                                            "to the episode's end (false: the run's own beh.arm_latch)"})
     sample: str = field(default="run", metadata={"help": "(ours) run: the run's own beh.eval_sample; none: every level "
                                                         "takes its mode; or a comma list of the levels that sample "
                                                         "(selector, manager, worker; Director's evaluation: manager)"})
@@ -386,6 +390,8 @@ def eval_command(opts: EvalOptions) -> int:
         changes["select_rollouts"] = opts.select_rollouts
     if opts.select_greedy:
         changes["select_greedy"] = True
+    if opts.arm_latch:
+        changes["arm_latch"] = True
     if opts.sample != "run":
         changes["eval_sample"] = "" if opts.sample == "none" else opts.sample
     if changes:

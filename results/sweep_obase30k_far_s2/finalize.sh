@@ -24,6 +24,12 @@ reports $F /tmp/obfs2 s0=results/sweep_obase30k_far/runs s1=results/sweep_obase3
   done
   echo "## imagined selection: sampled against greedy rollouts"
   pair $MS2/eval_traces/imagsampled_00030000.npz $MS2/eval_traces/imaggreedy_00030000.npz
+  echo "## MMDirector seed 2, the selector's mask at every step against the first arm selection held (arm_latch=true), the same 200 start poses"
+  pair $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/latch_00030000.npz
+  echo "## MMDirector seed 2, the plain evaluation again with two threads (eval2t): the same outcomes?"
+  pair $MS2/eval_traces/eval_00030000.npz $MS2/eval_traces/eval2t_00030000.npz
 } > $F/paired.txt
+"$PY" scripts/first_arm_distance.py $MS2/eval_traces/{eval,latch}_00030000.npz \
+  results/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces/eval_00030000.npz 2>&1 | grep -v "argv\[0\]" > $F/first_arm_distance.txt
 counts $F $MS2/eval_traces/*.npz
 far_arms $F $MS2/eval_traces/*.npz
