@@ -1,7 +1,9 @@
 """Run metrics: one JSON line per logged step in metrics.jsonl, plus TensorBoard scalars.
 
 A resumed run passes `resume_step`: lines and events logged after that step by the interrupted
-run are dropped, so a curve never holds two values for one step. TensorBoard is optional: without
+run are dropped, so a curve never holds two values for one step; `stale(row)` names further lines
+of the interrupted run to drop (the trainer's: pre-training lines of updates after its
+checkpoint, which all lie at environment step 0). TensorBoard is optional: without
 the `tensorboard` package only metrics.jsonl is written (and a note says so).
 """
 from __future__ import annotations
@@ -13,11 +15,11 @@ import time
 
 
 class Logger:
-    def __init__(self, directory: str, tensorboard: bool = True, resume_step: int | None = None):
+    def __init__(self, directory: str, tensorboard: bool = True, resume_step: int | None = None, stale=None):
         os.makedirs(directory, exist_ok=True)
         self.path = os.path.join(directory, "metrics.jsonl")
         if resume_step is not None:
-            self._truncate(resume_step)
+            filter_jsonl(self.path, lambda row: row["step"] <= resume_step and not (stale and stale(row)))
         self.writer = None
         if tensorboard:
             try:
@@ -52,9 +54,6 @@ class Logger:
     def close(self):
         if self.writer is not None:
             self.writer.close()
-
-    def _truncate(self, resume_step):
-        filter_jsonl(self.path, lambda row: row["step"] <= resume_step)
 
 
 def filter_jsonl(path: str, keep):

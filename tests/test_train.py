@@ -311,6 +311,32 @@ def test_a_kill_after_an_evaluation_leaves_one_row_per_step(tmp_path, demos, mon
     assert steps == sorted(steps)  # the killed run's lines after the checkpoint are gone
 
 
+def test_a_kill_in_pretraining_leaves_one_line_per_update(tmp_path, demos, monkeypatch):
+    """Pre-training logs at environment step 0: a resume drops the killed attempt's lines of the
+    updates after its checkpoint, so every update's line appears once."""
+    kw = dict(steps=30, pretrain_updates=6, log_every=1, checkpoint_minutes=1e6)
+    t = loop.Trainer(_opts(tmp_path, demos, **kw))
+    real = loop.Trainer.update
+
+    def dying(self, pretrain):
+        real(self, pretrain)
+        if self.counters["updates"] == 2:
+            self.save()  # the last checkpoint
+        if self.counters["updates"] == 4:
+            raise KeyboardInterrupt
+    monkeypatch.setattr(loop.Trainer, "update", dying)
+    with pytest.raises(KeyboardInterrupt):
+        t.train()
+    monkeypatch.setattr(loop.Trainer, "update", real)
+    lines = lambda: [json.loads(line) for line in open(tmp_path / "run" / "metrics.jsonl")]
+    assert [r["train/updates"] for r in lines()] == [1, 2, 3, 4]
+    r = loop.Trainer(_opts(tmp_path, demos, **kw))
+    assert r.counters["pretrain_updates"] == 2 and [x["train/updates"] for x in lines()] == [1, 2]
+    r.train()
+    updates = [x["train/updates"] for x in lines() if "train/updates" in x]
+    assert updates == sorted(set(updates)) and updates[:6] == [1, 2, 3, 4, 5, 6]
+
+
 def test_resume_with_other_options_is_an_error(tmp_path, demos):
     loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))
     with pytest.raises(ConfigError, match="seed"):

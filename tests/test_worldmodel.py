@@ -354,6 +354,14 @@ def test_logger_writes_jsonl_and_truncates_on_resume(tmp_path):
     assert [r["step"] for r in rows] == [10, 20, 30] and rows[-1]["train/loss"] == 9.0
     Logger(str(tmp_path), tensorboard=False, resume_step=-1).close()  # a new run (train: no checkpoint yet)
     assert read_metrics(str(tmp_path / "metrics.jsonl")) == []
+    # pre-training logs at environment step 0: a resume drops the lines of updates after its checkpoint
+    log = Logger(str(tmp_path), tensorboard=False)
+    for u in (25, 50, 75):
+        log.log(0, {"loss": u, "updates": u}, prefix="train")
+    log.log(0, {"success_rate": 0.5}, prefix="eval")
+    log.close()
+    Logger(str(tmp_path), tensorboard=False, resume_step=0, stale=lambda r: r.get("train/updates", 0) > 50).close()
+    assert [r.get("train/updates") for r in read_metrics(str(tmp_path / "metrics.jsonl"))] == [25, 50, None]
 
 
 # ------------------------------------------------------------------------- end to end

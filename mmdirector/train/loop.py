@@ -130,9 +130,16 @@ class Trainer:
             self.replay.add_demos(self.demos)
         self.probes = self._load_probes(opts.probes)
         self.replay.add_fixed(self.probes)
-        # a new run drops what an attempt killed before its first checkpoint logged
+        # a new run drops what an attempt killed before its first checkpoint logged; a resumed one
+        # what the interrupted attempt logged after its checkpoint: lines of later environment
+        # steps, and at step 0 those of later pre-training updates and of a repeated pretrained evaluation
+        c = self.counters
+
+        def stale(row):
+            return row.get("train/updates", 0) > c["updates"] or (
+                c["next_eval"] == 0 and any(k.startswith("eval/") for k in row))
         self.logger = Logger(self.run, opts.tensorboard, resume_step=None if evaluation else
-                             self.counters["env_steps"] if resumed else -1)
+                             c["env_steps"] if resumed else -1, stale=stale)
         self.last_save = time.time()
         if resumed:
             print(f"train: resumed {self.run} at {self.counters['env_steps']} env steps, "
