@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Collects the MMDirector seed 2 run with beh.reward_arm_unreachable=-2 of this folder (README.md has the
+# commands) into runs/ and writes its reports, the paired comparisons with MMDirector and Director seed 2 at the
+# paper's reward table, the failure counts and the first-arm distances. Run from the repository root.
+set -euo pipefail
+source scripts/finalize_common.sh  # M, PY, export_runs, reports, pair, counts, far_arms
+F=results/sweep_obase30k_far_s2_u2
+A=runs/sweep_obase30k_far_s2_u2
+U=$F/runs/obstacle_base_mmdirector_s2/eval_traces
+if [ -f "$A/obstacle_base_mmdirector_s2/final_eval.json" ]; then  # the training machine: export the run's small files
+  export_runs $A $F/runs
+fi
+reports $F /tmp/obfs2u u2=$F/runs  # this run alone: the report pools runs of one agent as seeds
+M=results/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces
+D=results/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces
+{
+  echo "## MMDirector seed 2, reward table 2 / -1 / 0 (paper) against 2 / -2 / 0 (here), final 50 (the same start poses)"
+  pair $M/final_00030000.npz $U/final_*.npz
+  echo "## the same, 200 further episodes (the same start poses)"
+  pair $M/eval_00030000.npz $U/eval_*.npz
+  echo "## Director seed 2 against this run, final 50"
+  pair $D/final_00030000.npz $U/final_*.npz
+  echo "## Director seed 2 against this run, 200 further episodes"
+  pair $D/eval_00030000.npz $U/eval_*.npz
+} > $F/paired.txt
+counts $F $U/*.npz
+far_arms $F $U/{final,eval}_*.npz
+"$PY" scripts/first_arm_distance.py $U/eval_*.npz $M/eval_00030000.npz 2>&1 | grep -v "argv\[0\]" > $F/first_arm_distance.txt
