@@ -120,6 +120,21 @@ def test_metadata_records_the_collection(dataset):
         assert [f["file"] for f in meta["files"]] == [os.path.basename(p) for p in list_episodes(os.path.join(out, env))]
 
 
+def test_another_stop_band_moves_the_hand_over(tmp_path):
+    """`stop_band` sets where the expert hands over; metadata.json records it."""
+    out = tmp_path / "band"
+    meta = collect(_options(out, env="empty", episodes=3, probes=0, stop_band="0.75,0.775"), progress=False)
+    assert meta["empty"]["demos"]["stop_band_m"] == [0.75, 0.775]
+    # (the default band's demos of these seeds hand over at 0.47-0.60 m)
+    slack = expert.ARRIVE_TOLERANCE + actions.BASE_STEP
+    for ep in load_dataset(str(out), demo=True):
+        x, y = ep["priv_base_pose"][int(ep["stage_ends"][0]), :2] - get_scene("empty").goal[:2]
+        assert 0.75 - slack <= np.hypot(x, y) <= 0.775 + slack
+        assert ep["reward"][-1] > 0
+    from mmdirector.demos.collect import check_stop_band
+    assert "0.75-0.775 m" in check_stop_band(str(out))
+
+
 def test_demos_of_another_expert_band_are_named(tmp_path, dataset):
     from mmdirector.demos.collect import check_stop_band
     out, _ = dataset
@@ -252,6 +267,9 @@ def test_options_are_validated():
         override(DemoOptions(), {"env": "kitchen"})
     with pytest.raises(ConfigError, match="start area"):
         override(DemoOptions(), {"start_area": "moon"})
+    for bad in ("0.7", "far,0.8", "0.8,0.7", "0,0.7"):
+        with pytest.raises(ConfigError, match=f"stop_band.*{bad}"):
+            override(DemoOptions(), {"stop_band": bad})
     assert DemoOptions(env="all").envs() == ENVS
     assert DemoOptions(env="all", out="x").folder("room") == os.path.join("x", "room")
     assert DemoOptions(env="room").folder("room") == os.path.join("data", "demos", "room")

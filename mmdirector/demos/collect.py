@@ -31,7 +31,7 @@ import mmdirector
 from mmdirector.config import ConfigError, to_dict, write_json
 from mmdirector.data.episodes import SUBGOAL_K, save_episode
 from mmdirector.demos import planner
-from mmdirector.demos.expert import STOP_RADII, demo_episode, stop_candidates
+from mmdirector.demos.expert import STOP_BAND, demo_episode, stop_candidates
 from mmdirector.demos.probes import check_probe_kinds, probe_episode, probe_kinds
 from mmdirector.demos.rollout import ExpertFailure, Rollout
 from mmdirector.sim import actions, robot
@@ -57,6 +57,9 @@ class DemoOptions:
     resolution: int = field(default=64, metadata={"help": "camera image size (pixels)"})
     start_area: str = field(default="far", metadata={"help": "start area of the episodes (near, mid, far)"})
     overwrite: bool = field(default=False, metadata={"help": "replace the episodes already in out"})
+    stop_band: str = field(default=f"{STOP_BAND[0]},{STOP_BAND[1]}",
+                           metadata={"help": "nearest,farthest base-goal distance [m] at which the expert stops the "
+                                             "base and hands over to the arm"})
 
     def validate(self):
         if self.env != "all":
@@ -77,6 +80,18 @@ class DemoOptions:
             if self.start_area not in get_scene(name).start_areas:
                 raise ConfigError(f"option 'start_area': {name} has no start area {self.start_area!r}; valid: "
                                   f"{', '.join(get_scene(name).start_areas)}")
+        self.band()
+
+    def band(self) -> tuple:
+        """stop_band as (nearest, farthest) in metres."""
+        try:
+            near, far = (float(v) for v in self.stop_band.split(","))
+        except ValueError:
+            raise ConfigError(f"option 'stop_band': expected two distances in metres as NEAR,FAR "
+                              f"(e.g. 0.45,0.7), got {self.stop_band!r}") from None
+        if not 0 < near <= far:
+            raise ConfigError(f"option 'stop_band': need 0 < NEAR <= FAR, got {self.stop_band!r}")
+        return near, far
 
     def kinds(self, env: str) -> tuple:
         """The probe kinds of env, taken in turn by episode index."""
@@ -95,27 +110,30 @@ class DemoOptions:
 
 
 # ------------------------------------------------------------------------------------- worker
-_STATE = {}  # per worker process: (env, resolution, start_area) -> (Rollout, stop candidates)
+_STATE = {}  # per worker process: (env, resolution, start_area) -> Rollout
+_CANDIDATES = {}  # per worker process: (env, resolution, start_area, stop band) -> stop candidates
 
 
-def _rollout(env_name, resolution, start_area):
-    """This process's own environment (made on first use) and its stop candidates."""
+def _rollout(env_name, resolution, start_area, band):
+    """This process's own environment (made on first use) and its stop candidates in band."""
     key = (env_name, resolution, start_area)
     if key not in _STATE:
         env = mmdirector.make_env(env_name, mode="train", resolution=resolution, start_area=start_area,
                                   max_steps=MAX_STEPS)
-        rollout = Rollout(env, planner.ClearanceGrid(env.unwrapped.scene))
-        _STATE[key] = (rollout, stop_candidates(rollout))
-    return _STATE[key]
+        _STATE[key] = Rollout(env, planner.ClearanceGrid(env.unwrapped.scene))
+    if key + (band,) not in _CANDIDATES:
+        _CANDIDATES[key + (band,)] = stop_candidates(_STATE[key], band)
+    return _STATE[key], _CANDIDATES[key + (band,)]
 
 
 def collect_one(task) -> dict:
     """Make and save one episode; returns its summary (lengths, attempts, rejection reasons).
 
-    task: (env_name, stream "demos"/"probes", index, seed, resolution, start_area, path, probe kinds).
+    task: (env_name, stream "demos"/"probes", index, seed, resolution, start_area, path, probe kinds,
+    stop band).
     """
-    env_name, stream, index, seed, resolution, start_area, path, kinds = task
-    rollout, candidates = _rollout(env_name, resolution, start_area)
+    env_name, stream, index, seed, resolution, start_area, path, kinds, band = task
+    rollout, candidates = _rollout(env_name, resolution, start_area, band)
     kinds = ("demo",) if stream == "demos" else kinds
     kind = kinds[index % len(kinds)]
     rejections = []
@@ -165,8 +183,8 @@ LEGACY_STOP_BAND = [0.45, 0.7]
 
 
 def stop_band() -> list:
-    """[nearest, farthest] base-goal distance [m] at which the expert hands over to the arm."""
-    return [round(float(STOP_RADII.min()), 3), round(float(STOP_RADII.max()), 3)]
+    """[nearest, farthest] base-goal distance [m] at which the default expert hands over to the arm."""
+    return [round(float(v), 3) for v in STOP_BAND]
 
 
 def check_stop_band(folder: str) -> str | None:
@@ -181,8 +199,8 @@ def check_stop_band(folder: str) -> str | None:
     if band == now:
         return None
     return (f"{folder}: demonstrations made by an expert that hands over to the arm at {band[0]}-{band[1]} m "
-            f"from the goal; this code's expert hands over at {now[0]}-{now[1]} m "
-            f"(a new demo folder regenerates them)")
+            f"from the goal; this code's default expert hands over at {now[0]}-{now[1]} m "
+            f"(a new demo folder regenerates them; `mmdirector demos stop_band=...` sets another band)")
 
 
 def metadata(env_name, stream, summaries, opts: DemoOptions, seconds: float) -> dict:
@@ -194,7 +212,8 @@ def metadata(env_name, stream, summaries, opts: DemoOptions, seconds: float) -> 
         "environment": scene.name, "env_id": scene.env_id, "kind": stream,
         "robot_version": robot.ROBOT_VERSION, "action_table_version": actions.ACTION_TABLE_VERSION,
         "resolution": opts.resolution, "start_area": opts.start_area, "seed": opts.seed, "subgoal_k": SUBGOAL_K,
-        "env_mode": "train", "env_max_steps": MAX_STEPS, "stop_band_m": stop_band(),
+        "env_mode": "train", "env_max_steps": MAX_STEPS,
+        "stop_band_m": [round(v, 3) for v in opts.band()],
         "episodes": len(summaries), "steps": steps,
         "stage_lengths": {"base": _stats([s["base_steps"] for s in summaries]),
                           "arm": _stats([s["arm_steps"] for s in summaries]),
@@ -254,7 +273,7 @@ def collect(opts: DemoOptions, progress=True) -> dict:
         for env_name, stream, folder, count in jobs:
             kinds = opts.kinds(env_name)
             tasks = [(env_name, stream, i, opts.seed, opts.resolution, opts.start_area,
-                      os.path.join(folder, f"episode_{i:06d}.npz"), kinds) for i in range(count)]
+                      os.path.join(folder, f"episode_{i:06d}.npz"), kinds, opts.band()) for i in range(count)]
             start = time.perf_counter()
             summaries = list(tqdm(run(collect_one, tasks), total=count, desc=f"{env_name} {stream}",
                                   disable=not progress, leave=True))

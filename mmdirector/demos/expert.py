@@ -33,7 +33,9 @@ from mmdirector.sim.reachability import aim_yaw
 # up to 0.80 m; a band up to 0.775 m was tried and made things worse (results/sweep_empty30k_r78/:
 # 0.57 success on 200 episodes against 0.69, near share 0.67 against 0.97: the selector took the
 # arm from farther out and kept it), so the expert stays inside the arm's band, not at its edge.
-STOP_RADII = np.arange(0.45, 0.70 + 1e-9, 0.025)
+# Another band is a demo option (`mmdirector demos stop_band=0.45,0.775`), recorded in metadata.json.
+STOP_BAND = (0.45, 0.70)
+STOP_STEP = 0.025  # [m] spacing of the candidate radii
 STOP_ANGLES = np.radians(np.arange(0, 360, 5))  # directions from the goal to the base
 STOP_CLEARANCE = 0.08  # [m] the stopped base does not brush obstacles
 ARM_MARGIN = 0.02  # [m] the arm plan ends this far inside the 0.1 m success radius
@@ -44,10 +46,16 @@ YAW_JITTER = 0.04  # [rad] seeded offset of the final heading from aim_yaw
 SETTLE_MOVES = ((), (FORWARD,), (BACKWARD,), (FORWARD, FORWARD), (BACKWARD, BACKWARD))
 
 
-def stop_candidates(rollout: Rollout):
-    """Admissible stop positions (C, 2) around the goal (see the module docstring)."""
+def stop_radii(band=STOP_BAND):
+    """Candidate base-goal distances [m]: band[0] to band[1] in steps of STOP_STEP."""
+    return np.arange(band[0], band[1] + 1e-9, STOP_STEP)
+
+
+def stop_candidates(rollout: Rollout, band=STOP_BAND):
+    """Admissible stop positions (C, 2) around the goal at base-goal distances in `band` [m]
+    (see the module docstring)."""
     goal, oracle, world = rollout.goal, rollout.oracle, rollout.world
-    r, a = np.meshgrid(STOP_RADII, STOP_ANGLES)
+    r, a = np.meshgrid(stop_radii(band), STOP_ANGLES)
     pos = goal[:2] + np.stack([r.ravel() * np.cos(a.ravel()), r.ravel() * np.sin(a.ravel())], -1)
     pos = pos[rollout.grid.in_bounds(pos) & (rollout.grid.clearance_at(pos) >= STOP_CLEARANCE)]
     keep = []
