@@ -19,19 +19,14 @@ def by_first_arm_distance(path: str) -> list:
     the episodes that select the arm; the last row (nan, nan, n, s) counts those that never do."""
     with np.load(path) as f:
         cut = episodes(dict(f))
-    first, never = [], [0, 0]
-    for e in cut:
-        arm = np.flatnonzero(e["selected"] == ARM)
-        if len(arm):
-            first.append((float(e["goal_distance_2d"][arm[0]]), bool(e["success"])))
-        else:
-            never[0], never[1] = never[0] + 1, never[1] + int(bool(e["success"]))
-    dist = np.array([d for d, _ in first])
-    won = np.array([s for _, s in first], bool)
-    rows = []
-    for lo, hi in zip(BINS[:-1], BINS[1:]):
-        m = (dist >= lo) & (dist < hi) if len(dist) else np.zeros(0, bool)
-        rows.append((lo, hi, int(m.sum()), int(won[m].sum())))
+    first = [np.flatnonzero(e["selected"] == ARM)[:1] for e in cut]
+    won = np.array([bool(e["success"]) for e in cut])
+    some = np.array([len(i) > 0 for i in first], bool)
+    dist = np.array([float(e["goal_distance_2d"][i[0]]) for e, i in zip(cut, first) if len(i)])
+    n, _ = np.histogram(dist, BINS)
+    s, _ = np.histogram(dist[won[some]], BINS)
+    rows = [(lo, hi, int(a), int(b)) for lo, hi, a, b in zip(BINS[:-1], BINS[1:], n, s)]
+    never = (int((~some).sum()), int((won & ~some).sum()))
     return rows + [(float("nan"), float("nan"), *never)]
 
 

@@ -133,13 +133,11 @@ class Trainer:
         # a new run drops what an attempt killed before its first checkpoint logged; a resumed one
         # what the interrupted attempt logged after its checkpoint: lines of later environment
         # steps, and at step 0 those of later pre-training updates and of a repeated pretrained evaluation
-        c = self.counters
-
-        def stale(row):
-            return row.get("train/updates", 0) > c["updates"] or (
-                c["next_eval"] == 0 and any(k.startswith("eval/") for k in row))
         self.logger = Logger(self.run, opts.tensorboard, resume_step=None if evaluation else
-                             c["env_steps"] if resumed else -1, stale=stale)
+                             self.counters["env_steps"] if resumed else -1,
+                             stale=lambda row: self._after_checkpoint(
+                                 updates=row.get("train/updates", 0),
+                                 pretrained=any(k.startswith("eval/") for k in row)))
         self.last_save = time.time()
         if resumed:
             print(f"train: resumed {self.run} at {self.counters['env_steps']} env steps, "
@@ -176,14 +174,19 @@ class Trainer:
             if f.startswith("episode_") and f.endswith(".npz") and int(f[8:14]) >= keep:
                 os.remove(os.path.join(folder, f))
 
+    def _after_checkpoint(self, step=0, updates=0, pretrained=False) -> bool:
+        """Whether what was logged at environment step `step` after `updates` updates (or, with
+        `pretrained`, the pretrained evaluation) came after the checkpoint: an interrupted attempt's,
+        made again on resume. The pretrained evaluation follows the checkpoint saved before it."""
+        c = self.counters
+        return step > c["env_steps"] or updates > c["updates"] or (pretrained and c["next_eval"] == 0)
+
     def _prune_evaluations(self):
         """Drop the training's own evaluations (eval.jsonl rows and traces) made after the
         checkpoint: they are made again, and a curve must not hold two values for one step.
         Evaluations of `mmdirector eval` (other tags) are kept."""
-        c = self.counters
-
-        def stale(tag, step):  # after the checkpoint (pretrained: the checkpoint, if any, precedes it)
-            return tag in CURVE_TAGS and (step > c["env_steps"] or (tag == "pretrained" and c["next_eval"] == 0))
+        def stale(tag, step):
+            return tag in CURVE_TAGS and self._after_checkpoint(step=step, pretrained=tag == "pretrained")
         filter_jsonl(os.path.join(self.run, "eval.jsonl"), lambda row: not stale(row.get("tag", "periodic"),
                                                                                  row.get("env_steps", 0)))
         traces = os.path.join(self.run, "eval_traces")
