@@ -13,6 +13,20 @@ export_runs() {
 # pair A.npz B.npz: two evaluations on the same start poses (scripts/paired_success.py)
 pair() { "$PY" scripts/paired_success.py "$@" 2>&1 | grep -v "argv\[0\]"; }
 
+# paired TITLE A.npz B.npz: a "## TITLE" line and pair's comparison of A and B
+paired() { echo "## $1"; pair "$2" "$3"; }
+
+# export_if FILE SWEEP_DIR DEST: export_runs SWEEP_DIR DEST where FILE exists (the training machine)
+export_if() { if [ -f "$1" ]; then export_runs "$2" "$3"; fi; }
+
+# report_one FOLDER TMP NAME RUNS_DIR HAS_EVAL: reports of one folder of runs; without the 200-episode
+# evaluation yet (HAS_EVAL empty), FOLDER/report of the final evaluations only
+report_one() {
+  if [ -n "$5" ]; then reports "$1" "$2" "$3=$4"; return; fi
+  rm -rf "$2" && mkdir -p "$2" && cp -r "$4" "$2/$3"
+  "$M" report dir="$2" out="$1/report" >/dev/null && rm -rf "$2"
+}
+
 # counts FOLDER TRACES...: FOLDER/failure_counts.txt (with the held base, scripts/failure_counts.py)
 counts() { local f=$1; shift; "$PY" scripts/failure_counts.py --held "$@" 2>&1 | grep -v "argv\[0\]" > "$f/failure_counts.txt"; }
 
