@@ -3,7 +3,7 @@
 # 30000-step runs continued to 45000 steps) into runs/ and writes the report, the paired comparisons,
 # the failure counts and the first-arm distances. Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh  # M, PY, export_runs, reports, pair, counts, far_arms
+source scripts/finalize_common.sh  # M, PY, export_if, reports, paired, counts, far_arms
 F=results/sweep_obase45k_far_s2
 A=runs/sweep_obase45k_far_s2
 MS=$F/runs/obstacle_base_mmdirector_s2/eval_traces
@@ -15,14 +15,10 @@ reports $F /tmp/obfs45 s2=$F/runs
 M30=results/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces
 D30=results/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces
 {
-  echo "## MMDirector against Director at 45000 steps, final 50 (the same start poses)"
-  pair $MS/final_00045000.npz $DS/final_00045000.npz
-  echo "## MMDirector against Director at 45000 steps, 200 further episodes (the same start poses)"
-  pair $MS/eval_00045000.npz $DS/eval_00045000.npz
-  echo "## MMDirector at 30000 against 45000 steps, final 50 (the final evaluation's start poses do not change with the steps)"
-  pair $M30/final_00030000.npz $MS/final_00045000.npz
-  echo "## Director at 30000 against 45000 steps, final 50"
-  pair $D30/final_00030000.npz $DS/final_00045000.npz
+  paired "MMDirector against Director at 45000 steps, final 50 (the same start poses)" $MS/final_00045000.npz $DS/final_00045000.npz
+  paired "MMDirector against Director at 45000 steps, 200 further episodes (the same start poses)" $MS/eval_00045000.npz $DS/eval_00045000.npz
+  paired "MMDirector at 30000 against 45000 steps, final 50 (the final evaluation's start poses do not change with the steps)" $M30/final_00030000.npz $MS/final_00045000.npz
+  paired "Director at 30000 against 45000 steps, final 50" $D30/final_00030000.npz $DS/final_00045000.npz
 } > $F/paired.txt
 counts $F $MS/{final,eval}_00045000.npz $DS/{final,eval}_00045000.npz
 far_arms $F $MS/{final,eval}_00045000.npz $DS/{final,eval}_00045000.npz
