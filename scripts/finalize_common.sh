@@ -43,3 +43,30 @@ reports() {
   "$M" report dir="$tmp" out="$f/report_eval200" evaluation=eval >/dev/null
   rm -rf "$tmp"
 }
+
+# seed2_variant FOLDER SWEEP_DIR NAME "WHAT CHANGED" "BASELINE": the results folder of one MMDirector
+# seed 2 ObstacleBase run with one thing changed against ../sweep_obase30k_far_s2 (BASELINE names that
+# run's setting): runs/, reports, paired.txt against it and Director seed 2 (final 50 and, once
+# evaluated, the 200 further episodes), failure_counts.txt, far_arm_selections.txt, first_arm_distance.txt
+seed2_variant() {
+  local f=$1 a=$2 name=$3 what=$4 base=$5 u ev p d
+  u=$f/runs/obstacle_base_mmdirector_s2/eval_traces
+  p=results/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces
+  d=results/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces
+  export_if "$a/obstacle_base_mmdirector_s2/final_eval.json" "$a" "$f/runs"
+  ev=$(ls "$u"/eval_*.npz 2>/dev/null | head -1 || true)  # the 200 further episodes, once evaluated
+  report_one "$f" "/tmp/$name" "$name" "$f/runs" "$ev"  # this run alone: a report pools one agent's runs as seeds
+  {
+    paired "MMDirector seed 2, $what, final 50 (the same start poses)" $p/final_00030000.npz $u/final_*.npz
+    paired "Director seed 2 against this run, final 50" $d/final_00030000.npz $u/final_*.npz
+    if [ -n "$ev" ]; then
+      paired "MMDirector seed 2 ($base) against this run, 200 further episodes (the same start poses)" \
+        $p/eval_00030000.npz "$ev"
+      paired "Director seed 2 against this run, 200 further episodes" $d/eval_00030000.npz "$ev"
+    fi
+  } > "$f/paired.txt"
+  counts "$f" $u/*.npz
+  far_arms "$f" $u/final_*.npz $ev
+  "$PY" scripts/first_arm_distance.py $u/final_*.npz $ev $p/final_00030000.npz $p/eval_00030000.npz 2>&1 \
+    | grep -v "argv\[0\]" > "$f/first_arm_distance.txt"
+}
