@@ -66,7 +66,8 @@ def stop_candidates(rollout: Rollout, band=STOP_BAND):
                     and all(oracle.plan_arm(pp, margin=ARM_MARGIN if i == 0 else 0.0) is not None
                             for i, pp in enumerate(poses)))
     if not any(keep):
-        raise RuntimeError(f"{rollout.env.scene.name}: no admissible stop position around the goal")
+        raise RuntimeError(f"{rollout.env.scene.name}: no admissible stop position around the goal at "
+                           f"{band[0]}-{band[1]} m (the demo option stop_band)")
     return pos[np.array(keep)]
 
 
