@@ -20,7 +20,7 @@ def by_first_arm_distance(path: str) -> list:
     with np.load(path) as f:
         cut = episodes(dict(f))
     first = [np.flatnonzero(e["selected"] == ARM)[:1] for e in cut]
-    won = np.array([bool(e["success"]) for e in cut])
+    won = np.array([bool(e["success"]) for e in cut], bool)
     some = np.array([len(i) > 0 for i in first], bool)
     dist = np.array([float(e["goal_distance_2d"][i[0]]) for e, i in zip(cut, first) if len(i)])
     n, _ = np.histogram(dist, BINS)
