@@ -182,9 +182,10 @@ def _stats(values):
 LEGACY_STOP_BAND = [0.45, 0.7]
 
 
-def stop_band() -> list:
-    """[nearest, farthest] base-goal distance [m] at which the default expert hands over to the arm."""
-    return [round(float(v), 3) for v in STOP_BAND]
+def stop_band(band=STOP_BAND) -> list:
+    """band as metadata.json's `stop_band_m` (default: the default expert's [nearest, farthest]
+    base-goal distance [m] at which it hands over to the arm)."""
+    return [round(float(v), 3) for v in band]
 
 
 def check_stop_band(folder: str) -> str | None:
@@ -213,7 +214,7 @@ def metadata(env_name, stream, summaries, opts: DemoOptions, seconds: float) -> 
         "robot_version": robot.ROBOT_VERSION, "action_table_version": actions.ACTION_TABLE_VERSION,
         "resolution": opts.resolution, "start_area": opts.start_area, "seed": opts.seed, "subgoal_k": SUBGOAL_K,
         "env_mode": "train", "env_max_steps": MAX_STEPS,
-        "stop_band_m": [round(v, 3) for v in opts.band()],
+        "stop_band_m": stop_band(opts.band()),
         "episodes": len(summaries), "steps": steps,
         "stage_lengths": {"base": _stats([s["base_steps"] for s in summaries]),
                           "arm": _stats([s["arm_steps"] for s in summaries]),
@@ -270,10 +271,11 @@ def collect(opts: DemoOptions, progress=True) -> dict:
             stack.enter_context(_single_threaded_children())
             pool = stack.enter_context(multiprocessing.get_context("spawn").Pool(workers))
             run = lambda fn, tasks: pool.imap(fn, tasks, chunksize=1)  # noqa: E731 (ordered results)
+        band = opts.band()
         for env_name, stream, folder, count in jobs:
             kinds = opts.kinds(env_name)
             tasks = [(env_name, stream, i, opts.seed, opts.resolution, opts.start_area,
-                      os.path.join(folder, f"episode_{i:06d}.npz"), kinds, opts.band()) for i in range(count)]
+                      os.path.join(folder, f"episode_{i:06d}.npz"), kinds, band) for i in range(count)]
             start = time.perf_counter()
             summaries = list(tqdm(run(collect_one, tasks), total=count, desc=f"{env_name} {stream}",
                                   disable=not progress, leave=True))
