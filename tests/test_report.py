@@ -492,3 +492,46 @@ def test_scripts_print_their_usage_on_bad_command_lines(tmp_path):
     assert r.returncode == 1 and "step: expected a whole number, got 'many'" in r.stderr
     r = run("failure_counts.py", "--hold", "a.npz")  # a flag the script does not take
     assert r.returncode == 2 and "unknown option '--hold'" in r.stderr
+
+
+def test_near_misses_script_replays_a_failed_arm_stage(tmp_path):
+    """scripts/near_misses.py: a failed episode replayed in the simulator from its start seed gives
+    the hand distances the episode had (from the first arm action on); a successful one and one
+    without an arm selection are left out; a trace whose start the seed does not give is refused."""
+    from mmdirector.sim import actions as A
+    from mmdirector.sim.env import MMDirectorEnv
+    mod = load_script("near_misses")
+    run = tmp_path / "run"
+    os.makedirs(run / "eval_traces")
+    (run / "config.json").write_text(json.dumps({"env": "empty", "start_area": "far"}))
+    env = MMDirectorEnv("empty", start_area="far", mode="eval", render_mode=None)
+    plan = [A.NAMES.index(n) for n in ("forward", "yaw_left", "arm_L0F-W0", "arm_L+F-W+", "arm_L0F-W-")]
+    trace = {k: [] for k in ("episode", "selected", "action", "goal_distance_2d", "base_pose", "reachable")}
+    hands = []
+    for ep, seed in enumerate((11, 12)):
+        env.reset(seed=seed)
+        for a in (plan if ep == 0 else plan[:2]):  # episode 1 never selects the arm
+            trace["episode"].append(ep)
+            trace["selected"].append(int(A.GROUP[a]))
+            trace["action"].append(a)
+            trace["base_pose"].append(env.base_pose.copy())
+            trace["goal_distance_2d"].append(float(np.linalg.norm(env.base_pose[:2] - env.goal[:2])))
+            trace["reachable"].append(False)
+            info = env.step(a)[4]
+            if ep == 0:
+                hands.append(info["ee_goal_distance"])
+    env.close()
+    arrays = {k: np.array(v) for k, v in trace.items()}
+    path = run / "eval_traces" / "eval_00000010.npz"
+    np.savez(path, **arrays, success=np.array([False, False]), collision=np.zeros(2, bool),
+             length=np.array([5, 2]), seed=np.array([11, 12]))
+    rows = mod.replay(str(path))
+    assert [r["episode"] for r in rows] == [0]
+    assert rows[0]["min_hand"] == pytest.approx(min(hands[2:]))
+    assert rows[0]["arm"] == ["arm_L0F-W0", "arm_L+F-W+", "arm_L0F-W-"]
+    assert rows[0]["distance"] == pytest.approx(arrays["goal_distance_2d"][2])
+    assert sum(n for _, _, n in mod.binned(rows)) == 1
+    np.savez(path, **arrays, success=np.array([False, False]), collision=np.zeros(2, bool),
+             length=np.array([5, 2]), seed=np.array([99, 12]))
+    with pytest.raises(SystemExit, match="episode 0 starts at"):
+        mod.replay(str(path))

@@ -169,8 +169,8 @@ def load_runs(root: str, evaluation: str = "final") -> list:
 
 def episodes(trace: dict) -> list:
     """Per-episode views of a trace: [{"selected", "goal_distance_2d", "reachable", "base_pose",
-    "action", "success", "collision", "length"}] (the per-decision arrays cut by the episode index;
-    "reachable" and "action" None where the trace has none)."""
+    "action", "success", "collision", "length", "seed"}] (the per-decision arrays cut by the episode
+    index; "reachable", "action" and "seed" None where the trace has none)."""
     out = []
     idx = trace["episode"]
     for i in range(len(trace["success"])):
@@ -179,7 +179,8 @@ def episodes(trace: dict) -> list:
                     "reachable": trace["reachable"][at].astype(bool) if "reachable" in trace else None,
                     "base_pose": trace["base_pose"][at], "success": bool(trace["success"][i]),
                     "action": trace["action"][at] if "action" in trace else None,
-                    "collision": bool(trace["collision"][i]), "length": int(trace["length"][i])})
+                    "collision": bool(trace["collision"][i]), "length": int(trace["length"][i]),
+                    "seed": int(trace["seed"][i]) if "seed" in trace else None})
     return out
 
 

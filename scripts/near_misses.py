@@ -1,0 +1,89 @@
+"""How close the hand came in the failed episodes of an evaluation's traces: each failed episode
+that selects the arm is replayed in the simulator (same scene, start area and start seed, the
+traced actions), and its smallest fingertip-goal distance from the first arm selection on is
+binned against the 0.1 m success radius. A failure whose hand ends 0.10-0.12 m from the goal is
+a near miss (the world model's 64 px view cannot tell it from a success); one that never comes
+within 0.2 m is an arm stage gone wrong. Per episode (--list): the base-goal distance and the yaw
+error (against the yaw that aims the arm's plane at the goal) at the first arm selection, the
+smallest hand distance, the oracle's shortest arm path from that pose (steps; - where none) and
+the arm actions taken.
+
+  python scripts/near_misses.py [--list] RUN_DIR/eval_traces/eval_00030000.npz [...]
+
+The scene and start area come from RUN_DIR/config.json; a replay that does not start where the
+trace does stops with an error naming the file and the episode.
+"""
+from _args import arguments
+import json
+import os
+
+import numpy as np
+
+from mmdirector.experiments.runs import episodes
+from mmdirector.sim import actions
+from mmdirector.sim.env import SUCCESS_RADIUS, MMDirectorEnv
+from mmdirector.sim.reachability import aim_yaw
+
+BINS = (SUCCESS_RADIUS, 0.12, 0.15, 0.2, np.inf)  # metres
+
+
+def run_config(trace_path: str) -> dict:
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(trace_path))), "config.json")
+    if not os.path.exists(path):
+        raise SystemExit(f"{trace_path}: no {path} beside its eval_traces/ (the scene and start area come from it)")
+    with open(path) as f:
+        return json.load(f)
+
+
+def replay(trace_path: str) -> list:
+    """[dict] per failed episode with an arm selection: episode, distance and yaw_error at the
+    first arm selection, min_hand (smallest fingertip-goal distance from then on), plan (oracle
+    arm path length or None), arm (the arm actions' names, in order)."""
+    cfg = run_config(trace_path)
+    env = MMDirectorEnv(cfg["env"], start_area=cfg.get("start_area", "far"), mode="eval",
+                        max_steps=cfg.get("eval_length") or None, render_mode=None)
+    with np.load(trace_path) as f:
+        cut = episodes(dict(f))
+    rows = []
+    try:
+        for i, e in enumerate(cut):
+            arm = np.flatnonzero(e["selected"] == actions.ARM)
+            if bool(e["success"]) or not len(arm):
+                continue
+            env.reset(seed=int(e["seed"]))
+            if not np.allclose(env.base_pose, e["base_pose"][0], atol=1e-6):
+                raise SystemExit(f"{trace_path}: episode {i} starts at {e['base_pose'][0].round(3).tolist()}, its "
+                                 f"replay at {env.base_pose.round(3).tolist()} (another scene or start area?)")
+            hand = []
+            for a in e["action"]:
+                hand.append(env.step(int(a))[4]["ee_goal_distance"])
+            pose = e["base_pose"][arm[0]]
+            plan = env.oracle.plan_arm(pose)
+            rows.append({
+                "episode": i, "distance": float(e["goal_distance_2d"][arm[0]]),
+                "yaw_error": float(np.angle(np.exp(1j * (pose[2] - aim_yaw(pose[:2], env.goal))))),
+                "min_hand": float(min(hand[arm[0]:])), "plan": None if plan is None else len(plan),
+                "arm": [actions.NAMES[a] for a in e["action"] if actions.GROUP[a] == actions.ARM]})
+    finally:
+        env.close()
+    return rows
+
+
+def binned(rows) -> list:
+    """[(low, high, count)] of the rows' min_hand over BINS."""
+    n, _ = np.histogram([r["min_hand"] for r in rows], BINS)
+    return [(lo, hi, int(c)) for lo, hi, c in zip(BINS[:-1], BINS[1:], n)]
+
+
+if __name__ == "__main__":
+    args = arguments(__doc__, 1, flags=("--list",))
+    for p in (a for a in args if not a.startswith("--")):
+        rows = replay(p)
+        print(f"{p}: {len(rows)} failed episodes with an arm selection")
+        for lo, hi, n in binned(rows):
+            print(f"  closest hand {lo:.2f}-{hi:.2f} m: {n}")
+        if "--list" in args:
+            for r in rows:
+                arm = " ".join(r["arm"][:8]) + (" ..." if len(r["arm"]) > 8 else "")
+                print(f"  episode {r['episode']:3d}: first arm at {r['distance']:.3f} m, yaw error {r['yaw_error']:+.2f}, "
+                      f"closest hand {r['min_hand']:.3f} m, oracle path {r['plan'] if r['plan'] is not None else '-'}; {arm}")
