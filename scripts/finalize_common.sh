@@ -33,6 +33,9 @@ counts() { local f=$1; shift; "$PY" scripts/failure_counts.py --held "$@" 2>&1 |
 # far_arms FOLDER TRACES...: FOLDER/far_arm_selections.txt (scripts/far_arm_selections.py)
 far_arms() { local f=$1; shift; "$PY" scripts/far_arm_selections.py "$@" 2>&1 | grep -v "argv\[0\]" > "$f/far_arm_selections.txt"; }
 
+# near_misses FOLDER TRACES...: FOLDER/near_misses.txt (scripts/near_misses.py --list)
+near_misses() { local f=$1; shift; "$PY" scripts/near_misses.py --list "$@" 2>&1 | grep -v "argv\[0\]\|pybullet build" > "$f/near_misses.txt"; }
+
 # reports FOLDER TMP NAME=RUNS_DIR...: FOLDER/report and FOLDER/report_eval200 (`evaluation=eval`) over
 # the runs of several folders of runs, each copied to TMP/NAME (the reports name TMP and NAME/run)
 reports() {
@@ -48,6 +51,7 @@ reports() {
 # seed 2 ObstacleBase run with one thing changed against ../sweep_obase30k_far_s2 (BASELINE names that
 # run's setting): runs/, reports, paired.txt against it and Director seed 2 (final 50 and, once
 # evaluated, the 200 further episodes), failure_counts.txt, far_arm_selections.txt, first_arm_distance.txt
+# and, once evaluated, near_misses.txt (its failed arm stages replayed, scripts/near_misses.py)
 seed2_variant() {
   local f=$1 a=$2 name=$3 what=$4 base=$5 u ev p d
   u=$f/runs/obstacle_base_mmdirector_s2/eval_traces
@@ -69,4 +73,5 @@ seed2_variant() {
   far_arms "$f" $u/final_*.npz $ev
   "$PY" scripts/first_arm_distance.py $u/final_*.npz $ev $p/final_00030000.npz $p/eval_00030000.npz 2>&1 \
     | grep -v "argv\[0\]" > "$f/first_arm_distance.txt"
+  if [ -n "$ev" ]; then near_misses "$f" "$ev" "$p/eval_00030000.npz"; fi
 }

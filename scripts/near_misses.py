@@ -6,7 +6,7 @@ a near miss (the world model's 64 px view cannot tell it from a success); one th
 within 0.2 m is an arm stage gone wrong. Per episode (--list): the base-goal distance and the yaw
 error (against the yaw that aims the arm's plane at the goal) at the first arm selection, the
 smallest hand distance, the oracle's shortest arm path from that pose (steps; - where none) and
-the arm actions taken.
+the arm actions taken and the steps the selector gave the arm.
 
   python scripts/near_misses.py [--list] RUN_DIR/eval_traces/eval_00030000.npz [...]
 
@@ -38,7 +38,8 @@ def run_config(trace_path: str) -> dict:
 def replay(trace_path: str) -> list:
     """[dict] per failed episode with an arm selection: episode, distance and yaw_error at the
     first arm selection, min_hand (smallest fingertip-goal distance from then on), plan (oracle
-    arm path length or None), arm (the arm actions' names, in order)."""
+    arm path length or None), arm (the arm actions' names, in order), arm_steps (steps with the arm
+    selected)."""
     cfg = run_config(trace_path)
     env = MMDirectorEnv(cfg["env"], start_area=cfg.get("start_area", "far"), mode="eval",
                         max_steps=cfg.get("eval_length") or None, render_mode=None)
@@ -63,7 +64,8 @@ def replay(trace_path: str) -> list:
                 "episode": i, "distance": float(e["goal_distance_2d"][arm[0]]),
                 "yaw_error": float(np.angle(np.exp(1j * (pose[2] - aim_yaw(pose[:2], env.goal))))),
                 "min_hand": float(min(hand[arm[0]:])), "plan": None if plan is None else len(plan),
-                "arm": [actions.NAMES[a] for a in e["action"] if actions.GROUP[a] == actions.ARM]})
+                "arm": [actions.NAMES[a] for a in e["action"] if actions.GROUP[a] == actions.ARM],
+                "arm_steps": len(arm)})
     finally:
         env.close()
     return rows
@@ -86,4 +88,5 @@ if __name__ == "__main__":
             for r in rows:
                 arm = " ".join(r["arm"][:8]) + (" ..." if len(r["arm"]) > 8 else "")
                 print(f"  episode {r['episode']:3d}: first arm at {r['distance']:.3f} m, yaw error {r['yaw_error']:+.2f}, "
-                      f"closest hand {r['min_hand']:.3f} m, oracle path {r['plan'] if r['plan'] is not None else '-'}; {arm}")
+                      f"closest hand {r['min_hand']:.3f} m, oracle path {r['plan'] if r['plan'] is not None else '-'}, "
+                      f"{r['arm_steps']} arm steps; {arm}")

@@ -528,7 +528,7 @@ def test_near_misses_script_replays_a_failed_arm_stage(tmp_path):
     rows = mod.replay(str(path))
     assert [r["episode"] for r in rows] == [0]
     assert rows[0]["min_hand"] == pytest.approx(min(hands[2:]))
-    assert rows[0]["arm"] == ["arm_L0F-W0", "arm_L+F-W+", "arm_L0F-W-"]
+    assert rows[0]["arm"] == ["arm_L0F-W0", "arm_L+F-W+", "arm_L0F-W-"] and rows[0]["arm_steps"] == 3
     assert rows[0]["distance"] == pytest.approx(arrays["goal_distance_2d"][2])
     assert sum(n for _, _, n in mod.binned(rows)) == 1
     np.savez(path, **arrays, success=np.array([False, False]), collision=np.zeros(2, bool),
