@@ -45,6 +45,8 @@ def replay(trace_path: str) -> list:
                         max_steps=cfg.get("eval_length") or None, render_mode=None)
     with np.load(trace_path) as f:
         cut = episodes(dict(f))
+    if cut and (cut[0]["seed"] is None or cut[0]["action"] is None):
+        raise SystemExit(f"{trace_path}: the trace has no start seeds or actions (an older trace); it cannot be replayed")
     rows = []
     try:
         for i, e in enumerate(cut):

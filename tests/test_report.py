@@ -535,3 +535,6 @@ def test_near_misses_script_replays_a_failed_arm_stage(tmp_path):
              length=np.array([5, 2]), seed=np.array([99, 12]))
     with pytest.raises(SystemExit, match="episode 0 starts at"):
         mod.replay(str(path))
+    np.savez(path, **arrays, success=np.array([False, False]), collision=np.zeros(2, bool), length=np.array([5, 2]))
+    with pytest.raises(SystemExit, match="no start seeds"):
+        mod.replay(str(path))
