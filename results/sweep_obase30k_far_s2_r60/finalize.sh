@@ -6,3 +6,25 @@ set -euo pipefail
 source scripts/finalize_common.sh
 seed2_variant results/sweep_obase30k_far_s2_r60 runs/sweep_obase30k_far_s2_r60 r60 \
   "demos to 0.70 m against 0.60 m (here)" "demos to 0.70 m"
+# the yaw at the first arm selection (quoted in README.md): this run, the default demos' run, Director
+"$PY" - <<'PY' > results/sweep_obase30k_far_s2_r60/first_arm_yaw.txt
+import numpy as np
+from mmdirector.experiments.runs import episodes
+from mmdirector.sim.reachability import aim_yaw
+for p in ["results/sweep_obase30k_far_s2_r60/runs/obstacle_base_mmdirector_s2/eval_traces/eval_00030000.npz",
+          "results/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces/eval_00030000.npz",
+          "results/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces/eval_00030000.npz"]:
+    with np.load(p) as f:
+        cut = episodes(dict(f))
+    err, won = [], []
+    for e in cut:
+        arm = np.flatnonzero(e["selected"] == 1)
+        if len(arm):
+            q = e["base_pose"][arm[0]]
+            err.append(abs(np.angle(np.exp(1j * (q[2] - aim_yaw(q[:2], np.zeros(3)))))))
+            won.append(e["success"])
+    err, won = np.array(err), np.array(won, bool)
+    off = err > 0.15
+    print(f"{p}: first arm selection with |yaw error| > 0.15 rad: {off.sum()} episodes, {won[off].sum()} successful; "
+          f"<= 0.15 rad: {(~off).sum()}, {won[~off].sum()} successful")
+PY
