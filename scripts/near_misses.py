@@ -6,7 +6,8 @@ a near miss (the world model's 64 px view cannot tell it from a success); one th
 within 0.2 m is an arm stage gone wrong. Per episode (--list): the base-goal distance and the yaw
 error (against the yaw that aims the arm's plane at the goal) at the first arm selection, the
 smallest hand distance, the oracle's shortest arm path from that pose (steps; - where none) and
-the arm actions taken and the steps the selector gave the arm.
+the arm actions taken and the steps the selector gave the arm. For comparison, the successful
+episodes' steps from the first arm selection to the success (median; from the trace alone).
 
   python scripts/near_misses.py [--list] RUN_DIR/eval_traces/eval_00030000.npz [...]
 
@@ -73,6 +74,15 @@ def replay(trace_path: str) -> list:
     return rows
 
 
+def successful_arm_stages(trace_path: str) -> list:
+    """Per successful episode that selects the arm: the steps from its first arm selection to the
+    episode's end (its success), from the trace alone."""
+    with np.load(trace_path) as f:
+        cut = episodes(dict(f))
+    return [len(e["selected"]) - int(np.flatnonzero(e["selected"] == actions.ARM)[0])
+            for e in cut if e["success"] and (e["selected"] == actions.ARM).any()]
+
+
 def binned(rows) -> list:
     """[(low, high, count)] of the rows' min_hand over BINS."""
     n, _ = np.histogram([r["min_hand"] for r in rows], BINS)
@@ -86,6 +96,10 @@ if __name__ == "__main__":
         print(f"{p}: {len(rows)} failed episodes with an arm selection")
         for lo, hi, n in binned(rows):
             print(f"  closest hand {lo:.2f}-{hi:.2f} m: {n}")
+        won = successful_arm_stages(p)
+        if won:
+            print(f"  {len(won)} successful episodes with an arm selection: {np.median(won):g} steps (median) "
+                  f"from the first arm selection to the success")
         if "--list" in args:
             for r in rows:
                 arm = " ".join(r["arm"][:8]) + (" ..." if len(r["arm"]) > 8 else "")
