@@ -28,3 +28,23 @@ for p in ["results/sweep_obase30k_far_s2_r60/runs/obstacle_base_mmdirector_s2/ev
     print(f"{p}: first arm selection with |yaw error| > 0.15 rad: {off.sum()} episodes, {won[off].sum()} successful; "
           f"<= 0.15 rad: {(~off).sum()}, {won[~off].sum()} successful")
 PY
+# the demos' hand-over (quoted in README.md), where the demo folders are (the training machine)
+if [ -d data/demos/obase_r60 ] && [ -d runs/sweep_obase30k_far_s2/demos/obstacle_base ]; then
+"$PY" - <<'PY' > results/sweep_obase30k_far_s2_r60/demo_handover.txt
+import glob
+import numpy as np
+from mmdirector.sim import actions
+from mmdirector.sim.reachability import aim_yaw
+for d in ("runs/sweep_obase30k_far_s2/demos/obstacle_base", "data/demos/obase_r60"):
+    dist, yaw = [], []
+    for f in sorted(glob.glob(d + "/episode_*.npz")):
+        with np.load(f) as z:
+            i = int(np.argmax(actions.GROUP[z["action"].argmax(-1)] == actions.ARM))  # the first arm step
+            p = z["priv_base_pose"][i]
+        dist.append(np.hypot(*p[:2]))  # the goal stands at the origin of ObstacleBase
+        yaw.append(abs(np.angle(np.exp(1j * (p[2] - aim_yaw(p[:2], np.zeros(3)))))))
+    dist, yaw = np.array(dist), np.array(yaw)
+    print(f"{d}: {len(dist)} demos hand over at {dist.min():.2f}-{dist.max():.2f} m (median {np.median(dist):.2f}; "
+          f"{(dist > 0.6).sum()} beyond 0.6 m, {(dist > 0.7).sum()} beyond 0.7 m), |yaw error| at most {yaw.max():.3f} rad")
+PY
+fi
