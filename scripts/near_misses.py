@@ -36,16 +36,21 @@ def run_config(trace_path: str) -> dict:
         return json.load(f)
 
 
-def replay(trace_path: str) -> list:
+def load(trace_path: str) -> list:
+    """The trace's episodes (experiments.runs.episodes)."""
+    with np.load(trace_path) as f:
+        return episodes(dict(f))
+
+
+def replay(trace_path: str, cut: list | None = None) -> list:
     """[dict] per failed episode with an arm selection: episode, distance and yaw_error at the
     first arm selection, min_hand (smallest fingertip-goal distance from then on), plan (oracle
     arm path length or None), arm (the arm actions' names, in order), arm_steps (steps with the arm
-    selected)."""
+    selected). cut: the trace's episodes where the caller has loaded them."""
     cfg = run_config(trace_path)
     env = MMDirectorEnv(cfg["env"], start_area=cfg.get("start_area", "far"), mode="eval",
                         max_steps=cfg.get("eval_length") or None, render_mode=None)
-    with np.load(trace_path) as f:
-        cut = episodes(dict(f))
+    cut = load(trace_path) if cut is None else cut
     if cut and (cut[0]["seed"] is None or cut[0]["action"] is None):
         raise SystemExit(f"{trace_path}: the trace has no start seeds or actions (an older trace); it cannot be replayed")
     rows = []
@@ -74,11 +79,9 @@ def replay(trace_path: str) -> list:
     return rows
 
 
-def successful_arm_stages(trace_path: str) -> list:
-    """Per successful episode that selects the arm: the steps from its first arm selection to the
-    episode's end (its success), from the trace alone."""
-    with np.load(trace_path) as f:
-        cut = episodes(dict(f))
+def successful_arm_stages(cut: list) -> list:
+    """Per successful episode of a trace's episodes (load) that selects the arm: the steps from its
+    first arm selection to the episode's end (its success), from the trace alone."""
     return [len(e["selected"]) - int(np.flatnonzero(e["selected"] == actions.ARM)[0])
             for e in cut if e["success"] and (e["selected"] == actions.ARM).any()]
 
@@ -92,11 +95,12 @@ def binned(rows) -> list:
 if __name__ == "__main__":
     args = arguments(__doc__, 1, flags=("--list",))
     for p in (a for a in args if not a.startswith("--")):
-        rows = replay(p)
+        cut = load(p)
+        rows = replay(p, cut)
         print(f"{p}: {len(rows)} failed episodes with an arm selection")
         for lo, hi, n in binned(rows):
             print(f"  closest hand {lo:.2f}-{hi:.2f} m: {n}")
-        won = successful_arm_stages(p)
+        won = successful_arm_stages(cut)
         if won:
             print(f"  {len(won)} successful episodes with an arm selection: {np.median(won):g} steps (median) "
                   f"from the first arm selection to the success")

@@ -535,7 +535,7 @@ def test_near_misses_script_replays_a_failed_arm_stage(tmp_path):
     np.savez(won, episode=np.array([0, 0, 0, 0, 1, 1, 2]), selected=np.array([0, 1, 1, 1, 1, 1, 0]),
              success=np.array([True, True, True]), collision=np.zeros(3, bool), length=np.array([4, 2, 1]),
              goal_distance_2d=np.zeros(7), base_pose=np.zeros((7, 3)))
-    assert mod.successful_arm_stages(str(won)) == [3, 2]
+    assert mod.successful_arm_stages(mod.load(str(won))) == [3, 2]
     np.savez(path, **arrays, success=np.array([False, False]), collision=np.zeros(2, bool),
              length=np.array([5, 2]), seed=np.array([99, 12]))
     with pytest.raises(SystemExit, match="episode 0 starts at"):
