@@ -1,15 +1,24 @@
 """The README's demonstration table from the datasets' metadata.json files.
 
     python scripts/demo_stats.py data/demos            # one row per <env>/metadata.json below it
+    python scripts/demo_stats.py --handover DEMO_DIR [...]
 
 Prints a markdown table: demos (rejected attempts), base and arm stage lengths min/mean/max,
-goal-in-view fraction, and the generation time with the workers it used.
+goal-in-view fraction, and the generation time with the workers it used. With --handover, per
+demo folder (episode_*.npz beside its metadata.json): where the expert hands over to the arm, the
+base-goal distance at the first arm step (range, median, how many beyond 0.6 and 0.7 m) and the
+largest yaw error there against the yaw that aims the arm's plane at the goal.
 """
 from _args import arguments
+import glob
 import json
 import os
 import sys
 
+import numpy as np
+
+from mmdirector.sim import actions
+from mmdirector.sim.reachability import aim_error
 from mmdirector.sim.scenes import SCENES
 
 
@@ -32,5 +41,36 @@ def main(root):
     print("\n".join(rows))
 
 
+def handover(folder: str) -> dict:
+    """{"distance": array, "yaw_error": array} (|radians|) at each demo's first arm step; the goal
+    is that of the scene its metadata.json names."""
+    path = os.path.join(folder, "metadata.json")
+    try:
+        with open(path) as f:
+            goal = np.asarray(SCENES[json.load(f)["environment"]].goal)
+    except (OSError, ValueError, KeyError) as e:
+        sys.exit(f"demo_stats: {path}: no readable metadata with a known 'environment' ({e!r})")
+    files = sorted(glob.glob(os.path.join(folder, "episode_*.npz")))
+    if not files:
+        sys.exit(f"demo_stats: no episode_*.npz in {folder!r}")
+    dist, yaw = [], []
+    for name in files:
+        with np.load(name) as z:
+            i = int(np.argmax(actions.GROUP[z["action"].argmax(-1)] == actions.ARM))
+            pose = z["priv_base_pose"][i]
+        dist.append(float(np.hypot(*(pose[:2] - goal[:2]))))
+        yaw.append(abs(float(aim_error(pose, goal))))
+    return {"distance": np.array(dist), "yaw_error": np.array(yaw)}
+
+
 if __name__ == "__main__":
-    main(arguments(__doc__, 1, 1)[0])
+    args = arguments(__doc__, 1, None, flags=("--handover",))
+    folders = [a for a in args if not a.startswith("--")]
+    if "--handover" not in args:
+        main(arguments(__doc__, 1, 1)[0])  # one dataset root (more prints the usage)
+    for d in folders if "--handover" in args else ():
+        h = handover(d)
+        dist = h["distance"]
+        print(f"{d}: {len(dist)} demos hand over at {dist.min():.2f}-{dist.max():.2f} m (median {np.median(dist):.2f}; "
+              f"{(dist > 0.6).sum()} beyond 0.6 m, {(dist > 0.7).sum()} beyond 0.7 m), "
+              f"|yaw error| at most {h['yaw_error'].max():.3f} rad")

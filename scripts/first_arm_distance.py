@@ -1,17 +1,23 @@
 """Success by the base-goal distance at the first arm selection, in a traces file: where the
 selector hands over to the arm, and how often the arm stage begun there reaches the goal (an arm
-worker that fails from the rim of the reachable disc shows in the outer bins).
+worker that fails from the rim of the reachable disc shows in the outer bins). With --yaw, also
+the episodes whose first arm selection has the base turned more than 0.15 rad from the yaw that
+aims the arm's plane at the goal (the scene's goal, from RUN_DIR/config.json), and their successes.
 
-  python scripts/first_arm_distance.py RUN_DIR/eval_traces/eval_00030000.npz [...]
+  python scripts/first_arm_distance.py [--yaw] RUN_DIR/eval_traces/eval_00030000.npz [...]
 """
 from _args import arguments
 
 import numpy as np
 
-from mmdirector.experiments.runs import episodes
+from mmdirector.config import ConfigError
+from mmdirector.experiments.runs import episodes, trace_config
 from mmdirector.sim.actions import ARM
+from mmdirector.sim.reachability import aim_error
+from mmdirector.sim.scenes import SCENES
 
 BINS = (0.0, 0.5, 0.6, 0.7, 0.8, np.inf)  # metres; the paper's near rule is < 0.8 m
+YAW_LIMIT = 0.15  # [rad] the expert's demos end within 0.11 rad of the aim (scripts/demo_stats.py --handover)
 
 
 def by_first_arm_distance(path: str) -> list:
@@ -30,9 +36,31 @@ def by_first_arm_distance(path: str) -> list:
     return rows + [(float("nan"), float("nan"), *never)]
 
 
+def by_first_arm_yaw(path: str, limit: float = YAW_LIMIT) -> dict:
+    """{"off": (episodes, successes), "on": (episodes, successes)} over the episodes that select the
+    arm: |aim_error| at the first arm selection above limit ("off") or not, against the goal of the
+    run's scene (trace_config)."""
+    goal = SCENES[trace_config(path)["env"]].goal
+    with np.load(path) as f:
+        cut = episodes(dict(f))
+    first = [(e, np.flatnonzero(e["selected"] == ARM)) for e in cut]
+    err = np.array([abs(aim_error(e["base_pose"][i[0]], goal)) for e, i in first if len(i)])
+    won = np.array([e["success"] for e, i in first if len(i)], bool)
+    off = err > limit
+    return {"off": (int(off.sum()), int((won & off).sum())), "on": (int((~off).sum()), int((won & ~off).sum()))}
+
+
 if __name__ == "__main__":
-    for p in arguments(__doc__, 1):
+    args = arguments(__doc__, 1, flags=("--yaw",))
+    for p in (a for a in args if not a.startswith("--")):
         print(p)
         for lo, hi, n, s in by_first_arm_distance(p):
             where = "no arm selection" if np.isnan(lo) else f"first arm at {lo:.1f}-{hi:.1f} m"
             print(f"  {where}: {n} episodes, {s} successful" + (f" ({s / n:.2f})" if n else ""))
+        if "--yaw" in args:
+            try:
+                y = by_first_arm_yaw(p)
+            except ConfigError as e:
+                raise SystemExit(str(e)) from None
+            print(f"  first arm with |yaw error| > {YAW_LIMIT} rad: {y['off'][0]} episodes, {y['off'][1]} successful; "
+                  f"<= {YAW_LIMIT} rad: {y['on'][0]}, {y['on'][1]} successful")

@@ -15,25 +15,15 @@ The scene and start area come from RUN_DIR/config.json; a replay that does not s
 trace does stops with an error naming the file and the episode.
 """
 from _args import arguments
-import json
-import os
-
 import numpy as np
 
-from mmdirector.experiments.runs import episodes
+from mmdirector.config import ConfigError
+from mmdirector.experiments.runs import episodes, trace_config
 from mmdirector.sim import actions
 from mmdirector.sim.env import SUCCESS_RADIUS, MMDirectorEnv
-from mmdirector.sim.reachability import aim_yaw
+from mmdirector.sim.reachability import aim_error
 
 BINS = (SUCCESS_RADIUS, 0.12, 0.15, 0.2, np.inf)  # metres
-
-
-def run_config(trace_path: str) -> dict:
-    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(trace_path))), "config.json")
-    if not os.path.exists(path):
-        raise SystemExit(f"{trace_path}: no {path} beside its eval_traces/ (the scene and start area come from it)")
-    with open(path) as f:
-        return json.load(f)
 
 
 def load(trace_path: str) -> list:
@@ -47,7 +37,10 @@ def replay(trace_path: str, cut: list | None = None) -> list:
     first arm selection, min_hand (smallest fingertip-goal distance from then on), plan (oracle
     arm path length or None), arm (the arm actions' names, in order), arm_steps (steps with the arm
     selected). cut: the trace's episodes where the caller has loaded them."""
-    cfg = run_config(trace_path)
+    try:
+        cfg = trace_config(trace_path)
+    except ConfigError as e:
+        raise SystemExit(str(e)) from None
     env = MMDirectorEnv(cfg["env"], start_area=cfg.get("start_area", "far"), mode="eval",
                         max_steps=cfg.get("eval_length") or None, render_mode=None)
     cut = load(trace_path) if cut is None else cut
@@ -70,7 +63,7 @@ def replay(trace_path: str, cut: list | None = None) -> list:
             plan = env.oracle.plan_arm(pose)
             rows.append({
                 "episode": i, "distance": float(e["goal_distance_2d"][arm[0]]),
-                "yaw_error": float(np.angle(np.exp(1j * (pose[2] - aim_yaw(pose[:2], env.goal))))),
+                "yaw_error": float(aim_error(pose, env.goal)),
                 "min_hand": float(min(hand[arm[0]:])), "plan": None if plan is None else len(plan),
                 "arm": [actions.NAMES[a] for a in e["action"] if actions.GROUP[a] == actions.ARM],
                 "arm_steps": len(arm)})

@@ -452,6 +452,52 @@ def test_first_arm_distance_script(tmp_path):
     assert rows[-1][2:] == (1, 0)  # episode 2 never selects the arm
 
 
+def test_first_arm_yaw_counts_misaimed_hand_overs(tmp_path):
+    """scripts/first_arm_distance.py --yaw: the episodes whose first arm selection has the base
+    turned more than 0.15 rad from aiming at the scene's goal (from the run's config.json), with
+    their successes; a trace outside a run folder is refused naming the missing config.json."""
+    from mmdirector.config import ConfigError
+    from mmdirector.sim.reachability import aim_yaw
+    from mmdirector.sim.scenes import SCENES
+    mod = load_script("first_arm_distance")
+    goal = SCENES["room"].goal
+    pose = lambda x, y, off: [x, y, aim_yaw(np.array([x, y]), goal) + off]
+    # episode 0: first arm aimed (0.05 off), a later misaimed one does not count; 1: 0.3 off; 2: no arm
+    base = np.array([pose(1, 1, 0.0), pose(0.5, 0.9, 0.05), pose(0.5, 0.9, 0.4), pose(0.4, 1.0, -0.3),
+                     pose(0.4, 1.0, 0.0), pose(2, 2, 0.0)])
+    trace = dict(selected=np.array([0, 1, 1, 1, 1, 0]), goal_distance_2d=np.ones(6), episode=np.array([0, 0, 0, 1, 1, 2]),
+                 success=np.array([True, False, False]), collision=np.zeros(3, bool), length=np.array([3, 2, 1]),
+                 base_pose=base)
+    os.makedirs(tmp_path / "run" / "eval_traces")
+    np.savez(tmp_path / "run" / "eval_traces" / "t.npz", **trace)
+    with pytest.raises(ConfigError, match="config.json"):
+        mod.by_first_arm_yaw(str(tmp_path / "run" / "eval_traces" / "t.npz"))
+    (tmp_path / "run" / "config.json").write_text(json.dumps({"env": "room"}))
+    got = mod.by_first_arm_yaw(str(tmp_path / "run" / "eval_traces" / "t.npz"))
+    assert got == {"off": (1, 0), "on": (1, 1)}
+
+
+def test_demo_handover_reads_the_first_arm_step(tmp_path):
+    """scripts/demo_stats.py --handover: each demo's base-goal distance and |yaw error| at its first
+    arm step, against the goal of the scene metadata.json names; a folder without metadata is
+    refused by name."""
+    from mmdirector.sim import actions as A
+    from mmdirector.sim.reachability import aim_yaw
+    mod = load_script("demo_stats")
+    with pytest.raises(SystemExit, match="metadata.json"):
+        mod.handover(str(tmp_path))
+    (tmp_path / "metadata.json").write_text(json.dumps({"environment": "obstacle_base"}))
+    names = ["forward", "yaw_left", "arm_L0F-W0", "arm_L+F-W+"]
+    onehot = np.eye(len(NAMES))[[A.NAMES.index(n) for n in names]]
+    for i, (x, off) in enumerate([(0.9, 0.0), (0.7, -0.08)]):
+        poses = np.array([[1.5, 0.0, np.pi], [x, 0.0, np.pi], [0.55, 0.0, aim_yaw(np.array([0.55, 0.0]), np.zeros(3)) + off],
+                          [0.55, 0.0, 0.0]])
+        np.savez(tmp_path / f"episode_{i:06d}.npz", action=onehot, priv_base_pose=poses)
+    h = mod.handover(str(tmp_path))
+    np.testing.assert_allclose(h["distance"], [0.55, 0.55])
+    np.testing.assert_allclose(h["yaw_error"], [0.0, 0.08], atol=1e-12)
+
+
 def test_base_progress_script(tmp_path):
     """scripts/base_progress.py: training episodes that met the task reward, and how close the
     base came to the goal in an evaluation's traces."""

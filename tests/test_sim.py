@@ -7,7 +7,7 @@ from gymnasium.utils.env_checker import check_env
 import mmdirector
 from mmdirector.sim import actions, robot
 from mmdirector.sim.env import SUCCESS_RADIUS
-from mmdirector.sim.reachability import aim_yaw, solve_ik
+from mmdirector.sim.reachability import aim_error, aim_yaw, solve_ik
 
 ENVS = ["empty", "obstacle_base", "obstacle_arm", "room"]
 
@@ -77,6 +77,19 @@ def test_out_of_range_action_raises(envs):
 def test_unknown_environment_lists_valid_names():
     with pytest.raises(ValueError, match="empty, obstacle_base, obstacle_arm, room"):
         mmdirector.make_env("kitchen")
+
+
+def test_aim_error_is_the_wrapped_yaw_offset_from_aim_yaw():
+    """aim_error: 0 at the yaw aim_yaw gives, the offset (turned left > 0) otherwise, wrapped to
+    [-pi, pi); one pose or a batch."""
+    goal = np.array([0.3, -0.2, 0.8])
+    pos = np.array([1.0, 0.5])
+    aim = aim_yaw(pos, goal)
+    assert aim_error([*pos, aim], goal) == pytest.approx(0.0, abs=1e-12)
+    assert aim_error([*pos, aim + 0.2], goal) == pytest.approx(0.2)
+    assert aim_error([*pos, aim - 0.3 + 4 * np.pi], goal) == pytest.approx(-0.3)
+    batch = np.array([[*pos, aim + 0.1], [-1.0, 2.0, aim_yaw(np.array([-1.0, 2.0]), goal) - 3.0]])
+    np.testing.assert_allclose(aim_error(batch, goal), [0.1, -3.0])
 
 
 def _sample_near_goal(env, rng, n, lo=0.25, hi=0.9):

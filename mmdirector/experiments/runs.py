@@ -184,6 +184,18 @@ def episodes(trace: dict) -> list:
     return out
 
 
+def trace_config(trace_path: str) -> dict:
+    """The config.json of the run folder a trace file lies in (RUN/eval_traces/<name>.npz): the
+    scene and start area its episodes were played in. ConfigError naming the path where it is
+    missing or unreadable."""
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(trace_path))), "config.json")
+    cfg = _json(path)
+    if not isinstance(cfg, dict) or "env" not in cfg:
+        raise ConfigError(f"{trace_path}: no readable {path} with an 'env' beside its eval_traces/ "
+                          "(the scene and start area come from it)")
+    return cfg
+
+
 def export_runs(root: str, dest: str) -> list:
     """Copy the small files of every run folder below root (EXPORT_FILES, its PNG figures, the
     final evaluation's traces and those of the latest `mmdirector eval` under each tag, with its

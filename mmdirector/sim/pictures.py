@@ -107,7 +107,7 @@ def scripted_episode(env, seed, steps):
     """A simple privileged controller for pictures: aim, drive to ~0.6 m, then the oracle's arm
     plan (the expert in mmdirector.demos is the real one). Returns the frames (overview, camera)."""
     from mmdirector.sim import actions
-    from mmdirector.sim.reachability import aim_yaw
+    from mmdirector.sim.reachability import aim_error
 
     obs, info = env.reset(seed=seed)
     frames = [(env.render(), obs["image"], obs["depth"])]
@@ -116,7 +116,7 @@ def scripted_episode(env, seed, steps):
         pose = info["base_pose"]
         if plan is None:
             d = np.hypot(*(env.goal[:2] - pose[:2]))
-            err = (aim_yaw(pose[:2], env.goal) - pose[2] + np.pi) % (2 * np.pi) - np.pi
+            err = -aim_error(pose, env.goal)  # > 0: the aim lies to the left
             if abs(err) > actions.YAW_STEP / 2:
                 a = actions.index_of("yaw_left" if err > 0 else "yaw_right")
             elif d > 0.62:

@@ -86,6 +86,13 @@ def aim_yaw(position, goal):
     return bearing - np.arcsin(np.clip(robot.FLEX_OFFSET[1] / np.maximum(d, 1e-6), -1, 1))
 
 
+def aim_error(pose, goal):
+    """The base's yaw minus aim_yaw, wrapped to [-pi, pi) (radians; positive: turned left of the
+    aim). pose: (..., 3) base poses (x, y, yaw)."""
+    pose = np.asarray(pose, dtype=float)
+    return (pose[..., 2] - aim_yaw(np.moveaxis(pose[..., :2], -1, 0), goal) + np.pi) % (2 * np.pi) - np.pi
+
+
 class ReachabilityOracle:
     def __init__(self, world, tolerance=TOLERANCE):
         self.world = world
