@@ -20,11 +20,16 @@ BINS = (0.0, 0.5, 0.6, 0.7, 0.8, np.inf)  # metres; the paper's near rule is < 0
 YAW_LIMIT = 0.15  # [rad] the expert's demos end within 0.11 rad of the aim (scripts/demo_stats.py --handover)
 
 
-def by_first_arm_distance(path: str) -> list:
+def load(path: str) -> list:
+    """The trace's episodes (experiments.runs.episodes)."""
+    with np.load(path) as f:
+        return episodes(dict(f))
+
+
+def by_first_arm_distance(path: str, cut: list | None = None) -> list:
     """[(low, high, episodes, successes)] per bin of the first arm selection's 2-D distance, over
     the episodes that select the arm; the last row (nan, nan, n, s) counts those that never do."""
-    with np.load(path) as f:
-        cut = episodes(dict(f))
+    cut = load(path) if cut is None else cut
     first = [np.flatnonzero(e["selected"] == ARM)[:1] for e in cut]
     won = np.array([bool(e["success"]) for e in cut], bool)
     some = np.array([len(i) > 0 for i in first], bool)
@@ -36,13 +41,12 @@ def by_first_arm_distance(path: str) -> list:
     return rows + [(float("nan"), float("nan"), *never)]
 
 
-def by_first_arm_yaw(path: str, limit: float = YAW_LIMIT) -> dict:
+def by_first_arm_yaw(path: str, limit: float = YAW_LIMIT, cut: list | None = None) -> dict:
     """{"off": (episodes, successes), "on": (episodes, successes)} over the episodes that select the
     arm: |aim_error| at the first arm selection above limit ("off") or not, against the goal of the
     run's scene (trace_config)."""
     goal = SCENES[trace_config(path)["env"]].goal
-    with np.load(path) as f:
-        cut = episodes(dict(f))
+    cut = load(path) if cut is None else cut
     first = [(e, np.flatnonzero(e["selected"] == ARM)) for e in cut]
     err = np.array([abs(aim_error(e["base_pose"][i[0]], goal)) for e, i in first if len(i)])
     won = np.array([e["success"] for e, i in first if len(i)], bool)
@@ -54,12 +58,13 @@ if __name__ == "__main__":
     args = arguments(__doc__, 1, flags=("--yaw",))
     for p in (a for a in args if not a.startswith("--")):
         print(p)
-        for lo, hi, n, s in by_first_arm_distance(p):
+        cut = load(p)  # read once for both tables
+        for lo, hi, n, s in by_first_arm_distance(p, cut):
             where = "no arm selection" if np.isnan(lo) else f"first arm at {lo:.1f}-{hi:.1f} m"
             print(f"  {where}: {n} episodes, {s} successful" + (f" ({s / n:.2f})" if n else ""))
         if "--yaw" in args:
             try:
-                y = by_first_arm_yaw(p)
+                y = by_first_arm_yaw(p, cut=cut)
             except ConfigError as e:
                 raise SystemExit(str(e)) from None
             print(f"  first arm with |yaw error| > {YAW_LIMIT} rad: {y['off'][0]} episodes, {y['off'][1]} successful; "
