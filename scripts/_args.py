@@ -2,9 +2,13 @@
 
 Each script's docstring is its usage; `--help`, `-h`, a wrong number of positional arguments
 (those not starting with "--") or an option the script does not take prints it and exits with
-status 2; `integer` names the argument that is not a whole number.
+status 2; `integer` names the argument that is not a whole number; inside `bad_input_exits()` a
+ConfigError of the library (it names the file, key or value) ends the script with its message.
 """
+import contextlib
 import sys
+
+from mmdirector.config import ConfigError
 
 
 def arguments(doc: str, least: int, most: int | None = None, flags: tuple[str, ...] = ()) -> list[str]:
@@ -29,3 +33,12 @@ def integer(value: str, name: str) -> int:
         return int(value)
     except ValueError:
         raise SystemExit(f"{name}: expected a whole number, got {value!r}") from None
+
+
+@contextlib.contextmanager
+def bad_input_exits():
+    """A ConfigError raised inside ends the script with its message (status 1), not a traceback."""
+    try:
+        yield
+    except ConfigError as e:
+        raise SystemExit(str(e)) from None

@@ -64,11 +64,12 @@ def handover(folder: str) -> dict:
 
 
 if __name__ == "__main__":
-    args = arguments(__doc__, 1, None, flags=("--handover",))
+    handover_form = "--handover" in sys.argv[1:]
+    args = arguments(__doc__, 1, None if handover_form else 1, flags=("--handover",))
     folders = [a for a in args if not a.startswith("--")]
-    if "--handover" not in args:
-        main(arguments(__doc__, 1, 1)[0])  # one dataset root (more prints the usage)
-    for d in folders if "--handover" in args else ():
+    if not handover_form:
+        main(folders[0])  # one dataset root
+    for d in folders if handover_form else ():
         h = handover(d)
         dist = h["distance"]
         print(f"{d}: {len(dist)} demos hand over at {dist.min():.2f}-{dist.max():.2f} m (median {np.median(dist):.2f}; "

@@ -6,11 +6,10 @@ aims the arm's plane at the goal (the scene's goal, from RUN_DIR/config.json), a
 
   python scripts/first_arm_distance.py [--yaw] RUN_DIR/eval_traces/eval_00030000.npz [...]
 """
-from _args import arguments
+from _args import arguments, bad_input_exits
 
 import numpy as np
 
-from mmdirector.config import ConfigError
 from mmdirector.experiments.runs import episodes, trace_config
 from mmdirector.sim.actions import ARM
 from mmdirector.sim.reachability import aim_error
@@ -63,9 +62,7 @@ if __name__ == "__main__":
             where = "no arm selection" if np.isnan(lo) else f"first arm at {lo:.1f}-{hi:.1f} m"
             print(f"  {where}: {n} episodes, {s} successful" + (f" ({s / n:.2f})" if n else ""))
         if "--yaw" in args:
-            try:
+            with bad_input_exits():
                 y = by_first_arm_yaw(p, cut=cut)
-            except ConfigError as e:
-                raise SystemExit(str(e)) from None
             print(f"  first arm with |yaw error| > {YAW_LIMIT} rad: {y['off'][0]} episodes, {y['off'][1]} successful; "
                   f"<= {YAW_LIMIT} rad: {y['on'][0]}, {y['on'][1]} successful")

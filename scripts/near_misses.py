@@ -14,10 +14,9 @@ episodes' steps from the first arm selection to the success (median; from the tr
 The scene and start area come from RUN_DIR/config.json; a replay that does not start where the
 trace does stops with an error naming the file and the episode.
 """
-from _args import arguments
+from _args import arguments, bad_input_exits
 import numpy as np
 
-from mmdirector.config import ConfigError
 from mmdirector.experiments.runs import episodes, trace_config
 from mmdirector.sim import actions
 from mmdirector.sim.env import SUCCESS_RADIUS, MMDirectorEnv
@@ -37,10 +36,7 @@ def replay(trace_path: str, cut: list | None = None) -> list:
     first arm selection, min_hand (smallest fingertip-goal distance from then on), plan (oracle
     arm path length or None), arm (the arm actions' names, in order), arm_steps (steps with the arm
     selected). cut: the trace's episodes where the caller has loaded them."""
-    try:
-        cfg = trace_config(trace_path)
-    except ConfigError as e:
-        raise SystemExit(str(e)) from None
+    cfg = trace_config(trace_path)
     env = MMDirectorEnv(cfg["env"], start_area=cfg.get("start_area", "far"), mode="eval",
                         max_steps=cfg.get("eval_length") or None, render_mode=None)
     cut = load(trace_path) if cut is None else cut
@@ -89,7 +85,8 @@ if __name__ == "__main__":
     args = arguments(__doc__, 1, flags=("--list",))
     for p in (a for a in args if not a.startswith("--")):
         cut = load(p)
-        rows = replay(p, cut)
+        with bad_input_exits():
+            rows = replay(p, cut)
         print(f"{p}: {len(rows)} failed episodes with an arm selection")
         for lo, hi, n in binned(rows):
             print(f"  closest hand {lo:.2f}-{hi:.2f} m: {n}")

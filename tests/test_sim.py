@@ -79,6 +79,16 @@ def test_unknown_environment_lists_valid_names():
         mmdirector.make_env("kitchen")
 
 
+def test_wrap_angle_maps_into_minus_pi_to_pi():
+    """robot.wrap_angle: the half-open range [-pi, pi), multiples of 2 pi removed, arrays too."""
+    assert robot.wrap_angle(np.pi) == pytest.approx(-np.pi)
+    assert robot.wrap_angle(-np.pi) == pytest.approx(-np.pi)
+    assert robot.wrap_angle(0.3 + 6 * np.pi) == pytest.approx(0.3)
+    out = robot.wrap_angle(np.array([3.5, -3.5, 0.0]))
+    np.testing.assert_allclose(out, [3.5 - 2 * np.pi, 2 * np.pi - 3.5, 0.0])
+    assert np.all((out >= -np.pi) & (out < np.pi))
+
+
 def test_aim_error_is_the_wrapped_yaw_offset_from_aim_yaw():
     """aim_error: 0 at the yaw aim_yaw gives, the offset (turned left > 0) otherwise, wrapped to
     [-pi, pi); one pose or a batch."""

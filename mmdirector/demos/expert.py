@@ -25,9 +25,10 @@ from __future__ import annotations
 import numpy as np
 
 from mmdirector.demos.rollout import (BACKWARD, FORWARD, YAW_LEFT, YAW_RIGHT, ExpertFailure, Rollout, predict,
-                                      robot_clearance, wrap)
+                                      robot_clearance)
 from mmdirector.sim import actions, robot
 from mmdirector.sim.reachability import aim_yaw
+from mmdirector.sim.robot import wrap_angle
 
 # [m] base-goal distances of stop candidates. Plans with margin exist in Empty from every direction
 # up to 0.80 m; a band up to 0.775 m was tried and made things worse (results/sweep_empty30k_r78/:
@@ -87,8 +88,8 @@ def settle(rollout: Rollout, yaw_offset: float):
     """
     pose0, q = rollout.pose, rollout.q
     target = aim_yaw(pose0[:2], rollout.goal) + yaw_offset
-    k0 = int(np.rint(wrap(target - pose0[2]) / actions.YAW_STEP))
-    turns = sorted((k0 - 1, k0, k0 + 1), key=lambda k: abs(wrap(pose0[2] + k * actions.YAW_STEP - target)))
+    k0 = int(np.rint(wrap_angle(target - pose0[2]) / actions.YAW_STEP))
+    turns = sorted((k0 - 1, k0, k0 + 1), key=lambda k: abs(wrap_angle(pose0[2] + k * actions.YAW_STEP - target)))
     # Fewest extra base moves first, then the heading closest to the target.
     options = sorted(((k, m) for k in turns for m in SETTLE_MOVES), key=lambda km: (len(km[1]), turns.index(km[0])))
     for k, moves in options:

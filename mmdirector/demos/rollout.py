@@ -18,6 +18,7 @@ import numpy as np
 from mmdirector.data.episodes import stage_labels
 from mmdirector.demos import planner
 from mmdirector.sim import actions, env as sim_env
+from mmdirector.sim.robot import wrap_angle
 
 FORWARD, BACKWARD = actions.index_of("forward"), actions.index_of("backward")
 YAW_LEFT, YAW_RIGHT = actions.index_of("yaw_left"), actions.index_of("yaw_right")
@@ -34,16 +35,12 @@ class ExpertFailure(Exception):
         self.reason = reason
 
 
-def wrap(angle):
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
-
-
 def predict(pose, q, index):
     """Base pose (3,) and joints (3,) after action `index`, as the environment moves them
     (joint limits are not modelled: the expert only issues arm steps inside them)."""
     d = actions.TABLE[index]
     x, y, yaw = pose
-    new_pose = np.array([x + d[0] * np.cos(yaw), y + d[0] * np.sin(yaw), wrap(yaw + d[1])])
+    new_pose = np.array([x + d[0] * np.cos(yaw), y + d[0] * np.sin(yaw), wrap_angle(yaw + d[1])])
     return new_pose, q + d[2:]
 
 
@@ -80,7 +77,7 @@ class Rollout:
         """Does the motion (pose, q) -> (new_pose, new_q) touch the scene at the env's substeps?"""
         n = sim_env.ARM_SUBSTEPS if group == actions.ARM else sim_env.BASE_SUBSTEPS
         delta = new_pose - pose
-        delta[2] = wrap(delta[2])
+        delta[2] = wrap_angle(delta[2])
         return any(self.world.collides(pose + f * delta, q + f * (new_q - q)) for f in np.linspace(0, 1, n + 1)[1:])
 
     def step(self, index: int, allow_contact=False) -> dict:
@@ -107,7 +104,7 @@ class Rollout:
 
     def turn_to(self, yaw):
         """Yaw steps that bring the heading closest to `yaw` (the heading moves on a 0.15 rad lattice)."""
-        k = int(np.rint(wrap(yaw - self.pose[2]) / actions.YAW_STEP))
+        k = int(np.rint(wrap_angle(yaw - self.pose[2]) / actions.YAW_STEP))
         for _ in range(abs(k)):
             self.step(YAW_LEFT if k > 0 else YAW_RIGHT)
 
@@ -143,10 +140,10 @@ class Rollout:
                 continue
             if used >= budget:
                 raise ExpertFailure("base_stuck", f"{used} steps, still {dist:.2f} m from waypoint {i}")
-            error = float(wrap(np.arctan2(offset[1], offset[0]) - pose[2]))
+            error = float(wrap_angle(np.arctan2(offset[1], offset[0]) - pose[2]))
             drive = FORWARD
             if final and dist < REVERSE_RANGE and abs(error) > np.pi / 2:
-                error, drive = float(wrap(error - np.pi)), BACKWARD
+                error, drive = float(wrap_angle(error - np.pi)), BACKWARD
             if abs(error) > HEADING_TOLERANCE:
                 self.step(YAW_LEFT if error > 0 else YAW_RIGHT)
             else:

@@ -120,9 +120,7 @@ class MMDirectorEnv(gym.Env):
         an arm move that would put the wrist or fingertips below MIN_HAND_Z is refused likewise.
         """
         x, y, yaw = self.base_pose
-        yaw_new = yaw + delta[1]
-        pose = np.array([x + delta[0] * np.cos(yaw), y + delta[0] * np.sin(yaw),
-                         (yaw_new + np.pi) % (2 * np.pi) - np.pi])
+        pose = np.array([x + delta[0] * np.cos(yaw), y + delta[0] * np.sin(yaw), robot.wrap_angle(yaw + delta[1])])
         if not delta[2:].any():
             return pose, self.q
         q = self.q + delta[2:]
@@ -211,5 +209,5 @@ _FRACTIONS = {n: [1.0] + [i / n for i in range(1, n)] for n in (ARM_SUBSTEPS, BA
 
 def _wrap_delta(d):
     d = np.array(d, dtype=np.float64)
-    d[2] = (d[2] + np.pi) % (2 * np.pi) - np.pi
+    d[2] = robot.wrap_angle(d[2])
     return d

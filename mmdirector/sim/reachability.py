@@ -90,7 +90,7 @@ def aim_error(pose, goal):
     """The base's yaw minus aim_yaw, wrapped to [-pi, pi) (radians; positive: turned left of the
     aim). pose: (..., 3) base poses (x, y, yaw)."""
     pose = np.asarray(pose, dtype=float)
-    return (pose[..., 2] - aim_yaw(np.moveaxis(pose[..., :2], -1, 0), goal) + np.pi) % (2 * np.pi) - np.pi
+    return robot.wrap_angle(pose[..., 2] - aim_yaw(np.moveaxis(pose[..., :2], -1, 0), goal))
 
 
 class ReachabilityOracle:

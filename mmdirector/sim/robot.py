@@ -41,6 +41,12 @@ STOWED = np.array([0.0, 0.0, -np.pi / 2])
 MIN_HAND_Z = 0.03
 
 
+def wrap_angle(angle):
+    """An angle (or array of angles, radians) wrapped to [-pi, pi): the base's yaw and yaw
+    differences everywhere (environment, expert, oracle, scripts)."""
+    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+
+
 def _rot_y(angle, v):
     """Rotate vector(s) v (..., 3) in the x-z plane by `angle` about +y (broadcasts)."""
     c, s = np.cos(angle), np.sin(angle)
