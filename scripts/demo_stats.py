@@ -6,10 +6,12 @@
 Prints a markdown table: demos (rejected attempts), base and arm stage lengths min/mean/max,
 goal-in-view fraction, and the generation time with the workers it used. With --handover, per
 demo folder (episode_*.npz beside its metadata.json): where the expert hands over to the arm, the
-base-goal distance at the first arm step (range, median, how many beyond 0.6 and 0.7 m) and the
-largest yaw error there against the yaw that aims the arm's plane at the goal.
+base-goal distance at the first arm step (range, median, how many beyond 0.6 and 0.7 m), the
+largest yaw error there against the yaw that aims the arm's plane at the goal, and how often the
+expert takes each arm action.
 """
 from _args import arguments
+import collections
 import glob
 import json
 import os
@@ -42,8 +44,10 @@ def main(root):
 
 
 def handover(folder: str) -> dict:
-    """{"distance": array, "yaw_error": array} (|radians|) at each demo's first arm step; the goal
-    is that of the scene its metadata.json names."""
+    """{"distance": array, "yaw_error": array} (|radians|) at each demo's first arm step, and
+    "arm_actions": Counter of the arm actions' names over the demos (the expert's own steps: those
+    an `expert` key marks false are left out); the goal is that of the scene its metadata.json
+    names."""
     path = os.path.join(folder, "metadata.json")
     try:
         with open(path) as f:
@@ -53,14 +57,17 @@ def handover(folder: str) -> dict:
     files = sorted(glob.glob(os.path.join(folder, "episode_*.npz")))
     if not files:
         sys.exit(f"demo_stats: no episode_*.npz in {folder!r}")
-    dist, yaw = [], []
+    dist, yaw, arm = [], [], collections.Counter()
     for name in files:
         with np.load(name) as z:
-            i = int(np.argmax(actions.GROUP[z["action"].argmax(-1)] == actions.ARM))
+            a = z["action"].argmax(-1)
+            own = z["expert"] if "expert" in z.files else np.ones(len(a), bool)
+            i = int(np.argmax(actions.GROUP[a] == actions.ARM))
             pose = z["priv_base_pose"][i]
+        arm.update(actions.NAMES[k] for k in a[i:][own[i:] & (actions.GROUP[a[i:]] == actions.ARM)])
         dist.append(float(np.hypot(*(pose[:2] - goal[:2]))))
         yaw.append(abs(float(aim_error(pose, goal))))
-    return {"distance": np.array(dist), "yaw_error": np.array(yaw)}
+    return {"distance": np.array(dist), "yaw_error": np.array(yaw), "arm_actions": arm}
 
 
 if __name__ == "__main__":
@@ -75,3 +82,4 @@ if __name__ == "__main__":
         print(f"{d}: {len(dist)} demos hand over at {dist.min():.2f}-{dist.max():.2f} m (median {np.median(dist):.2f}; "
               f"{(dist > 0.6).sum()} beyond 0.6 m, {(dist > 0.7).sum()} beyond 0.7 m), "
               f"|yaw error| at most {h['yaw_error'].max():.3f} rad")
+        print(f"  arm actions: " + ", ".join(f"{n} {c}" for n, c in h["arm_actions"].most_common()))

@@ -5,8 +5,10 @@ binned against the 0.1 m success radius. A failure whose hand ends 0.10-0.12 m f
 a near miss (the world model's 64 px view cannot tell it from a success); one that never comes
 within 0.2 m is an arm stage gone wrong. Per episode (--list): the base-goal distance and the yaw
 error (against the yaw that aims the arm's plane at the goal) at the first arm selection, the
-smallest hand distance, the oracle's shortest arm path from that pose (steps; - where none) and
-the arm actions taken and the steps the selector gave the arm. For comparison, the successful
+smallest hand distance, the oracle's shortest arm path from that pose (steps; - where none), the
+oracle's path from where the hand came closest (steps left: the arm and base there) and the arm
+actions taken and the steps the selector gave the arm; without --list, the failed episodes
+counted by steps left. For comparison, the successful
 episodes' steps from the first arm selection to the success (median; from the trace alone).
 
   python scripts/near_misses.py [--list] RUN_DIR/eval_traces/eval_00030000.npz [...]
@@ -15,6 +17,8 @@ The scene and start area come from RUN_DIR/config.json; a replay that does not s
 trace does stops with an error naming the file and the episode.
 """
 from _args import arguments, bad_input_exits
+import collections
+
 import numpy as np
 
 from mmdirector.experiments.runs import episodes, trace_config
@@ -34,7 +38,8 @@ def load(trace_path: str) -> list:
 def replay(trace_path: str, cut: list | None = None) -> list:
     """[dict] per failed episode with an arm selection: episode, distance and yaw_error at the
     first arm selection, min_hand (smallest fingertip-goal distance from then on), plan (oracle
-    arm path length or None), arm (the arm actions' names, in order), arm_steps (steps with the arm
+    arm path length or None), left (the oracle's arm path length from the arm and base where the hand
+    came closest, or None; left_plan: its actions' names), arm (the arm actions' names, in order), arm_steps (steps with the arm
     selected). cut: the trace's episodes where the caller has loaded them."""
     cfg = trace_config(trace_path)
     env = MMDirectorEnv(cfg["env"], start_area=cfg.get("start_area", "far"), mode="eval",
@@ -52,15 +57,20 @@ def replay(trace_path: str, cut: list | None = None) -> list:
             if not np.allclose(env.base_pose, e["base_pose"][0], atol=1e-6):
                 raise SystemExit(f"{trace_path}: episode {i} starts at {e['base_pose'][0].round(3).tolist()}, its "
                                  f"replay at {env.base_pose.round(3).tolist()} (another scene or start area?)")
-            hand = []
-            for a in e["action"]:
+            hand, closest = [], None
+            for t, a in enumerate(e["action"]):
                 hand.append(env.step(int(a))[4]["ee_goal_distance"])
+                if t >= arm[0] and hand[-1] <= min(hand[arm[0]:]):
+                    closest = (env.base_pose.copy(), actions.lattice_offset(env.q))
             pose = e["base_pose"][arm[0]]
             plan = env.oracle.plan_arm(pose)
+            left = env.oracle.plan_arm(*closest[:1], start=closest[1])
             rows.append({
                 "episode": i, "distance": float(e["goal_distance_2d"][arm[0]]),
                 "yaw_error": float(aim_error(pose, env.goal)),
                 "min_hand": float(min(hand[arm[0]:])), "plan": None if plan is None else len(plan),
+                "left": None if left is None else len(left),
+                "left_plan": [] if left is None else [actions.NAMES[a] for a in left],
                 "arm": [actions.NAMES[a] for a in e["action"] if actions.GROUP[a] == actions.ARM],
                 "arm_steps": len(arm)})
     finally:
@@ -90,6 +100,9 @@ if __name__ == "__main__":
         print(f"{p}: {len(rows)} failed episodes with an arm selection")
         for lo, hi, n in binned(rows):
             print(f"  closest hand {lo:.2f}-{hi:.2f} m: {n}")
+        left = collections.Counter("none" if r["left"] is None else min(r["left"], 3) for r in rows)
+        print("  oracle steps left from the closest hand: " + ", ".join(
+            f"{'3+' if k == 3 else k}: {left[k]}" for k in (1, 2, 3, "none") if left[k]))
         won = successful_arm_stages(cut)
         if won:
             print(f"  {len(won)} successful episodes with an arm selection: {np.median(won):g} steps (median) "
@@ -99,4 +112,6 @@ if __name__ == "__main__":
                 arm = " ".join(r["arm"][:8]) + (" ..." if len(r["arm"]) > 8 else "")
                 print(f"  episode {r['episode']:3d}: first arm at {r['distance']:.3f} m, yaw error {r['yaw_error']:+.2f}, "
                       f"closest hand {r['min_hand']:.3f} m, oracle path {r['plan'] if r['plan'] is not None else '-'}, "
+                      f"steps left {r['left'] if r['left'] is not None else '-'}"
+                      f"{' (' + ' '.join(r['left_plan'][:3]) + ')' if r['left_plan'] else ''}, "
                       f"{r['arm_steps']} arm steps; {arm}")

@@ -137,6 +137,31 @@ def test_another_stop_band_moves_the_hand_over(tmp_path):
         collect(_options(tmp_path / "far", env="empty", episodes=1, probes=0, stop_band="1.5,1.6"), progress=False)
 
 
+def test_arm_noise_perturbs_and_replans_the_arm_stage(tmp_path):
+    """arm_noise: random collision-free arm actions off the plan (marked expert=false, at most
+    ARM_NOISE_MAX per demo, counted in metadata.json), after which the expert replans and still ends
+    at the first success; the base stage and the labels are those of a plain demo."""
+    out = tmp_path / "noisy"
+    meta = collect(_options(out, env="obstacle_base", episodes=6, probes=0, arm_noise=0.5), progress=False)
+    goal = np.asarray(get_scene("obstacle_base").goal)
+    eps = load_dataset(str(out), demo=True)
+    perturbed = [int((~ep["expert"]).sum()) for ep in eps]
+    assert meta["obstacle_base"]["demos"]["perturbed_steps"] == sum(perturbed) > 0
+    for ep in eps:
+        end = int(ep["stage_ends"][0])
+        off = np.flatnonzero(~ep["expert"])
+        assert len(off) <= expert.ARM_NOISE_MAX and (off > end).all()  # arm steps only
+        assert (actions.GROUP[ep["action"][off].argmax(-1)] == actions.ARM).all()
+        assert ep["collision"].sum() == 0 and ep["reward"][-1] == 1 and ep["reward"][:-1].sum() == 0
+        assert np.linalg.norm(ep["priv_ee_position"][-1] - goal) < SUCCESS_RADIUS
+    plain = collect(_options(tmp_path / "plain", env="obstacle_base", episodes=1, probes=0), progress=False)
+    assert plain["obstacle_base"]["demos"]["perturbed_steps"] == 0
+    assert "expert" not in load_dataset(str(tmp_path / "plain"), demo=True)[0]
+    bad = dict(eps[0], expert=np.ones(3, bool))
+    with pytest.raises(EpisodeError, match="'expert' has shape"):
+        validate(bad, "x.npz", demo=True)
+
+
 def test_demos_of_another_expert_band_are_named(tmp_path, dataset):
     from mmdirector.demos.collect import check_stop_band
     out, _ = dataset
@@ -272,6 +297,9 @@ def test_options_are_validated():
     for bad in ("0.7", "far,0.8", "0.8,0.7", "0,0.7"):
         with pytest.raises(ConfigError, match=f"stop_band.*{bad}"):
             override(DemoOptions(), {"stop_band": bad})
+    for bad in (-0.1, 1.0):
+        with pytest.raises(ConfigError, match="arm_noise"):
+            override(DemoOptions(), {"arm_noise": bad})
     assert DemoOptions(env="all").envs() == ENVS
     assert DemoOptions(env="all", out="x").folder("room") == os.path.join("x", "room")
     assert DemoOptions(env="room").folder("room") == os.path.join("data", "demos", "room")

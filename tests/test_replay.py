@@ -91,6 +91,21 @@ def test_demo_share_as_configured():
     assert only_demo.sample(4, np.random.default_rng(0))["is_demo"].all()
 
 
+def test_is_expert_marks_the_demo_steps_imitation_learns_from():
+    """is_expert: the demos' optional `expert` key, step by step (all true where a demo lacks it);
+    false on online rows."""
+    replay = Replay(None, capacity=10_000, seq_len=20, demo_share=0.5)
+    noisy = fake_episode(20, tag=1000, demo=True)
+    noisy["expert"] = np.arange(20) % 7 != 3  # steps 3, 10, 17 perturbed
+    replay.add_demos([noisy, fake_episode(20, tag=2000, demo=True)])
+    replay.add_episode(fake_episode(20, tag=1))
+    batch = replay.sample(64, np.random.default_rng(0))
+    demo, step, tag = batch["is_demo"], batch["proprio"][..., 1].astype(int), batch["proprio"][..., 0]
+    assert not batch["is_expert"][~demo].any()
+    np.testing.assert_array_equal(batch["is_expert"][tag == 1000], step[tag == 1000] % 7 != 3)
+    assert batch["is_expert"][tag == 2000].all() and (tag == 1000).any() and (tag == 2000).any()
+
+
 def test_capacity_and_reload_from_disk(tmp_path):
     replay = Replay(str(tmp_path), capacity=50, seq_len=4)
     for i in range(6):

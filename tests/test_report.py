@@ -496,6 +496,9 @@ def test_demo_handover_reads_the_first_arm_step(tmp_path):
     h = mod.handover(str(tmp_path))
     np.testing.assert_allclose(h["distance"], [0.55, 0.55])
     np.testing.assert_allclose(h["yaw_error"], [0.0, 0.08], atol=1e-12)
+    assert h["arm_actions"] == {"arm_L0F-W0": 2, "arm_L+F-W+": 2}
+    np.savez(tmp_path / "episode_000001.npz", action=onehot, priv_base_pose=poses, expert=np.array([1, 1, 1, 0], bool))
+    assert mod.handover(str(tmp_path))["arm_actions"] == {"arm_L0F-W0": 2, "arm_L+F-W+": 1}  # perturbations left out
 
 
 def test_base_progress_script(tmp_path):

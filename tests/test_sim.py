@@ -140,6 +140,40 @@ def test_arm_reaches_in_at_most_12_steps_from_reachable_poses(envs, name):
     assert checked >= 10
 
 
+@pytest.mark.parametrize("name", ["empty", "obstacle_base"])
+def test_arm_plan_from_a_configuration_off_the_path(envs, name):
+    """plan_arm(start=...): from an arm moved off the stowed pose (a few steps of a wrong joint
+    combination), the oracle's path from that lattice configuration reaches the goal in the
+    environment; from a configuration already at the goal the path is empty; an offset off the
+    lattice is refused."""
+    env = envs[name]
+    rng = np.random.default_rng(5)
+    detour = actions.index_of("arm_L+F0W+")
+    checked = 0
+    for pose in _sample_near_goal(env, rng, 40, 0.45, 0.7):
+        if env.oracle.plan_arm(pose) is None:
+            continue
+        env.reset(options={"base_pose": pose})
+        for _ in range(2):
+            env.step(detour)
+        start = actions.lattice_offset(env.q)
+        assert np.any(start != 0)
+        plan = env.oracle.plan_arm(pose, start=start)
+        if plan is None:
+            continue
+        for a in plan:
+            _, _, _, _, info = env.step(a)
+            assert not info["collision"]
+        assert info["success"]
+        assert env.oracle.plan_arm(pose, start=actions.lattice_offset(env.q)) == []
+        checked += 1
+        if checked == 5:
+            break
+    assert checked == 5
+    with pytest.raises(ValueError, match="not a lattice configuration"):
+        env.oracle.plan_arm(pose, start=[99, 0, 0])
+
+
 def test_success_criterion_is_01m(envs):
     env = envs["empty"]
     qs, err = solve_ik(np.array([[0.55, env.goal[2]]]))

@@ -95,6 +95,22 @@ def test_worker_imitation_rows_follow_worker_imitation_on(on):
     assert ("worker/base_imitation_loss" in metrics) == (on == "all")
 
 
+def test_worker_imitation_skips_perturbed_demo_steps():
+    """is_expert false (a perturbation of `mmdirector demos arm_noise`): the worker does not imitate
+    those steps; the manager still imitates the states they lead to."""
+    torch.manual_seed(0)
+    beh = resolve_behavior(TrainOptions(env="obstacle_base", agent="mmdirector", preset="cpu"))
+    beh = dataclasses.replace(beh, units=32, layers=1, goal_units=32, goal_layers=1)
+    wm = resolve("tiny")
+    env = mmdirector.make_env("empty", resolution=wm.resolution)
+    agent = Agent(wm, beh, env.num_rays)
+    batch = synthetic_batch(wm, env.num_rays, np.random.default_rng(0))
+    metrics = agent.train_step({**batch, "is_expert": np.ones_like(batch["is_demo"])})
+    assert "worker/imitation_loss" in metrics and "manager/imitation_loss" in metrics
+    metrics = agent.train_step({**batch, "is_expert": np.zeros_like(batch["is_demo"])})
+    assert "worker/imitation_loss" not in metrics and "manager/imitation_loss" in metrics
+
+
 def test_worker_imitation_on_is_validated():
     from mmdirector.behavior.config import BehaviorConfig
     from mmdirector.config import ConfigError

@@ -219,6 +219,9 @@ class Hierarchy(nn.Module):
         subgoal target is the posterior deter K steps ahead, clipped at the end of the episode
         segment inside the sequence. Worker: the demos' arm actions; manager: the goal code of
         that target state. With worker_imitation_on=all the worker imitates the base actions too.
+        The worker skips the demo steps whose action was a perturbation, not the expert's
+        (batch["is_expert"] false: `mmdirector demos arm_noise=...`); the manager's target states
+        are the demo's states either way.
         Each policy sees the inputs it gets in `act`: the demo's embodiment as mask only when there
         is a selector (else all ones); with a manager, the K-step target as the goal autoencoder
         passes it on (the decoded most likely code: when acting the worker only ever sees decoded
@@ -247,6 +250,8 @@ class Hierarchy(nn.Module):
         metrics = {}
         if c.worker_imitation > 0:
             rows = demo & (mask[..., 1] > 0.5) if c.worker_imitation_on == "arm" else demo
+            if "is_expert" in batch:
+                rows = rows & batch["is_expert"].bool()[:, 1:]
             if rows.any():
                 inp = torch.cat([f[rows], subgoal[rows], mask[rows]], -1)
                 m = self.worker.imitate(inp, action[rows][:, None], c.worker_imitation, self.allowed(mask[rows]))

@@ -38,6 +38,12 @@ DEMO_KEYS = {
     "priv_ee_position": (np.float32, (3,)),
     "priv_goal_in_view": (bool, ()),
 }
+# Optional demo keys: checked where present. expert[t] is false where action[t] was not the
+# expert's choice but a perturbation (`mmdirector demos arm_noise=...`): the world model learns from
+# the step, imitation skips it. Absent: every action is the expert's.
+OPTIONAL_DEMO_KEYS = {
+    "expert": (bool, ()),
+}
 SUBGOAL_K = 6  # the manager's subgoal horizon K: subgoal_index looks K steps ahead within the stage
 
 
@@ -71,6 +77,8 @@ def validate(episode: dict, path="<episode>", demo=False):
     missing = [k for k in spec if k not in episode]
     if missing:
         raise EpisodeError(f"{path}: missing key(s) {', '.join(missing)}")
+    if demo:
+        spec.update({k: v for k, v in OPTIONAL_DEMO_KEYS.items() if k in episode})
     length = len(episode["reward"])
     if length < 2:
         raise EpisodeError(f"{path}: an episode needs at least 2 steps, got {length}")

@@ -23,8 +23,11 @@ import torch
 
 from mmdirector.data.episodes import EPISODE_KEYS, EpisodeError, list_episodes, load_dataset, load_episode, save_episode
 
-# The keys of a sampled sequence: the episode format's keys, plus is_demo (B, T) marking demo rows.
+# The keys of a sampled sequence: the episode format's keys, plus is_demo (B, T) marking demo rows
+# and is_expert (B, T) marking the demo steps whose action is the expert's (the demos' optional
+# `expert` key; false on online rows), the steps imitation learns from.
 SEQUENCE_KEYS = tuple(EPISODE_KEYS)
+DEMO_SEQUENCE_KEYS = SEQUENCE_KEYS + ("expert",)
 
 
 class Replay:
@@ -87,7 +90,9 @@ class Replay:
         return len(episodes)
 
     def add_demos(self, episodes: list):
-        self.demos.extend(episodes)
+        """Demonstrations (dicts of (L, ...) arrays); one without the optional `expert` key gets
+        one (all true)."""
+        self.demos.extend({**ep, "expert": ep.get("expert", np.ones(len(ep["reward"]), bool))} for ep in episodes)
         self._index_cache.pop("demo", None)
 
     def _append_online(self, episode):
@@ -121,12 +126,13 @@ class Replay:
 
     def sample(self, batch_size: int, rng: np.random.Generator, demo_share: float | None = None) -> dict:
         """B sequences of T steps -> dict of numpy arrays (B, T, ...) with the episode format's keys
-        (image / depth uint8) plus is_demo (B, T) bool. demo_share overrides the replay's own for
-        this batch (pre-training draws demonstrations only: 1.0)."""
+        (image / depth uint8) plus is_demo and is_expert (B, T) bool. demo_share overrides the
+        replay's own for this batch (pre-training draws demonstrations only: 1.0)."""
         sources = self._sources(batch_size, self.demo_share if demo_share is None else demo_share)
         seqs = [self._sequence(src, rng) for src in sources]
-        batch = {k: np.stack([s[k] for s in seqs]) for k in seqs[0]}
+        batch = {k: np.stack([s[k] for s in seqs]) for k in SEQUENCE_KEYS}
         batch["is_demo"] = np.repeat(np.array([s == "demo" for s in sources])[:, None], self.seq_len, 1)
+        batch["is_expert"] = np.stack([s.get("expert", np.zeros(self.seq_len, bool)) for s in seqs])
         return batch
 
     def _sources(self, batch_size, demo_share):
@@ -152,12 +158,13 @@ class Replay:
     def _sequence(self, source, rng):
         """One (T, ...) sequence from `source`, continuing into random episodes as needed."""
         episodes, cum = self._episodes(source), self._cumulative(source)
+        keys = DEMO_SEQUENCE_KEYS if source == "demo" else SEQUENCE_KEYS
         parts, need = [], self.seq_len
         if self.end_share and rng.random() < self.end_share:
             e = int(rng.integers(len(episodes)))
             start = len(episodes[e]["reward"]) - need
             if start < 0:  # a short episode: its end sits at the end of the sequence
-                parts.append(self._lead_in(episodes, -start, rng))
+                parts.append(self._lead_in(episodes, -start, rng, keys))
                 need, start = len(episodes[e]["reward"]), 0
         else:
             flat = int(rng.integers(cum[-1]))
@@ -166,23 +173,23 @@ class Replay:
         while need > 0:
             ep = episodes[e]
             stop = min(len(ep["reward"]), start + need)
-            parts.append({k: ep[k][start:stop] for k in SEQUENCE_KEYS})
+            parts.append({k: ep[k][start:stop] for k in keys})
             need -= stop - start
             e, start = int(rng.integers(len(episodes))), 0
-        seq = {k: np.concatenate([p[k] for p in parts]) for k in SEQUENCE_KEYS}
+        seq = {k: np.concatenate([p[k] for p in parts]) for k in keys}
         seq["is_first"] = seq["is_first"].copy()
         seq["is_first"][0] = True  # the model starts every sequence from its initial state
         return seq
 
-    def _lead_in(self, episodes, length, rng):
+    def _lead_in(self, episodes, length, rng, keys=SEQUENCE_KEYS):
         """The last `length` steps of random episodes (several when they are short)."""
         parts = []
         while length > 0:
             ep = episodes[int(rng.integers(len(episodes)))]
             n = min(length, len(ep["reward"]))
-            parts.insert(0, {k: ep[k][len(ep["reward"]) - n:] for k in SEQUENCE_KEYS})
+            parts.insert(0, {k: ep[k][len(ep["reward"]) - n:] for k in keys})
             length -= n
-        return {k: np.concatenate([p[k] for p in parts]) for k in SEQUENCE_KEYS}
+        return {k: np.concatenate([p[k] for p in parts]) for k in keys}
 
 
 def episodes_to_batch(episodes: list) -> dict:

@@ -60,6 +60,10 @@ class DemoOptions:
     stop_band: str = field(default=f"{STOP_BAND[0]},{STOP_BAND[1]}",
                            metadata={"help": "nearest,farthest base-goal distance [m] at which the expert stops the "
                                              "base and hands over to the arm"})
+    arm_noise: float = field(default=0.0, metadata={"help": "(ours, DART-style) probability per arm step that the expert takes a "
+                                                            "random arm action one joint off its plan's and replans from there (at most "
+                                                            "2 per demo; the demo's `expert` key marks them and imitation skips "
+                                                            "them); 0 = the plain expert"})
 
     def validate(self):
         if self.env != "all":
@@ -69,6 +73,8 @@ class DemoOptions:
                 raise ConfigError(f"option 'env': {e} or all") from None
         if self.episodes < 1 or self.probes < 0:
             raise ConfigError(f"episodes must be >= 1 and probes >= 0, got {self.episodes} and {self.probes}")
+        if not 0.0 <= self.arm_noise < 1.0:
+            raise ConfigError(f"option 'arm_noise': a probability in [0, 1), got {self.arm_noise}")
         if self.workers < 0 or self.resolution < 8 or self.seed < 0:
             raise ConfigError(f"workers and seed must be >= 0 and resolution >= 8, got workers={self.workers}, "
                               f"seed={self.seed}, resolution={self.resolution}")
@@ -130,9 +136,9 @@ def collect_one(task) -> dict:
     """Make and save one episode; returns its summary (lengths, attempts, rejection reasons).
 
     task: (env_name, stream "demos"/"probes", index, seed, resolution, start_area, path, probe kinds,
-    stop band).
+    stop band, arm noise).
     """
-    env_name, stream, index, seed, resolution, start_area, path, kinds, band = task
+    env_name, stream, index, seed, resolution, start_area, path, kinds, band, arm_noise = task
     rollout, candidates = _rollout(env_name, resolution, start_area, band)
     kinds = ("demo",) if stream == "demos" else kinds
     kind = kinds[index % len(kinds)]
@@ -140,7 +146,7 @@ def collect_one(task) -> dict:
     for attempt in range(MAX_ATTEMPTS):
         rng = np.random.default_rng([seed, STREAMS[stream], index, attempt])
         try:
-            ep = demo_episode(rollout, candidates, rng) if kind == "demo" else probe_episode(rollout, kind, rng)
+            ep = demo_episode(rollout, candidates, rng, arm_noise) if kind == "demo" else probe_episode(rollout, kind, rng)
         except ExpertFailure as f:
             rejections.append(f.reason)
             continue
@@ -150,7 +156,8 @@ def collect_one(task) -> dict:
         return {"file": os.path.basename(path), "kind": kind, "attempts": attempt + 1, "rejections": rejections,
                 "length": len(ep["reward"]), "base_steps": base_end, "arm_steps": len(ep["reward"]) - 1 - base_end,
                 "goal_in_view_steps": int(ep["priv_goal_in_view"].sum()), "success": bool(ep["reward"][-1] > 0),
-                "collisions": int(ep["collision"].sum()), "final_goal_distance": round(float(dist[-1]), 4)}
+                "collisions": int(ep["collision"].sum()), "final_goal_distance": round(float(dist[-1]), 4),
+                "perturbed_steps": int((~ep["expert"]).sum()) if "expert" in ep else 0}
     raise RuntimeError(f"{env_name} {stream} episode {index}: {MAX_ATTEMPTS} attempts failed "
                        f"({dict(Counter(rejections))})")
 
@@ -222,6 +229,7 @@ def metadata(env_name, stream, summaries, opts: DemoOptions, seconds: float) -> 
         "goal_in_view_fraction": round(sum(s["goal_in_view_steps"] for s in summaries) / max(steps, 1), 4),
         "successes": sum(s["success"] for s in summaries),
         "collision_steps": sum(s["collisions"] for s in summaries),
+        "perturbed_steps": sum(s["perturbed_steps"] for s in summaries),  # arm_noise: actions imitation skips
         "attempts": sum(s["attempts"] for s in summaries),
         "rejected_attempts": sum(rejections.values()), "rejections": dict(sorted(rejections.items())),
         "seconds": round(seconds, 1), "options": to_dict(opts), "files": summaries,
@@ -275,7 +283,7 @@ def collect(opts: DemoOptions, progress=True) -> dict:
         for env_name, stream, folder, count in jobs:
             kinds = opts.kinds(env_name)
             tasks = [(env_name, stream, i, opts.seed, opts.resolution, opts.start_area,
-                      os.path.join(folder, f"episode_{i:06d}.npz"), kinds, band) for i in range(count)]
+                      os.path.join(folder, f"episode_{i:06d}.npz"), kinds, band, opts.arm_noise) for i in range(count)]
             start = time.perf_counter()
             summaries = list(tqdm(run(collect_one, tasks), total=count, desc=f"{env_name} {stream}",
                                   disable=not progress, leave=True))

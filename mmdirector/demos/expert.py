@@ -17,6 +17,13 @@ neighbouring headings and one or two steps forward or backward (`settle`).
 
 Arm stage (arm actions only): the oracle's collision-free lattice path from the stowed arm,
 computed at the actual final base pose, executed until the first success step (the episode's end).
+With `arm_noise` p > 0 (ours, DART-style: Laskey et al. 2017, "DART: Noise Injection for Robust
+Imitation Learning"), before each arm step the expert takes, with probability p (at most
+ARM_NOISE_MAX times per demo), a random collision-free arm action one joint off its plan's next
+one instead (`perturbation`), and replans from the configuration it reached (`plan_arm(start=...)`): the demos then show how to
+finish from configurations the plan never visits, where the learned arm stops one step short
+(scripts/near_misses.py, "steps left"). The perturbed steps are marked in the demo's `expert`
+key (false), so that imitation skips them; the world model learns from all steps.
 Anything that goes wrong raises ExpertFailure with a reason; collect.py counts it and starts a new
 attempt with a new seed (no silent retries).
 """
@@ -45,6 +52,8 @@ PATH_NOISE = 0.6  # amplitude of the random cost field (1 = the free-space cost)
 ARRIVE_TOLERANCE = 0.05  # [m] the base stops this close to the chosen position
 YAW_JITTER = 0.04  # [rad] seeded offset of the final heading from aim_yaw
 SETTLE_MOVES = ((), (FORWARD,), (BACKWARD,), (FORWARD, FORWARD), (BACKWARD, BACKWARD))
+ARM_NOISE_MAX = 2  # perturbations per demo at most (arm_noise > 0)
+ARM_ACTIONS = [i for i in range(actions.NUM_ACTIONS) if actions.GROUP[i] == actions.ARM and i != actions.ARM_HOLD]
 
 
 def stop_radii(band=STOP_BAND):
@@ -116,10 +125,12 @@ def settle(rollout: Rollout, yaw_offset: float):
     raise ExpertFailure("no_arm_plan_at_stop", f"at {np.round(pose0, 3).tolist()}")
 
 
-def demo_episode(rollout: Rollout, candidates, rng) -> dict:
+def demo_episode(rollout: Rollout, candidates, rng, arm_noise: float = 0.0) -> dict:
     """One two-stage demonstration (episode dict, docs/data_format.md) or ExpertFailure.
 
-    rng: numpy Generator seeding the start pose (env.reset), the stop choice and the path noise.
+    rng: numpy Generator seeding the start pose (env.reset), the stop choice and the path noise
+    (and, with arm_noise > 0, the arm stage's perturbations; with 0 it draws exactly what it drew
+    before the option existed, so a seed gives the same demos).
     """
     rollout.reset(int(rng.integers(2 ** 31)))
     target = choose_near(candidates, rollout.pose, rng)
@@ -128,7 +139,54 @@ def demo_episode(rollout: Rollout, candidates, rng) -> dict:
     if any(rollout.successes()):
         raise ExpertFailure("success_during_base_stage")
     base_end = rollout.t
+    if arm_noise > 0:
+        perturbed = noisy_arm_stage(rollout, plan, rng, arm_noise)
+        ep = rollout.episode(base_end)
+        ep["expert"] = np.ones(len(ep["reward"]), bool)
+        ep["expert"][perturbed] = False
+        return ep
     for a in plan:
         if rollout.step(a)["success"]:
             return rollout.episode(base_end)
     raise ExpertFailure("arm_plan_without_success", f"{len(plan)} arm steps from {np.round(rollout.pose, 3).tolist()}")
+
+
+def perturbation(rollout: Rollout, rng, planned: int) -> int | None:
+    """A random arm action one joint off the planned one (one joint's step sign changed: the kind
+    of slip a learned arm policy makes, e.g. W+ dropped from L0F-W+), not arm_hold, that keeps
+    the arm on the oracle's lattice (inside the joint limits, above the floor limit) and does not
+    touch the scene; None if there is none."""
+    pose, q = rollout.pose, rollout.q
+    here = actions.lattice_offset(q)
+    ok = [a for a in ARM_ACTIONS if (actions.LATTICE[a] != actions.LATTICE[planned]).sum() == 1
+          and rollout.oracle.on_lattice(here + actions.LATTICE[a])
+          and not rollout.would_collide(pose, q, *predict(pose, q, a), actions.ARM)]
+    return int(ok[rng.integers(len(ok))]) if ok else None
+
+
+def noisy_arm_stage(rollout: Rollout, plan: list, rng, p: float) -> list:
+    """The arm stage with DART-style perturbations (module docstring): executes until the first
+    success; returns the step indices (observation index t, whose action[t] led there) of the
+    perturbed steps."""
+    perturbed, plan = [], list(plan)
+    for _ in range(actions.MAX_ARM_STEPS + 2 * ARM_NOISE_MAX + 1):
+        a = None
+        if plan and len(perturbed) < ARM_NOISE_MAX and rng.random() < p:
+            a = perturbation(rollout, rng, plan[0])
+        if a is not None:
+            info = rollout.step(a)
+            perturbed.append(rollout.t)
+            if info["success"]:
+                return perturbed
+            start = actions.lattice_offset(rollout.q)
+            plan = rollout.oracle.plan_arm(rollout.pose, margin=ARM_MARGIN, start=start)
+            if plan is None:
+                plan = rollout.oracle.plan_arm(rollout.pose, start=start)
+            if plan is None:
+                raise ExpertFailure("arm_noise_no_plan", f"after {actions.NAMES[a]} at {np.round(rollout.pose, 3).tolist()}")
+            continue
+        if not plan:
+            break
+        if rollout.step(plan.pop(0))["success"]:
+            return perturbed
+    raise ExpertFailure("arm_plan_without_success", f"noisy arm stage from {np.round(rollout.pose, 3).tolist()}")

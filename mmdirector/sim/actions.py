@@ -67,6 +67,11 @@ MASKS = np.stack([GROUP == BASE, GROUP == ARM])
 LATTICE = np.round(TABLE[:, 2:] / ARM_STEP).astype(np.int64)
 
 
+def lattice_offset(q) -> np.ndarray:
+    """Arm joints (..., 3) -> their integer lattice offset from the stowed pose (..., 3)."""
+    return np.round((np.asarray(q, dtype=np.float64) - robot.STOWED) / ARM_STEP).astype(np.int64)
+
+
 def check_index(index) -> int:
     """Validate an action index and return it as int; raises ValueError naming the bad value."""
     try:

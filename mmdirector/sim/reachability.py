@@ -108,6 +108,11 @@ class ReachabilityOracle:
         self._index = {tuple(v): i for i, v in enumerate(self.lattice)}
         self._stowed = self._index[(0, 0, 0)]
 
+    def on_lattice(self, offset) -> bool:
+        """Is the lattice offset (3,) from the stowed arm one of the oracle's configurations (inside
+        the joint limits, elbow and fingertips above the floor limit)?"""
+        return tuple(np.asarray(offset, dtype=np.int64).tolist()) in self._index
+
     # ------------------------------------------------------------------------ single poses
     def ik(self, base_pose, collision_free=True):
         """IK solutions from base_pose, best first: (q (S, 3), error to the goal (S,) in metres).
@@ -150,36 +155,41 @@ class ReachabilityOracle:
                                           for i in ok[np.argsort(err[n, ok])])
         return out
 
-    def plan_arm(self, base_pose, max_steps=actions.MAX_ARM_STEPS, margin=0.0):
-        """Shortest collision-free path of arm actions from the stowed pose to a lattice
-        configuration within tolerance - margin of the goal; action indices, or None."""
+    def plan_arm(self, base_pose, max_steps=actions.MAX_ARM_STEPS, margin=0.0, start=None):
+        """Shortest collision-free path of arm actions from the stowed pose (or from `start`, a
+        lattice offset from it, (3,) integers: `actions.lattice_offset(q)`) to a lattice configuration
+        within tolerance - margin of the goal; action indices ([] if start is one), or None."""
         base_pose = np.asarray(base_pose, dtype=np.float64)
+        origin = np.zeros(3, np.int64) if start is None else np.asarray(start, dtype=np.int64)
+        first = self._index.get(tuple(origin))
+        if first is None:
+            raise ValueError(f"start {origin.tolist()} is not a lattice configuration above the floor limit")
         g = robot.world_to_base(base_pose, self.goal)
         err = np.linalg.norm(self.lattice_tip - g, axis=-1)
         goals = np.flatnonzero(err <= self.tolerance - margin)
         if not len(goals):
             return None
-        steps = np.abs(self.lattice[goals]).max(-1)
+        steps = np.abs(self.lattice[goals] - origin).max(-1)
         goals = goals[np.lexsort((err[goals], steps))]
         free = self.world.scene_body is None
-        if not free and self._node_collides(base_pose, self._stowed):
+        if not free and self._node_collides(base_pose, first):
             return None
         # Straight (Chebyshev) paths first: every joint moves towards its target each step.
         for gi in goals[:40]:
-            if abs(self.lattice[gi]).max() > max_steps:
+            if abs(self.lattice[gi] - origin).max() > max_steps:
                 break
-            path = self._straight_path(gi)
+            path = self._straight_path(gi, origin)
             if path is not None and (free or self._path_free(base_pose, path)):
                 return self._to_actions(path)
-        return None if free else self._bfs(base_pose, set(goals.tolist()), max_steps)
+        return None if free else self._bfs(base_pose, set(goals.tolist()), max_steps, first)
 
     def path_reachable(self, base_pose, max_steps=actions.MAX_ARM_STEPS) -> bool:
         return self.plan_arm(base_pose, max_steps) is not None
 
-    def _straight_path(self, goal_index):
-        cur = np.zeros(3, np.int64)
+    def _straight_path(self, goal_index, origin):
+        cur = origin.copy()
         target = self.lattice[goal_index]
-        path = [self._stowed]
+        path = [self._index[tuple(cur)]]
         while np.any(cur != target):
             cur = cur + np.sign(target - cur)
             node = self._index.get(tuple(cur))
@@ -199,11 +209,11 @@ class ReachabilityOracle:
     def _path_free(self, base_pose, path):
         return not any(self._edge_collides(base_pose, a, b) for a, b in zip(path[:-1], path[1:]))
 
-    def _bfs(self, base_pose, goals, max_steps):
+    def _bfs(self, base_pose, goals, max_steps, first):
         moves = actions.LATTICE[actions.GROUP == actions.ARM]
         moves = moves[np.any(moves != 0, axis=1)]
-        parent = {self._stowed: None}
-        frontier = deque([(self._stowed, 0)])
+        parent = {first: None}
+        frontier = deque([(first, 0)])
         while frontier:
             node, depth = frontier.popleft()
             if node in goals:
