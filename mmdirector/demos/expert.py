@@ -20,10 +20,11 @@ computed at the actual final base pose, executed until the first success step (t
 With `arm_noise` p > 0 (ours, DART-style: Laskey et al. 2017, "DART: Noise Injection for Robust
 Imitation Learning"), before each arm step the expert takes, with probability p (at most
 ARM_NOISE_MAX times per demo), a random collision-free arm action one joint off its plan's next
-one instead (`perturbation`), and replans from the configuration it reached (`plan_arm(start=...)`): the demos then show how to
-finish from configurations the plan never visits, where the learned arm stops one step short
-(scripts/near_misses.py, "steps left"). The perturbed steps are marked in the demo's `expert`
-key (false), so that imitation skips them; the world model learns from all steps.
+one instead (`perturbation`), and replans from the configuration it reached
+(`plan_arm(start=...)`): the demos then show how to finish from configurations the plan never
+visits, where the learned arm stops one step short (scripts/near_misses.py, "steps left"). The
+perturbed steps are marked in the demo's `expert` key (false), so that imitation skips them; the
+world model learns from all steps.
 Anything that goes wrong raises ExpertFailure with a reason; collect.py counts it and starts a new
 attempt with a new seed (no silent retries).
 """

@@ -106,7 +106,6 @@ class ReachabilityOracle:
         ok = np.minimum(elbow[:, 2], tip[:, 2]) >= robot.MIN_HAND_Z
         self.lattice, self.lattice_q, self.lattice_tip = lattice[ok], q[ok], tip[ok]
         self._index = {tuple(v): i for i, v in enumerate(self.lattice)}
-        self._stowed = self._index[(0, 0, 0)]
 
     def on_lattice(self, offset) -> bool:
         """Is the lattice offset (3,) from the stowed arm one of the oracle's configurations (inside
@@ -157,13 +156,14 @@ class ReachabilityOracle:
 
     def plan_arm(self, base_pose, max_steps=actions.MAX_ARM_STEPS, margin=0.0, start=None):
         """Shortest collision-free path of arm actions from the stowed pose (or from `start`, a
-        lattice offset from it, (3,) integers: `actions.lattice_offset(q)`) to a lattice configuration
-        within tolerance - margin of the goal; action indices ([] if start is one), or None."""
+        lattice offset from it, (3,) integers: `actions.lattice_offset(q)`) to a lattice
+        configuration within tolerance - margin of the goal; action indices ([] if start is
+        one), or None."""
         base_pose = np.asarray(base_pose, dtype=np.float64)
         origin = np.zeros(3, np.int64) if start is None else np.asarray(start, dtype=np.int64)
-        first = self._index.get(tuple(origin))
-        if first is None:
-            raise ValueError(f"start {origin.tolist()} is not a lattice configuration above the floor limit")
+        if not self.on_lattice(origin):
+            raise ValueError(f"start {origin.tolist()} is not a lattice configuration (joint limits, floor limit)")
+        first = self._index[tuple(origin.tolist())]
         g = robot.world_to_base(base_pose, self.goal)
         err = np.linalg.norm(self.lattice_tip - g, axis=-1)
         goals = np.flatnonzero(err <= self.tolerance - margin)
