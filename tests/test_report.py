@@ -580,6 +580,8 @@ def test_near_misses_script_replays_a_failed_arm_stage(tmp_path):
     assert rows[0]["arm"] == ["arm_L0F-W0", "arm_L+F-W+", "arm_L0F-W-"] and rows[0]["arm_steps"] == 3
     assert rows[0]["distance"] == pytest.approx(arrays["goal_distance_2d"][2])
     assert sum(n for _, _, n in mod.binned(rows)) == 1
+    # two base steps from the far start area: no arm path from where the hand came closest
+    assert rows[0]["left"] is None and rows[0]["left_plan"] == [] and rows[0]["plan"] is None
     won = tmp_path / "won.npz"  # the arm first selected at step 1 of 4 and at step 0 of 2; episode 2 never
     np.savez(won, episode=np.array([0, 0, 0, 0, 1, 1, 2]), selected=np.array([0, 1, 1, 1, 1, 1, 0]),
              success=np.array([True, True, True]), collision=np.zeros(3, bool), length=np.array([4, 2, 1]),
