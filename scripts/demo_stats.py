@@ -76,10 +76,11 @@ if __name__ == "__main__":
     folders = [a for a in args if not a.startswith("--")]
     if not handover_form:
         main(folders[0])  # one dataset root
-    for d in folders if handover_form else ():
-        h = handover(d)
-        dist = h["distance"]
-        print(f"{d}: {len(dist)} demos hand over at {dist.min():.2f}-{dist.max():.2f} m (median {np.median(dist):.2f}; "
-              f"{(dist > 0.6).sum()} beyond 0.6 m, {(dist > 0.7).sum()} beyond 0.7 m), "
-              f"|yaw error| at most {h['yaw_error'].max():.3f} rad")
-        print(f"  arm actions: " + ", ".join(f"{n} {c}" for n, c in h["arm_actions"].most_common()))
+    else:
+        for d in folders:
+            h = handover(d)
+            dist = h["distance"]
+            print(f"{d}: {len(dist)} demos hand over at {dist.min():.2f}-{dist.max():.2f} m (median {np.median(dist):.2f}; "
+                  f"{(dist > 0.6).sum()} beyond 0.6 m, {(dist > 0.7).sum()} beyond 0.7 m), "
+                  f"|yaw error| at most {h['yaw_error'].max():.3f} rad")
+            print("  arm actions: " + ", ".join(f"{n} {c}" for n, c in h["arm_actions"].most_common()))

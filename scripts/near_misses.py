@@ -57,14 +57,14 @@ def replay(trace_path: str, cut: list | None = None) -> list:
             if not np.allclose(env.base_pose, e["base_pose"][0], atol=1e-6):
                 raise SystemExit(f"{trace_path}: episode {i} starts at {e['base_pose'][0].round(3).tolist()}, its "
                                  f"replay at {env.base_pose.round(3).tolist()} (another scene or start area?)")
-            hand, closest = [], None
+            hand, closest, best = [], None, np.inf
             for t, a in enumerate(e["action"]):
                 hand.append(env.step(int(a))[4]["ee_goal_distance"])
-                if t >= arm[0] and hand[-1] <= min(hand[arm[0]:]):
-                    closest = (env.base_pose.copy(), actions.lattice_offset(env.q))
+                if t >= arm[0] and hand[-1] <= best:  # the closest hand from the first arm selection on
+                    best, closest = hand[-1], (env.base_pose.copy(), actions.lattice_offset(env.q))
             pose = e["base_pose"][arm[0]]
             plan = env.oracle.plan_arm(pose)
-            left = env.oracle.plan_arm(*closest[:1], start=closest[1])
+            left = env.oracle.plan_arm(closest[0], start=closest[1])
             rows.append({
                 "episode": i, "distance": float(e["goal_distance_2d"][arm[0]]),
                 "yaw_error": float(aim_error(pose, env.goal)),

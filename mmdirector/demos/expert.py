@@ -140,16 +140,12 @@ def demo_episode(rollout: Rollout, candidates, rng, arm_noise: float = 0.0) -> d
     if any(rollout.successes()):
         raise ExpertFailure("success_during_base_stage")
     base_end = rollout.t
+    perturbed = arm_stage(rollout, plan, rng, arm_noise)
+    ep = rollout.episode(base_end)
     if arm_noise > 0:
-        perturbed = noisy_arm_stage(rollout, plan, rng, arm_noise)
-        ep = rollout.episode(base_end)
         ep["expert"] = np.ones(len(ep["reward"]), bool)
         ep["expert"][perturbed] = False
-        return ep
-    for a in plan:
-        if rollout.step(a)["success"]:
-            return rollout.episode(base_end)
-    raise ExpertFailure("arm_plan_without_success", f"{len(plan)} arm steps from {np.round(rollout.pose, 3).tolist()}")
+    return ep
 
 
 def perturbation(rollout: Rollout, rng, planned: int) -> int | None:
@@ -165,14 +161,14 @@ def perturbation(rollout: Rollout, rng, planned: int) -> int | None:
     return int(ok[rng.integers(len(ok))]) if ok else None
 
 
-def noisy_arm_stage(rollout: Rollout, plan: list, rng, p: float) -> list:
-    """The arm stage with DART-style perturbations (module docstring): executes until the first
-    success; returns the step indices (observation index t, whose action[t] led there) of the
-    perturbed steps."""
+def arm_stage(rollout: Rollout, plan: list, rng, p: float = 0.0) -> list:
+    """The arm stage: the plan executed until the first success, with p > 0 with DART-style
+    perturbations (module docstring; p = 0 draws nothing from rng). Returns the step indices
+    (observation index t, whose action[t] led there) of the perturbed steps."""
     perturbed, plan = [], list(plan)
     for _ in range(actions.MAX_ARM_STEPS + 2 * ARM_NOISE_MAX + 1):
         a = None
-        if plan and len(perturbed) < ARM_NOISE_MAX and rng.random() < p:
+        if p > 0 and plan and len(perturbed) < ARM_NOISE_MAX and rng.random() < p:
             a = perturbation(rollout, rng, plan[0])
         if a is not None:
             info = rollout.step(a)
@@ -190,4 +186,4 @@ def noisy_arm_stage(rollout: Rollout, plan: list, rng, p: float) -> list:
             break
         if rollout.step(plan.pop(0))["success"]:
             return perturbed
-    raise ExpertFailure("arm_plan_without_success", f"noisy arm stage from {np.round(rollout.pose, 3).tolist()}")
+    raise ExpertFailure("arm_plan_without_success", f"arm stage ended at {np.round(rollout.pose, 3).tolist()}")
