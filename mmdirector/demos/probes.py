@@ -155,30 +155,18 @@ def _arm_into_obstacle(rollout: Rollout, rng, choices=5):
     scene; executed until the first contact."""
     oracle, pose = rollout.oracle, rollout.pose
     steps = np.abs(oracle.lattice).max(1)
-    index = {tuple(v): n for n, v in enumerate(oracle.lattice)}
     found = []
     for n in np.argsort(steps, kind="stable")[1:]:  # [0] is the stowed arm itself
         if steps[n] > actions.MAX_ARM_STEPS or len(found) >= choices:
             break
-        if rollout.world.collides(pose, oracle.lattice_q[n]) and _straight(oracle.lattice[n], index) is not None:
+        if rollout.world.collides(pose, oracle.lattice_q[n]) and oracle.straight_path(n) is not None:
             found.append(n)
     if not found:
         raise ExpertFailure("probe_no_contact", f"no arm configuration touches the scene from "
                             f"{np.round(pose, 3).tolist()}")
-    path = _straight(oracle.lattice[found[rng.integers(len(found))]], index)
+    path = oracle.lattice[oracle.straight_path(found[rng.integers(len(found))])]
     for step in np.diff(path, axis=0):
         if rollout.step(actions.arm_action_for(step), allow_contact=True)["collision"]:
             return
     raise ExpertFailure("probe_no_contact", "the straight arm path ended without contact")
 
-
-def _straight(target, index):
-    """Lattice points (S + 1, 3) of the straight (Chebyshev) path from the stowed arm to `target`,
-    or None if it leaves the lattice (passes below the hand's floor limit)."""
-    cur, path = np.zeros(3, np.int64), [np.zeros(3, np.int64)]
-    while np.any(cur != target):
-        cur = cur + np.sign(target - cur)
-        if tuple(cur) not in index:
-            return None
-        path.append(cur.copy())
-    return np.array(path)

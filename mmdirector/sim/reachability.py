@@ -178,7 +178,7 @@ class ReachabilityOracle:
         for gi in goals[:40]:
             if abs(self.lattice[gi] - origin).max() > max_steps:
                 break
-            path = self._straight_path(gi, origin)
+            path = self.straight_path(gi, origin)
             if path is not None and (free or self._path_free(base_pose, path)):
                 return self._to_actions(path)
         return None if free else self._bfs(base_pose, set(goals.tolist()), max_steps, first)
@@ -186,8 +186,11 @@ class ReachabilityOracle:
     def path_reachable(self, base_pose, max_steps=actions.MAX_ARM_STEPS) -> bool:
         return self.plan_arm(base_pose, max_steps) is not None
 
-    def _straight_path(self, goal_index, origin):
-        cur = origin.copy()
+    def straight_path(self, goal_index, origin=None):
+        """Lattice node indices of the straight (Chebyshev) path, every joint stepping towards its
+        target, from `origin` (a lattice offset, default the stowed arm) to lattice node
+        `goal_index`; None if it passes below the hand's floor limit. Collisions unchecked."""
+        cur = np.zeros(3, np.int64) if origin is None else np.array(origin, dtype=np.int64)
         target = self.lattice[goal_index]
         path = [self._index[tuple(cur)]]
         while np.any(cur != target):
