@@ -159,12 +159,13 @@ def _arm_into_obstacle(rollout: Rollout, rng, choices=5):
     for n in np.argsort(steps, kind="stable")[1:]:  # [0] is the stowed arm itself
         if steps[n] > actions.MAX_ARM_STEPS or len(found) >= choices:
             break
-        if rollout.world.collides(pose, oracle.lattice_q[n]) and oracle.straight_path(n) is not None:
-            found.append(n)
+        path = oracle.straight_path(n) if rollout.world.collides(pose, oracle.lattice_q[n]) else None
+        if path is not None:
+            found.append(path)
     if not found:
         raise ExpertFailure("probe_no_contact", f"no arm configuration touches the scene from "
                             f"{np.round(pose, 3).tolist()}")
-    path = oracle.lattice[oracle.straight_path(found[rng.integers(len(found))])]
+    path = oracle.lattice[found[rng.integers(len(found))]]
     for step in np.diff(path, axis=0):
         if rollout.step(actions.arm_action_for(step), allow_contact=True)["collision"]:
             return
