@@ -6,7 +6,10 @@ evaluation=eval` gives the same counts pooled per agent).
 
 --held adds held_after_arm: the failed episodes without a collision that selected the arm and
 then played base_hold at every step after their last arm step (the greedy policy's absorbing
-state, docs/behavior.md#sampling-in-evaluation-beheval_sample-ours), and the steps so held.
+state, docs/behavior.md#sampling-in-evaluation-beheval_sample-ours), and the steps so held; and the
+arm held in place: arm_hold_share, the share of arm_hold among all arm steps, and arm_stalled, the
+failed episodes without a collision whose arm stage (10 arm steps or more) is mostly arm_hold
+(over 80 %): the arm selected, then not moved.
 """
 from _args import arguments
 import collections
@@ -15,7 +18,7 @@ import numpy as np
 
 from mmdirector.experiments.metrics import failure_kind
 from mmdirector.experiments.runs import episodes
-from mmdirector.sim.actions import ARM, BASE_HOLD
+from mmdirector.sim.actions import ARM, ARM_HOLD, BASE_HOLD
 
 
 def held_after_arm(e: dict) -> int:
@@ -28,6 +31,14 @@ def held_after_arm(e: dict) -> int:
     return len(tail) if len(tail) and np.all(tail == BASE_HOLD) else 0
 
 
+def arm_stalled(e: dict, least: int = 10, share: float = 0.8) -> bool:
+    """A failed, collision-free episode whose `least` or more arm steps are over `share` arm_hold."""
+    arm = e["action"][e["selected"] == ARM]
+    if e["success"] or e["collision"] or len(arm) < least:
+        return False
+    return bool(np.mean(arm == ARM_HOLD) > share)
+
+
 def counts(path: str, held: bool = False) -> dict:
     with np.load(path) as f:
         eps = episodes(dict(f))
@@ -37,6 +48,9 @@ def counts(path: str, held: bool = False) -> dict:
         steps = [held_after_arm(e) for e in eps]
         out["held_after_arm"] = sum(s > 0 for s in steps)
         out["held_steps"] = sum(steps)
+        arm = np.concatenate([e["action"][e["selected"] == ARM] for e in eps])
+        out["arm_hold_share"] = round(float(np.mean(arm == ARM_HOLD)), 3) if len(arm) else None
+        out["arm_stalled"] = sum(arm_stalled(e) for e in eps)
     return out
 
 

@@ -317,6 +317,8 @@ def test_selection_sequences_script(tmp_path, capsys):
     assert "other.npz: 4 episodes, 1 successful" in capsys.readouterr().out
     fc = load_script("failure_counts")
     assert fc.counts(str(other)) == {"episodes": 4, "successes": 1, "arm_failed": 2, "missed_selection": 1}
+    held = fc.counts(str(other), held=True)  # arm steps ARM_UP, base steps 0 (base_hold): .Ab. and AAb end held
+    assert (held["arm_hold_share"], held["arm_stalled"], held["held_after_arm"]) == (0.0, 0, 2)
     from mmdirector.sim.actions import BASE_HOLD
     hold, fwd, arm = BASE_HOLD, 1, 10
     ep = lambda sel, act, success=False, collision=False: {"selected": np.array(sel), "action": np.array(act),
@@ -327,6 +329,12 @@ def test_selection_sequences_script(tmp_path, capsys):
     assert fc.held_after_arm(ep([0, 1, 0], [fwd, arm, hold], collision=True)) == 0
     assert fc.held_after_arm(ep([0, 0, 0], [fwd, hold, hold])) == 0  # never the arm
     assert fc.held_after_arm(ep([0, 1, 1], [fwd, arm, arm])) == 0  # ends in the arm stage
+    from mmdirector.sim.actions import ARM_HOLD
+    stall = ep([0] + [1] * 10, [fwd] + [arm] + [ARM_HOLD] * 9)  # 9 of 10 arm steps held
+    assert fc.arm_stalled(stall)
+    assert not fc.arm_stalled(dict(stall, success=True)) and not fc.arm_stalled(dict(stall, collision=True))
+    assert not fc.arm_stalled(ep([0] + [1] * 10, [fwd] + [arm] * 2 + [ARM_HOLD] * 8))  # 8 of 10: not over 80 %
+    assert not fc.arm_stalled(ep([0] + [1] * 9, [fwd] + [ARM_HOLD] * 9))  # fewer than 10 arm steps
     with pytest.raises(SystemExit, match="no such traces file"):
         mod.main(os.path.join(tmp_path, "r"), trace_file=str(tmp_path / "missing.npz"))
 

@@ -8,30 +8,13 @@
 set -euo pipefail
 source scripts/finalize_common.sh
 F=results/sweep_obase30k_far_r60
-DIR0=results/sweep_obase30k_far2/director_s0
+DIR0=${DIRECTOR_TRACES[0]%/*/*}
 export_if runs/sweep_obase30k_far_r60_s0/obstacle_base_mmdirector_s0/final_eval.json runs/sweep_obase30k_far_r60_s0 $F/runs_s0
 export_if runs/sweep_obase30k_far_r60/obstacle_base_mmdirector_s1/final_eval.json runs/sweep_obase30k_far_r60 $F/runs_s1
 folders=(r60_s2=results/sweep_obase30k_far_s2_r60/runs director_s0=$DIR0 director_s2=results/sweep_obase30k_far_s2_director/runs)
 for s in 0 1; do if [ -d $F/runs_s$s ]; then folders+=(r60_s$s=$F/runs_s$s); fi; done
 reports $F /tmp/obase_r60 "${folders[@]}"
-# the same seed on the default demos (the same start poses): seed 0 ../sweep_obase30k_far, seed 1 ../sweep_obase30k_far2
-default=(results/sweep_obase30k_far/runs/obstacle_base_mmdirector_s0/eval_traces results/sweep_obase30k_far2/runs/obstacle_base_mmdirector_s1/eval_traces)
-d0=$DIR0/obstacle_base_director_s0/eval_traces
-traces=() evals=() others=()
-{
-  for s in 0 1; do
-    u=$F/runs_s$s/obstacle_base_mmdirector_s$s/eval_traces
-    [ -d $u ] || continue
-    for e in final eval; do
-      [ -f $u/${e}_00030000.npz ] || continue
-      what=$([ $e = final ] && echo "final 50" || echo "200 further episodes")
-      paired "seed $s: default demos against the nearer demos, $what (the same start poses)" ${default[$s]}/${e}_00030000.npz $u/${e}_00030000.npz
-      if [ $s = 0 ]; then paired "seed 0: Director against MMDirector with the nearer demos, $what" $d0/${e}_00030000.npz $u/${e}_00030000.npz; fi
-      traces+=($u/${e}_00030000.npz) others+=(${default[$s]}/${e}_00030000.npz)
-      if [ $e = eval ]; then evals+=($u/eval_00030000.npz); fi
-    done
-  done
-} > $F/paired.txt
+pair_seeds "$F/runs_s{s}/obstacle_base_mmdirector_s{s}/eval_traces" "the nearer demos" 0 1 > $F/paired.txt
 counts $F "${traces[@]}"
 far_arms $F "${traces[@]}"
 "$PY" scripts/first_arm_distance.py --yaw "${traces[@]}" "${others[@]}" 2>&1 | grep -v "argv\[0\]" > $F/first_arm_distance.txt
