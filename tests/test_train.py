@@ -103,6 +103,7 @@ def test_end_to_end_and_resume(tmp_path, demos):
     _check_stuck_base_script(str(run))
     _check_forced_arm_script(str(run))
     _check_imagined_reachability_script(str(run), tmp_path)
+    _check_held_arm_script(str(run))
     # scripts/wm_quality.py on a training run: its world model after RL, on the run's demos
     from mmdirector.data.episodes import list_episodes, load_dataset
     quality = load_script("wm_quality").main(str(run), demos)
@@ -111,6 +112,41 @@ def test_end_to_end_and_resume(tmp_path, demos):
     assert quality["probes"] == quality["near_miss"]["episodes"] == probes > 0
     successes = sum(int((ep["reward"] > 0.5).sum()) for ep in load_dataset(demos))
     assert quality["success_step_prediction"]["steps"] == quality["reward_demos_only"]["posterior"]["true_steps"] == successes
+
+
+def _check_held_arm_script(run):
+    """scripts/held_arm.py: one row per arm decision of the replay; with the arm forced at every step,
+    the probed replay plays the actions of an unprobed one from the same seed, and each row carries a
+    probability, the best one-step arm action by the goal similarity and every worker critic."""
+    import torch
+    from mmdirector.sim import actions
+    from mmdirector.train.episodes import run_episode
+    mod = load_script("held_arm")
+    traces = os.path.join(run, "eval_traces", "eval_00000090.npz")
+    (ep, rows), = mod.main(run, traces, [0]).values()
+    assert len(rows) == int(np.sum(np.asarray(ep["trace"]["selected"]) == actions.ARM))
+    with np.load(traces) as f:
+        seed = int(f["seed"][0])
+    arm = torch.tensor([[0.0, 1.0]])
+
+    def arm_only():  # a trainer whose selector always takes the arm: every step is probed
+        tr = loop.trainer_on_copy(run)
+        tr.agent.beh.choose_mask = lambda feat, *a: arm.expand(feat.shape[0], -1)
+        return tr
+    probed, plain = arm_only(), arm_only()
+    probe = mod.Probe(probed.agent)
+    ep, rows = mod.replay(probed, probe, seed)
+    torch.manual_seed(seed)
+    unprobed = run_episode(plain.eval_env, plain.agent, seed, greedy=True)
+    assert len(rows) == len(ep["trace"]["action"]) > 1
+    assert np.array_equal(unprobed["trace"]["action"], ep["trace"]["action"])  # the probe draws apart
+    row = rows[0]
+    assert 0.0 <= row["p_hold"] <= 1.0 and row["next_best"] >= row["next_hold"]
+    assert actions.GROUP[actions.NAMES.index(row["best"])] == actions.ARM
+    assert set(row["values"]) == set(probed.agent.beh.worker.scales)
+    assert set(row["normed"]) == set(row["values"]) and "arm decisions" in mod.summary(0, ep, rows)
+    with pytest.raises(SystemExit, match="no such traces file"):
+        mod.main(run, traces + ".missing", [0])
 
 
 def _check_imagined_reachability_script(run, tmp_path):

@@ -27,3 +27,7 @@ if [ ${#evals[@]} -gt 0 ]; then near_misses $F "${evals[@]}" "${default_evals[@]
 if [ -d data/demos/obase_noise30 ] && [ -d data/demos/obase_default ]; then
   "$PY" scripts/demo_stats.py --handover data/demos/obase_default data/demos/obase_noise30 > $F/demo_handover.txt
 fi
+s0=$A/obstacle_base_mmdirector_s0  # the run folder (the training machine): why seed 0 holds the arm
+if [ -f $s0/eval_traces/eval_00030000.npz ]; then
+  "$PY" scripts/held_arm.py $s0 $s0/eval_traces/eval_00030000.npz 2>&1 | grep -v "argv\[0\]\|pybullet build\|^train: resumed" > $F/held_arm.txt
+fi
