@@ -195,6 +195,16 @@ def test_selector_turns_to_the_arm_where_it_becomes_reachable(form):
     assert bool(((p_arm > 0.5) == (q_arm > 0)).all()) == (form == "boltzmann")
 
 
+def test_worker_task_scale_weighs_only_the_workers_task_critic():
+    """beh.worker_task_scale: the worker's task critic weight (0: Director's worker), the manager's
+    stays task_scale; the default gives both the same weight."""
+    wm = _world_model()
+    h = Hierarchy(wm.rssm.feat_dim, wm.cfg.deter, dataclasses.replace(CFG, worker_task_scale=0.0, task_scale=0.5))
+    assert (h.worker.scales["task"], h.manager.scales["task"], h.worker.scales["goal"]) == (0.0, 0.5, 1.0)
+    default = Hierarchy(wm.rssm.feat_dim, wm.cfg.deter, CFG)
+    assert default.worker.scales["task"] == default.manager.scales["task"] == 1.0
+
+
 def test_config_validation():
     with pytest.raises(ConfigError, match="horizon"):
         dataclasses.replace(BehaviorConfig(), horizon=17).validate()

@@ -47,7 +47,8 @@ class BehaviorConfig:
     selector_temperature: float = option(0.1, "(ours) temperature of the boltzmann selector actor, in units of the reachability reward")
     epsilon_worker: float = option(0.1, "(ours) worker epsilon")
     # reward scales of the critics
-    task_scale: float = option(1.0, "task-reward critic weight")
+    task_scale: float = option(1.0, "task-reward critic weight (the manager's; the worker's is worker_task_scale)")
+    worker_task_scale: float = option(1.0, "(ours) the worker's task-reward critic weight: the paper gives the worker the task reward without a weight; Director's worker has none (0); see docs/behavior.md")
     collision_coef: float = option(-0.1, "collision critic weight (issue / paper protocol: -0.1)")
     progress_scale: float = option(1.0, "manager progress (or exploration) critic weight")
     goal_scale: float = option(1.0, "worker goal-reward critic weight")

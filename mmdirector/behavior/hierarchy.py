@@ -52,7 +52,7 @@ class Hierarchy(nn.Module):
         make_manager = lambda: ActorCritic(F_ + D + M, cfg.code_groups, cfg.code_classes, {
             "task": cfg.task_scale, "collision": cfg.collision_coef, second: cfg.progress_scale}, cfg, cfg.entropy_manager)
         make_worker = lambda: ActorCritic(F_ + D + M, 1, A, {
-            "task": cfg.task_scale, "collision": cfg.collision_coef, "goal": cfg.goal_scale}, cfg, cfg.entropy_worker)
+            "task": cfg.worker_task_scale, "collision": cfg.collision_coef, "goal": cfg.goal_scale}, cfg, cfg.entropy_worker)
         split = (lambda make: SplitActorCritic(make)) if cfg.separate_networks else (lambda make: make())
         self.manager = split(make_manager)
         self.worker = split(make_worker)
