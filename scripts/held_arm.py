@@ -83,13 +83,16 @@ class Probe:
         # the worker's critics (weighted by their scales) at the predicted next states: which term
         # values holding above the best moving action
         inputs = torch.cat([wm.rssm.feat(nxt).float(), subgoal.expand(n, -1), mask.expand(n, -1)], -1)
-        worker = beh.worker
-        values = {k: float(scale * (worker.value(k, inputs)[hold] - worker.value(k, inputs)[best]))
-                  for k, scale in worker.scales.items()}
+        worker, values = beh.worker, {}
+        for k, scale in worker.scales.items():
+            v = worker.value(k, inputs)  # (n,)
+            values[k] = float(scale * (v[hold] - v[best]))
         normed = {k: v / float(worker.norms[k].scale()) for k, v in values.items()}
-        return {"values": values, "normed": normed, "p_hold": float(probs[actions.ARM_HOLD]), "greedy": actions.NAMES[int(probs.argmax())],
-                "now_subgoal": float(cosine_max(deter, subgoal)[0]), "now_stg2": float(cosine_max(deter, beh.stg2[None])[0]),
-                "next_hold": float(sim[hold]), "next_best": float(sim[best]), "best": actions.NAMES[ARM_ACTIONS[best]]}
+        return {"values": values, "normed": normed, "p_hold": float(probs[actions.ARM_HOLD]),
+                "greedy": actions.NAMES[int(probs.argmax())], "best": actions.NAMES[ARM_ACTIONS[best]],
+                "now_subgoal": float(cosine_max(deter, subgoal)[0]),
+                "now_stg2": float(cosine_max(deter, beh.stg2[None])[0]),
+                "next_hold": float(sim[hold]), "next_best": float(sim[best])}
 
 
 def replay(tr, probe: Probe, seed: int) -> tuple[dict, list]:
@@ -122,9 +125,14 @@ def main(run: str, traces: str, picked: list | None = None, threads: int = 1) ->
         raise SystemExit(f"{traces}: no such traces file")
     tr = trainer_on_copy(run)
     torch.set_num_threads(threads)  # a diagnostic beside training: one core
+    if tr.agent.beh.cfg.separate_networks:
+        raise SystemExit(f"{run}: separate base and arm networks (the modified model) are not probed here")
     probe = Probe(tr.agent)
     with np.load(traces) as f:
         seeds = np.asarray(f["seed"])
+    bad = [i for i in picked or () if not 0 <= i < len(seeds)]
+    if bad:
+        raise SystemExit(f"episode {bad[0]}: {traces} has episodes 0-{len(seeds) - 1}")
     if picked:
         groups = {"chosen": picked}
     else:

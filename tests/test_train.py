@@ -147,6 +147,8 @@ def _check_held_arm_script(run):
     assert set(row["normed"]) == set(row["values"]) and "arm decisions" in mod.summary(0, ep, rows)
     with pytest.raises(SystemExit, match="no such traces file"):
         mod.main(run, traces + ".missing", [0])
+    with pytest.raises(SystemExit, match="episode 99: .* has episodes 0-"):
+        mod.main(run, traces, [99])
 
 
 def _check_imagined_reachability_script(run, tmp_path):
