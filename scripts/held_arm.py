@@ -13,8 +13,11 @@ current state to the manager's subgoal and to stg2; and, from the world model's 
 of every arm action, the similarity to the subgoal after arm_hold and after the best arm action (does
 the worker's own reward prefer holding from here?) and the worker's critics (task, collision, goal,
 each times its scale, and divided by its return scale as the actor's advantage weighs it) at those
-two predicted states, as hold minus best. The posterior samples are seeded per episode, so a
-replay is repeatable, though not the evaluation's own draws. Nothing in RUN_DIR changes.
+two predicted states, as hold minus best. The replay seeds the episode's draws by its start seed,
+as `mmdirector eval` has since 2026-12-21 (mmdirector.train.episodes.evaluation_episodes): for an
+evaluation made since then the replay is the evaluated episode itself; older evaluations drew the
+posterior's latents from the training's random stream, and their replays may take other turns.
+Nothing in RUN_DIR changes.
 """
 from _args import arguments, integer
 
@@ -27,7 +30,7 @@ from failure_counts import arm_stalled
 from mmdirector.behavior.rewards import cosine_max
 from mmdirector.experiments.runs import episodes
 from mmdirector.sim import actions
-from mmdirector.train.episodes import run_episode
+from mmdirector.train.episodes import evaluation_episodes
 from mmdirector.train.loop import trainer_on_copy
 
 ARM_ACTIONS = np.flatnonzero(actions.GROUP == actions.ARM)
@@ -43,38 +46,28 @@ def chosen(path: str, n_contrast: int | None = None) -> tuple[list, list]:
 
 
 class Probe:
-    """Wraps the agent's world-model step and the worker's choice to record, at each arm decision,
-    the quantities of the module docstring."""
+    """run_episode's on_step hook: records, at each arm decision, the quantities of the module docstring."""
 
     def __init__(self, agent):
-        self.agent, self.rows, self.post = agent, [], None
-        rssm, beh = agent.wm.rssm, agent.beh
-        obs_step, choose_action = rssm.obs_step, beh.choose_action
+        self.agent, self.rows = agent, []
 
-        def obs_step_kept(*a, **k):
-            post, prior = obs_step(*a, **k)
-            self.post = post
-            return post, prior
-
-        def choose_action_probed(feat, subgoal, mask, epsilon, greedy):
-            if int(mask[0].argmax()) == actions.ARM:
-                self.rows.append(self.measure(feat, subgoal, mask))
-            return choose_action(feat, subgoal, mask, epsilon, greedy)
-
-        rssm.obs_step, beh.choose_action = obs_step_kept, choose_action_probed
+    def __call__(self, t, carry, out, info):
+        if int(out["mask"].argmax()) == actions.ARM:
+            mask = torch.as_tensor(out["mask"], device=out["feat"].device)[None]
+            self.rows.append(self.measure(carry[0], out["feat"], out["subgoal"][None], mask))
 
     @torch.no_grad()
-    def measure(self, feat, subgoal, mask) -> dict:
+    def measure(self, post, feat, subgoal, mask) -> dict:
         with torch.random.fork_rng():  # the predictions' latent draws leave the episode's stream as it was
-            return self._measure(feat, subgoal, mask)
+            return self._measure(post, feat, subgoal, mask)
 
-    def _measure(self, feat, subgoal, mask) -> dict:
+    def _measure(self, post, feat, subgoal, mask) -> dict:
         wm, beh = self.agent.wm, self.agent.beh
-        deter = self.post["deter"].float()
+        deter = post["deter"].float()
         logits = beh.worker.logits(torch.cat([feat, subgoal, mask], -1), beh.allowed(mask))[0, 0]
         probs = logits.float().softmax(-1)
         n = len(ARM_ACTIONS)
-        start = {k: v.expand(n, *v.shape[1:]) for k, v in self.post.items()}
+        start = {k: v.expand(n, *v.shape[1:]) for k, v in post.items()}
         with wm._autocast():
             nxt = wm.rssm.img_step(start, torch.eye(actions.NUM_ACTIONS, device=deter.device)[ARM_ACTIONS])
         sim = cosine_max(nxt["deter"].float(), subgoal.expand(n, -1)).cpu().numpy()
@@ -96,10 +89,9 @@ class Probe:
 
 
 def replay(tr, probe: Probe, seed: int) -> tuple[dict, list]:
-    """One greedy episode from `seed` (posterior draws seeded by it) -> (episode, its arm decisions' rows)."""
+    """The evaluation episode from `seed` -> (episode, its arm decisions' rows)."""
     probe.rows = []
-    torch.manual_seed(int(seed))
-    ep = run_episode(tr.eval_env, tr.agent, int(seed), greedy=True)
+    (ep,) = evaluation_episodes(tr.eval_env, tr.agent, [seed], on_step=probe)
     return ep, probe.rows
 
 

@@ -1,6 +1,6 @@
 """Diagnose the manager's subgoal refresh in the environment: greedy evaluation episodes of a
 trained run with the subgoal refreshed every step (the paper's protocol) or held for HOLD steps,
-on the same episode seeds.
+on the final evaluation's episodes (seeded as `mmdirector eval` seeds them: hold 1 replays them).
 
   python scripts/hold_subgoal.py RUN_DIR [episodes] [hold ...]     e.g. runs/empty_mmd_rs10 20 1 6
 
@@ -11,9 +11,8 @@ Nothing in RUN_DIR changes (the run is loaded from a temporary copy without its 
 from _args import arguments, integer
 
 import numpy as np
-import torch
 
-from mmdirector.train.episodes import run_episode
+from mmdirector.train.episodes import evaluation_episodes
 from mmdirector.train.loop import trainer_on_copy
 
 
@@ -37,12 +36,11 @@ def main(src, episodes=20, holds=(1, 6)):
     beh, original = tr.agent.beh, tr.agent.beh.choose_subgoal
     print(f"{src}: {tr.counters['env_steps']} env steps")
     for hold in holds:
-        torch.manual_seed(0)
         wins, cycles, arm_steps = 0, 0, 0
         for i in range(episodes):
             beh.choose_subgoal, reset = held(beh, hold)
             reset()
-            ep = run_episode(tr.eval_env, tr.agent, seed=10_000_000 + i, greedy=True)
+            (ep,) = evaluation_episodes(tr.eval_env, tr.agent, [10_000_000 + i])
             wins += ep["success"]
             sel, act = np.asarray(ep["trace"]["selected"]), np.asarray(ep["trace"]["action"])
             arm = np.flatnonzero(sel == 1)

@@ -1,5 +1,5 @@
 """Predictive reachability itself against the selector and the oracle, along greedy evaluation
-episodes of a trained run (the run's selector decides; nothing in the run folder changes).
+episodes of a trained run (the episodes of `mmdirector eval`, the run's selector deciding; nothing in the run folder changes).
 
 At every step N imagined arm rollouts from the current posterior state give the mean
 reachability reward (beh.select_rollouts' value: the arm wins where it exceeds the base's 0,
@@ -20,25 +20,22 @@ from _args import arguments, integer
 import numpy as np
 import torch
 
-from mmdirector.train.episodes import run_episode, save_traces, selection_metrics
+from mmdirector.train.episodes import evaluation_episodes, save_traces, selection_metrics
 from mmdirector.train.loop import trainer_on_copy
 
 BINS = (0.0, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0, 99.0)
 
 
-class Shadow:
-    """The run's agent, acting as trained, with the imagined arm value of every step in out."""
+def imagined_values(agent, rollouts):
+    """run_episode's on_step hook: the imagined arm value of every step (sampled and greedy
+    rollouts) into the trace, drawn apart from the episode's own stream."""
+    cuda = [agent.device.index or 0] if agent.device.type == "cuda" else []
 
-    def __init__(self, agent, rollouts):
-        self.agent, self.beh_cfg, self.rollouts = agent, agent.beh_cfg, rollouts
-
-    def act(self, obs, carry, is_first, greedy, mask=None):
-        action, carry, out = self.agent.act(obs, carry, is_first, greedy, mask=mask)
-        cuda = [self.agent.device] if self.agent.device.type == "cuda" else []
+    def on_step(t, carry, out, info):
         with torch.random.fork_rng(devices=cuda):  # the episode itself draws what `mmdirector eval` draws
-            out["arm_value"] = self.agent.imagined_selection(carry[0], self.rollouts)[1]
-            out["arm_value_greedy"] = self.agent.imagined_selection(carry[0], self.rollouts, greedy=True)[1]
-        return action, carry, out
+            out["arm_value"] = agent.imagined_selection(carry[0], rollouts)[1]
+            out["arm_value_greedy"] = agent.imagined_selection(carry[0], rollouts, greedy=True)[1]
+    return on_step
 
 
 def precision_recall(chosen, truth):
@@ -48,11 +45,9 @@ def precision_recall(chosen, truth):
 
 def main(src, episodes=20, rollouts=32, out=None):
     tr = trainer_on_copy(src)
-    agent = tr.agent
-    shadow = Shadow(agent, rollouts)
-    # the start poses of `mmdirector eval` (its first `episodes`; see Trainer.evaluate)
+    # the episodes of `mmdirector eval` (its first `episodes`; see Trainer.evaluate)
     seeds = 10_000_000 + np.arange(episodes) + 1000 * tr.counters["episodes"]
-    results = [run_episode(tr.eval_env, shadow, s, greedy=True) for s in seeds]
+    results = evaluation_episodes(tr.eval_env, tr.agent, seeds, on_step=imagined_values(tr.agent, rollouts))
     metrics = selection_metrics(results, tr.eval_env)  # also the oracle's reachability of every step
     t = {k: np.concatenate([r["trace"][k] for r in results]) for k in ("goal_distance_2d", "selected", "arm_value", "arm_value_greedy", "reachable")}
     dist, sel, value, oracle = t["goal_distance_2d"], t["selected"] == 1, t["arm_value"], t["reachable"].astype(bool)

@@ -115,18 +115,23 @@ def test_end_to_end_and_resume(tmp_path, demos):
 
 
 def _check_held_arm_script(run):
-    """scripts/held_arm.py: one row per arm decision of the replay; with the arm forced at every step,
-    the probed replay plays the actions of an unprobed one from the same seed, and each row carries a
-    probability, the best one-step arm action by the goal similarity and every worker critic."""
+    """scripts/held_arm.py: the replay is the evaluated episode itself (the same selections and
+    actions as its traces), with one row per arm decision; with the arm forced at every step, the
+    probed replay plays the actions of an unprobed one from the same seed (the probe's draws stay
+    apart), and each row carries a probability, the best one-step arm action by the goal
+    similarity and every worker critic."""
     import torch
     from mmdirector.sim import actions
-    from mmdirector.train.episodes import run_episode
+    from mmdirector.train.episodes import evaluation_episodes
     mod = load_script("held_arm")
     traces = os.path.join(run, "eval_traces", "eval_00000090.npz")
     (ep, rows), = mod.main(run, traces, [0]).values()
     assert len(rows) == int(np.sum(np.asarray(ep["trace"]["selected"]) == actions.ARM))
     with np.load(traces) as f:
         seed = int(f["seed"][0])
+        first = f["episode"] == 0
+        assert np.array_equal(ep["trace"]["action"], f["action"][first])
+        assert np.array_equal(ep["trace"]["selected"], f["selected"][first])
     arm = torch.tensor([[0.0, 1.0]])
 
     def arm_only():  # a trainer whose selector always takes the arm: every step is probed
@@ -136,8 +141,7 @@ def _check_held_arm_script(run):
     probed, plain = arm_only(), arm_only()
     probe = mod.Probe(probed.agent)
     ep, rows = mod.replay(probed, probe, seed)
-    torch.manual_seed(seed)
-    unprobed = run_episode(plain.eval_env, plain.agent, seed, greedy=True)
+    (unprobed,) = evaluation_episodes(plain.eval_env, plain.agent, [seed])
     assert len(rows) == len(ep["trace"]["action"]) > 1
     assert np.array_equal(unprobed["trace"]["action"], ep["trace"]["action"])  # the probe draws apart
     row = rows[0]
@@ -299,8 +303,9 @@ def test_probes_join_the_online_replay_and_pretraining(tmp_path, demos):
 
 def _train_until_killed(trainer, monkeypatch, episode: int):
     """Train until a KeyboardInterrupt inside the episode-th episode played (evaluation or RL)."""
+    from mmdirector.train import episodes
     calls = {"n": 0}
-    real = loop.run_episode
+    real = episodes.run_episode
 
     def dying(*a, **k):
         calls["n"] += 1
@@ -308,10 +313,12 @@ def _train_until_killed(trainer, monkeypatch, episode: int):
             raise KeyboardInterrupt
         return real(*a, **k)
 
-    monkeypatch.setattr(loop, "run_episode", dying)
+    for module in (loop, episodes):  # the RL episodes (loop) and the evaluations' (evaluation_episodes)
+        monkeypatch.setattr(module, "run_episode", dying)
     with pytest.raises(KeyboardInterrupt):
         trainer.train()
-    monkeypatch.setattr(loop, "run_episode", real)
+    for module in (loop, episodes):
+        monkeypatch.setattr(module, "run_episode", real)
 
 
 def test_kill_mid_run_resumes_from_the_last_checkpoint(tmp_path, demos, monkeypatch):

@@ -253,3 +253,28 @@ def test_arm_latch_holds_the_first_arm_selection_in_evaluation(monkeypatch):
     assert selections(True, greedy=False) == script
     with pytest.raises(ConfigError, match="arm_latch.*no selector"):
         dataclasses.replace(resolve_behavior(TrainOptions(agent="director", preset="tiny")), arm_latch=True).validate()
+
+
+def test_evaluation_episodes_replay_from_their_seeds_and_leave_the_stream():
+    """evaluation_episodes (Trainer.evaluate's episodes): each episode's draws follow its own seed,
+    so an episode replays alone exactly as it ran second in a list, and the caller's random stream
+    is left as it was. With every level sampling, unseeded episodes differ from draw to draw."""
+    from mmdirector.train.episodes import evaluation_episodes, run_episode
+    wm = resolve("tiny")
+    beh = dataclasses.replace(resolve_behavior(TrainOptions(env="empty", preset="tiny")),
+                              eval_sample="selector,manager,worker")
+    env = mmdirector.make_env("empty", resolution=wm.resolution, max_steps=8)
+    torch.manual_seed(0)
+    agent = Agent(wm, beh, env.num_rays)
+    state = torch.get_rng_state()
+    both = evaluation_episodes(env, agent, [5, 6])
+    assert torch.equal(state, torch.get_rng_state())
+    (alone,) = evaluation_episodes(env, agent, [6])
+    trace = lambda ep: (ep["trace"]["selected"].tolist(), ep["trace"]["action"].tolist())
+    assert trace(alone) == trace(both[1])
+    draws = []
+    for s in (1, 2):
+        torch.manual_seed(s)
+        draws.append(trace(run_episode(env, agent, 6, greedy=True)))
+    assert draws[0] != draws[1]
+    env.close()

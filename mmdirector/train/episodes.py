@@ -26,9 +26,13 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple:
     return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
 
 
-def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False) -> dict:
+def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False, on_step=None) -> dict:
     """Returns {"steps": list of per-step dicts in the episode format (index t: o_t, a_{t-1}),
-    "trace": per-decision arrays (base_pose, selected embodiment, action, ...), "success", ...}."""
+    "trace": per-decision arrays (base_pose, selected embodiment, action, ...), "success", ...}.
+    on_step(t, carry, out, info), for diagnostics, is called after each action is chosen, before
+    it is executed (carry: the agent's state after this step's observation, its posterior first;
+    out: agent.act's dict, whose arm_value keys, if the hook sets them, go into the trace; info:
+    the environment's info of that observation)."""
     obs, info = env.reset(seed=int(seed))
     carry, first = None, True
     prev_action = np.zeros(A, np.float32)
@@ -40,6 +44,8 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False) 
     latched = False
     while True:
         action, carry, out = agent.act(obs, carry, first, greedy, mask=ARM_MASK if latched else None)
+        if on_step is not None:
+            on_step(len(steps), carry, out, info)
         step = {"image": obs["image"], "depth": obs["depth"], "proprio": obs["proprio"],
                 "rays": obs.get("rays", np.zeros(0, np.float32)), "action": prev_action, "mask": prev_mask,
                 "reward": np.float32(reward), "collision": np.float32(collision), "is_first": first,
@@ -73,6 +79,22 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False) 
     return {"steps": steps, "trace": {k: np.asarray(v) for k, v in trace.items()}, "frames": frames,
             "success": bool(info["success"]), "collision": any(s["collision"] > 0 for s in steps),
             "length": len(steps) - 1, "final_pose": info["base_pose"], "seed": int(seed)}
+
+
+def evaluation_episodes(env, agent, seeds, keep_first_frames: bool = False, on_step=None) -> list:
+    """Greedy episodes from the environment seeds `seeds` (any iterable, a progress bar too), as
+    `Trainer.evaluate` runs them. Each episode's own random draws (the posterior's latents, and
+    the levels that sample in evaluation: beh.eval_sample, beh.select_rollouts) are seeded by its
+    environment seed, under fork_rng: an evaluation episode replays exactly from its seed
+    (scripts/held_arm.py), and the caller's random stream (training's) is left as it was."""
+    devices = [agent.device.index or 0] if agent.device.type == "cuda" else []
+    results = []
+    with torch.random.fork_rng(devices=devices):
+        for i, seed in enumerate(seeds):
+            torch.manual_seed(int(seed))
+            results.append(run_episode(env, agent, int(seed), greedy=True,
+                                       keep_frames=keep_first_frames and i == 0, on_step=on_step))
+    return results
 
 
 def oracle_handover_episode(agent, env, seed: int, on_step=None) -> dict:

@@ -16,7 +16,6 @@ process training a run holds `<run>/.train.lock`; a second one on the same folde
 """
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import random
@@ -37,7 +36,7 @@ from mmdirector.data.replay import Replay
 from mmdirector.experiments.runs import CURVE_TAGS
 from mmdirector.logger import Logger, filter_jsonl
 from mmdirector.sim.env import MMDirectorEnv
-from mmdirector.train.episodes import run_episode, save_traces, selection_metrics
+from mmdirector.train.episodes import evaluation_episodes, run_episode, save_traces, selection_metrics
 from mmdirector.train.options import (TrainOptions, as_trained, option_differences, resolve_behavior,
                                       with_legacy_behavior, write_option_files)
 from mmdirector.train.variants import get_variant
@@ -249,17 +248,9 @@ class Trainer:
         seeds = 10_000_000 + np.arange(episodes) + (0 if tag == "final" else 1000 * c["episodes"])
         # a bar for the long evaluations (final, `mmdirector eval`), not the short periodic ones
         bar = tqdm(seeds, desc=f"eval {tag}", unit="ep", leave=False, disable=episodes < 20)
-        # levels that sample in evaluation (beh.eval_sample) or imagined selection (beh.select_rollouts):
-        # each episode's draws follow its seed, and the training's own random stream is left as it was
+        # each episode's draws follow its seed; the training's own random stream is left as it was
+        results = evaluation_episodes(self.eval_env, self.agent, bar, keep_first_frames=True)
         sampled = sorted(self.beh_cfg.sampled_in_eval())
-        draws = bool(sampled) or self.beh_cfg.select_rollouts > 0
-        devices = [self.device.index or 0] if self.device.type == "cuda" else []
-        results = []
-        with torch.random.fork_rng(devices=devices) if draws else contextlib.nullcontext():
-            for i, s in enumerate(bar):
-                if draws:
-                    torch.manual_seed(int(s))
-                results.append(run_episode(self.eval_env, self.agent, s, greedy=True, keep_frames=(i == 0)))
         metrics = selection_metrics(results, self.eval_env)
         os.makedirs(os.path.join(self.run, "eval_traces"), exist_ok=True)
         save_traces(os.path.join(self.run, "eval_traces", f"{tag}_{c['env_steps']:08d}.npz"), results)
