@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Collects the MMDirector ObstacleBase seed 0 run on the arm-noise demos with the worker's task critic off
+# (beh.worker_task_scale=0; README.md has the commands) into runs/ and writes its reports, the paired
+# comparisons with the same seed and demos with the critic on (../sweep_obase30k_noise30) and with Director
+# seed 0 (the same start poses), the failure counts with the held base and arm, the far arm selections, the
+# first-arm distances and, once evaluated on 200 episodes, the near misses and the held-arm replays. Run
+# from the repository root; rerun once more of it has finished.
+set -euo pipefail
+source scripts/finalize_common.sh
+F=results/sweep_obase30k_noise30_wts0
+A=runs/sweep_obase30k_noise30_wts0
+u=$F/runs/obstacle_base_mmdirector_s0/eval_traces
+n=results/sweep_obase30k_noise30/runs/obstacle_base_mmdirector_s0/eval_traces  # the task critic on (1)
+d=${DIRECTOR_TRACES[0]}
+export_if $A/obstacle_base_mmdirector_s0/final_eval.json $A $F/runs
+ev=$(ls $u/eval_*.npz 2>/dev/null | head -1 || true)  # the 200 further episodes, once evaluated
+report_one $F /tmp/wts0 wts0 $F/runs "$ev"
+mine=() theirs=()
+for e in final eval; do
+  [ -f $u/${e}_00030000.npz ] || continue
+  mine+=($u/${e}_00030000.npz) theirs+=($n/${e}_00030000.npz)
+done
+{
+  for i in "${!mine[@]}"; do
+    title=$([ $i = 0 ] && echo "final 50" || echo "200 further episodes")
+    paired "seed 0, arm-noise demos: the worker's task critic on (worker_task_scale=1) against off (0, here), $title (the same start poses)" \
+      "${theirs[$i]}" "${mine[$i]}"
+    paired "Director seed 0 against this run, $title" $d/$(basename "${mine[$i]}") "${mine[$i]}"
+  done
+} > $F/paired.txt
+counts $F "${mine[@]}" "${theirs[@]}"
+far_arms $F "${mine[@]}"
+"$PY" scripts/first_arm_distance.py "${mine[@]}" "${theirs[@]}" 2>&1 | grep -v "argv\[0\]" > $F/first_arm_distance.txt
+if [ -n "$ev" ]; then
+  near_misses $F "$ev"
+  s0=$A/obstacle_base_mmdirector_s0  # the run folder (the training machine): does this worker still hold the arm?
+  if [ -d $s0 ]; then
+    "$PY" scripts/held_arm.py $s0 $s0/eval_traces/eval_00030000.npz 2>&1 | grep -v "argv\[0\]\|pybullet build\|^train: resumed" > $F/held_arm.txt
+  fi
+fi
