@@ -30,7 +30,7 @@ from failure_counts import arm_stalled
 from mmdirector.behavior.rewards import cosine_max
 from mmdirector.experiments.runs import episodes
 from mmdirector.sim import actions
-from mmdirector.train.episodes import evaluation_episodes
+from mmdirector.train.episodes import evaluation_episodes, forked_rng
 from mmdirector.train.loop import trainer_on_copy
 
 ARM_ACTIONS = np.flatnonzero(actions.GROUP == actions.ARM)
@@ -58,7 +58,7 @@ class Probe:
 
     @torch.no_grad()
     def measure(self, post, feat, subgoal, mask) -> dict:
-        with torch.random.fork_rng():  # the predictions' latent draws leave the episode's stream as it was
+        with forked_rng(self.agent.device):  # the predictions' latent draws leave the episode's stream as it was
             return self._measure(post, feat, subgoal, mask)
 
     def _measure(self, post, feat, subgoal, mask) -> dict:

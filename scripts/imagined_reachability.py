@@ -18,9 +18,8 @@ selector's pessimism near the goal comes from the exploration in imagination.
 from _args import arguments, integer
 
 import numpy as np
-import torch
 
-from mmdirector.train.episodes import evaluation_episodes, save_traces, selection_metrics
+from mmdirector.train.episodes import evaluation_episodes, forked_rng, save_traces, selection_metrics
 from mmdirector.train.loop import trainer_on_copy
 
 BINS = (0.0, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0, 99.0)
@@ -29,10 +28,8 @@ BINS = (0.0, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0, 99.0)
 def imagined_values(agent, rollouts):
     """run_episode's on_step hook: the imagined arm value of every step (sampled and greedy
     rollouts) into the trace, drawn apart from the episode's own stream."""
-    cuda = [agent.device.index or 0] if agent.device.type == "cuda" else []
-
     def on_step(t, carry, out, info):
-        with torch.random.fork_rng(devices=cuda):  # the episode itself draws what `mmdirector eval` draws
+        with forked_rng(agent.device):  # the episode itself draws what `mmdirector eval` draws
             out["arm_value"] = agent.imagined_selection(carry[0], rollouts)[1]
             out["arm_value_greedy"] = agent.imagined_selection(carry[0], rollouts, greedy=True)[1]
     return on_step

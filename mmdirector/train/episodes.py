@@ -81,15 +81,20 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False, 
             "length": len(steps) - 1, "final_pose": info["base_pose"], "seed": int(seed)}
 
 
+def forked_rng(device: torch.device):
+    """torch.random.fork_rng over the CPU's and, on CUDA, `device`'s generator: the draws made
+    inside leave the caller's random stream as it was."""
+    return torch.random.fork_rng(devices=[device.index or 0] if device.type == "cuda" else [])
+
+
 def evaluation_episodes(env, agent, seeds, keep_first_frames: bool = False, on_step=None) -> list:
     """Greedy episodes from the environment seeds `seeds` (any iterable, a progress bar too), as
     `Trainer.evaluate` runs them. Each episode's own random draws (the posterior's latents, and
     the levels that sample in evaluation: beh.eval_sample, beh.select_rollouts) are seeded by its
     environment seed, under fork_rng: an evaluation episode replays exactly from its seed
     (scripts/held_arm.py), and the caller's random stream (training's) is left as it was."""
-    devices = [agent.device.index or 0] if agent.device.type == "cuda" else []
     results = []
-    with torch.random.fork_rng(devices=devices):
+    with forked_rng(agent.device):
         for i, seed in enumerate(seeds):
             torch.manual_seed(int(seed))
             results.append(run_episode(env, agent, int(seed), greedy=True,
