@@ -54,14 +54,10 @@ class Probe:
     def __call__(self, t, carry, out, info):
         if int(out["mask"].argmax()) == actions.ARM:
             mask = torch.as_tensor(out["mask"], device=out["feat"].device)[None]
-            self.rows.append(self.measure(carry[0], out["feat"], out["subgoal"][None], mask))
+            with torch.no_grad(), forked_rng(self.agent.device):  # the predictions' draws leave the episode's stream
+                self.rows.append(self.measure(carry[0], out["feat"], out["subgoal"][None], mask))
 
-    @torch.no_grad()
     def measure(self, post, feat, subgoal, mask) -> dict:
-        with forked_rng(self.agent.device):  # the predictions' latent draws leave the episode's stream as it was
-            return self._measure(post, feat, subgoal, mask)
-
-    def _measure(self, post, feat, subgoal, mask) -> dict:
         wm, beh = self.agent.wm, self.agent.beh
         deter = post["deter"].float()
         logits = beh.worker.logits(torch.cat([feat, subgoal, mask], -1), beh.allowed(mask))[0, 0]
