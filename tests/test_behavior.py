@@ -10,7 +10,7 @@ from mmdirector.behavior.actor_critic import ActorCritic
 from mmdirector.behavior.config import BehaviorConfig
 from mmdirector.behavior.hierarchy import Hierarchy, abstract_rewards, worker_windows
 from mmdirector.behavior.rewards import (cosine_max, lambda_return, predictive_reachability,
-                                         reachability_reward, selector_mu)
+                                         reachability_reward, selector_mu, bootstrap_base)
 from mmdirector.config import ConfigError
 from mmdirector.sim import actions
 from mmdirector.worldmodel.model import WorldModel
@@ -51,6 +51,38 @@ def test_reachability_reward_table():
     arm = torch.tensor([True, True, False, False])
     reach = torch.tensor([True, False, True, False])
     assert reachability_reward(arm, reach).tolist() == [2.0, -1.0, 0.0, 0.0]
+
+
+def test_bootstrap_base_adds_the_next_states_best_q_to_base_selections_only():
+    arm = torch.tensor([True, False, False])
+    r = torch.tensor([2.0, 0.0, 0.0])
+    q_next = torch.tensor([[5.0, 9.0], [1.0, 3.0], [-2.0, -1.0]])
+    assert bootstrap_base(r, arm, q_next, 0.5).tolist() == [2.0, 1.5, -0.5]
+    assert bootstrap_base(r, arm, q_next, 0.0).tolist() == [2.0, 0.0, 0.0]  # the paper's one-step value
+
+
+def test_selector_discount_feeds_the_next_imagined_states_slow_q_into_the_base_reward():
+    """beh.selector_discount: train_step hands the selector base rewards of reward_base + gamma *
+    max_m q_slow(s_1, m); the arm's stay the paper's table; 0 keeps the base at reward_base."""
+    wm = _world_model()
+    start = {k: v.detach() for k, v in wm.rssm.initial(64).items()}
+    for discount, base in ((0.0, 0.0), (0.5, 1.5)):
+        torch.manual_seed(1)
+        h = Hierarchy(wm.rssm.feat_dim, wm.cfg.deter, dataclasses.replace(CFG, selector_discount=discount))
+        h.selector.slow["reach"].out.bias.data[:] = torch.tensor([1.0, 3.0])  # q_slow = (1, 3) everywhere
+        seen, update_q = [], h.selector.update_q
+
+        def spy(inputs, actions, reward, mu):  # what the selector is handed, then its real update
+            seen.append((actions[:, 0, 1] > 0.5, reward))
+            return update_q(inputs, actions, reward, mu)
+        h.selector.update_q = spy
+        h.train_step(wm, start)
+        (arm, r), = seen
+        assert 0 < int(arm.sum()) < 64
+        assert torch.all(r[~arm] == base)
+        assert set(r[arm].tolist()) <= {2.0, -1.0}
+    with pytest.raises(ConfigError, match="selector_discount"):
+        dataclasses.replace(BehaviorConfig(), selector_discount=1.0).validate()
 
 
 def test_mu_formula():

@@ -40,6 +40,7 @@ class BehaviorConfig:
     # selector critic target Q = mu r + (1 - mu) Q_slow, mu = mu_predefined - mu_loss_scale * l_rew
     mu_predefined: float = option(0.3, "(ours; the paper gives no value) see docs/behavior.md")
     mu_loss_scale: float = option(10.0, "the factor on l_rew in mu (paper)")
+    selector_discount: float = option(0.0, "(ours) 0: the selector's q is the paper's one-step value of the reachability reward; gamma > 0: a base selection's reward is reward_base + gamma max_m q_slow(s', m), s' the imagined state one step later, so the base is kept where the next state's arm is surer (docs/behavior.md)")
     # exploration: epsilon-greedy for selector and worker (paper), in imagination and collection
     epsilon_selector: float = option(0.1, "(ours) selector epsilon in the environment (training-sample mode)")
     epsilon_selector_imagination: float = option(0.5, "(ours) selector epsilon at the start of imagined rollouts: q(s, m) keeps data for both embodiments")
@@ -111,6 +112,8 @@ class BehaviorConfig:
         for name in ("epsilon_selector", "epsilon_selector_imagination", "epsilon_worker", "mu_predefined", "discount", "lam"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"option {name!r} must be in [0, 1], got {getattr(self, name)}")
+        if not 0.0 <= self.selector_discount < 1.0:  # at 1 a base that leads nowhere would keep any value
+            raise ConfigError(f"option 'selector_discount' must be in [0, 1), got {self.selector_discount}")
         if self.units <= 0 or self.layers < 1 or self.slow_every < 1 or self.selector_slow_every < 1 or self.starts < 0:
             raise ConfigError("options 'units', 'layers', 'slow_every' must be positive and 'starts' >= 0")
         if self.goal_units < 0 or self.goal_layers < 0 or self.goal_kl_target < 0:

@@ -16,7 +16,7 @@ from torch import nn
 
 from mmdirector.behavior.actor_critic import ActorCritic, SplitActorCritic
 from mmdirector.behavior.goal_autoencoder import GoalAutoencoder
-from mmdirector.behavior.rewards import cosine_max, predictive_reachability, reachability_reward, selector_mu
+from mmdirector.behavior.rewards import bootstrap_base, cosine_max, predictive_reachability, reachability_reward, selector_mu
 from mmdirector.sim import actions as action_table
 
 M = 2
@@ -173,6 +173,10 @@ class Hierarchy(nn.Module):
         if c.selector:
             arm = mask[:, 1] > 0.5
             r = reachability_reward(arm, reachable, c.reward_arm_reachable, c.reward_arm_unreachable, c.reward_base)
+            if c.selector_discount:  # the base's reward bootstraps from the next imagined state
+                with torch.no_grad():
+                    q_next = self.selector.value("reach", self.selector_inputs(feat[1]), slow=True)
+                r = bootstrap_base(r, arm, q_next, c.selector_discount)
             mu = selector_mu(c.mu_predefined, self.l_rew, c.mu_loss_scale)
             sel = self.selector.update_q(self.selector_inputs(feat[0]), mask[:, None], r, mu)
             metrics.update({f"selector/{k}": v for k, v in sel.items() if not isinstance(v, list)})

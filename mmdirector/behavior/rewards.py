@@ -43,6 +43,19 @@ def reachability_reward(arm_selected: torch.Tensor, reachable: torch.Tensor, arm
     return torch.where(arm_selected, arm, torch.full_like(arm, base))
 
 
+def bootstrap_base(reward: torch.Tensor, arm_selected: torch.Tensor, q_next: torch.Tensor,
+                   discount: float) -> torch.Tensor:
+    """(ours, beh.selector_discount) The base selections' reward plus the discounted value of the
+    state one step later, discount * max_m q(s', m): the arm ends the selector's decision (its
+    stage runs to the goal or fails), a base step leads to the next decision. The paper's
+    selector is the one-step value (discount 0): it takes the arm wherever the arm's expected
+    reward beats the base's constant, not where one more base step would make the arm surer.
+    reward, arm_selected (N,), q_next (N, M) -> (N,)."""
+    if discount == 0.0:
+        return reward
+    return torch.where(arm_selected, reward, reward + discount * q_next.max(-1).values)
+
+
 def selector_mu(mu_predefined: float, l_rew: float, scale: float = 10.0) -> float:
     """mu = mu_predefined - 10 * l_rew, clipped to [0, 1] (paper)."""
     return float(min(1.0, max(0.0, mu_predefined - scale * l_rew)))
