@@ -85,21 +85,24 @@ DEFAULT_TRACES=(results/sweep_obase30k_far/runs/obstacle_base_mmdirector_s0/eval
 DIRECTOR_TRACES=([0]=results/sweep_obase30k_far2/director_s0/obstacle_base_director_s0/eval_traces
                  [2]=results/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces)
 
-# pair_seeds TEMPLATE WHAT SEED...: to stdout, each seed's final 50 and 200 further episodes at 30000 steps
-# (TEMPLATE: its eval_traces folder, {s} standing for the seed; a seed or evaluation not there yet is
-# left out) paired with the same seed on the default demos and with Director of that seed where there is
-# one (WHAT names this run's demos in the titles); fills the arrays traces (this run's files), others
-# (the default demos' files, in the same order), evals and default_evals (the 200-episode ones)
+# pair_seeds TEMPLATE WHAT [--baseline BASE_TEMPLATE BASE_NAME] SEED...: to stdout, each seed's final 50
+# and 200 further episodes at 30000 steps (TEMPLATE: its eval_traces folder, {s} standing for the seed; a
+# seed or evaluation not there yet is left out) paired with the same seed on the default demos (or, with
+# --baseline, the run of BASE_TEMPLATE, named BASE_NAME in the titles) and with Director of that seed where
+# there is one (WHAT names this run's setting in the titles); fills the arrays traces (this run's files),
+# others (the baseline's files, in the same order), evals and default_evals (the 200-episode ones)
 pair_seeds() {
-  local template=$1 what=$2 s e u d title; shift 2
+  local template=$1 what=$2 base="" name="default demos" s e u d title; shift 2
+  if [ "${1:-}" = --baseline ]; then base=$2 name=$3; shift 3; fi
   traces=() others=() evals=() default_evals=()
   for s in "$@"; do
     u=${template//\{s\}/$s} d=${DEFAULT_TRACES[$s]}
+    if [ -n "$base" ]; then d=${base//\{s\}/$s}; fi
     [ -d "$u" ] || continue
     for e in final eval; do
       [ -f "$u/${e}_00030000.npz" ] || continue
       title=$([ $e = final ] && echo "final 50" || echo "200 further episodes")
-      paired "seed $s: default demos against $what, $title (the same start poses)" "$d/${e}_00030000.npz" "$u/${e}_00030000.npz"
+      paired "seed $s: $name against $what, $title (the same start poses)" "$d/${e}_00030000.npz" "$u/${e}_00030000.npz"
       if [ -n "${DIRECTOR_TRACES[$s]:-}" ]; then
         paired "seed $s: Director against MMDirector on $what, $title" "${DIRECTOR_TRACES[$s]}/${e}_00030000.npz" "$u/${e}_00030000.npz"
       fi

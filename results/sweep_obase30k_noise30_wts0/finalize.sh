@@ -10,24 +10,13 @@ source scripts/finalize_common.sh
 F=results/sweep_obase30k_noise30_wts0
 A=runs/sweep_obase30k_noise30_wts0
 u=$F/runs/obstacle_base_mmdirector_s0/eval_traces
-n=results/sweep_obase30k_noise30/runs/obstacle_base_mmdirector_s0/eval_traces  # the task critic on (1)
-d=${DIRECTOR_TRACES[0]}
 export_if $A/obstacle_base_mmdirector_s0/final_eval.json $A $F/runs
 ev=$(ls $u/eval_*.npz 2>/dev/null | head -1 || true)  # the 200 further episodes, once evaluated
 report_one $F /tmp/wts0 wts0 $F/runs "$ev"
-mine=() theirs=()
-for e in final eval; do
-  [ -f $u/${e}_00030000.npz ] || continue
-  mine+=($u/${e}_00030000.npz) theirs+=($n/${e}_00030000.npz)
-done
-{
-  for i in "${!mine[@]}"; do
-    title=$([ $i = 0 ] && echo "final 50" || echo "200 further episodes")
-    paired "seed 0, arm-noise demos: the worker's task critic on (worker_task_scale=1) against off (0, here), $title (the same start poses)" \
-      "${theirs[$i]}" "${mine[$i]}"
-    paired "Director seed 0 against this run, $title" $d/$(basename "${mine[$i]}") "${mine[$i]}"
-  done
-} > $F/paired.txt
+pair_seeds "$F/runs/obstacle_base_mmdirector_s{s}/eval_traces" "arm-noise demos, worker task critic off (0, here)" \
+  --baseline "results/sweep_obase30k_noise30/runs/obstacle_base_mmdirector_s{s}/eval_traces" \
+  "arm-noise demos, worker task critic on (1)" 0 > $F/paired.txt
+mine=("${traces[@]}") theirs=("${others[@]}")
 counts $F "${mine[@]}" "${theirs[@]}"
 far_arms $F "${mine[@]}"
 "$PY" scripts/first_arm_distance.py "${mine[@]}" "${theirs[@]}" 2>&1 | grep -v "argv\[0\]" > $F/first_arm_distance.txt
