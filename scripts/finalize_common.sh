@@ -96,8 +96,8 @@ pair_seeds() {
   if [ "${1:-}" = --baseline ]; then base=$2 name=$3; shift 3; fi
   traces=() others=() evals=() default_evals=()
   for s in "$@"; do
-    u=${template//\{s\}/$s} d=${DEFAULT_TRACES[$s]}
-    if [ -n "$base" ]; then d=${base//\{s\}/$s}; fi
+    u=${template//\{s\}/$s}
+    if [ -n "$base" ]; then d=${base//\{s\}/$s}; else d=${DEFAULT_TRACES[$s]}; fi
     [ -d "$u" ] || continue
     for e in final eval; do
       [ -f "$u/${e}_00030000.npz" ] || continue

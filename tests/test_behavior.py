@@ -54,33 +54,47 @@ def test_reachability_reward_table():
 
 
 def test_bootstrap_base_adds_the_next_states_best_q_to_base_selections_only():
-    arm = torch.tensor([True, False, False])
-    r = torch.tensor([2.0, 0.0, 0.0])
-    q_next = torch.tensor([[5.0, 9.0], [1.0, 3.0], [-2.0, -1.0]])
-    assert bootstrap_base(r, arm, q_next, 0.5).tolist() == [2.0, 1.5, -0.5]
-    assert bootstrap_base(r, arm, q_next, 0.0).tolist() == [2.0, 0.0, 0.0]  # the paper's one-step value
+    arm = torch.tensor([True, False, False, False])
+    r = torch.tensor([2.0, 0.0, 0.0, 0.0])
+    q_next = torch.tensor([[5.0, 9.0], [1.0, 3.0], [-2.0, -1.0], [4.0, -1.0]])
+    assert bootstrap_base(r, arm, q_next, 0.5).tolist() == [2.0, 1.5, -0.5, 2.0]
+    assert bootstrap_base(r, arm, q_next, 0.0).tolist() == [2.0, 0.0, 0.0, 0.0]  # the paper's one-step value
 
 
 def test_selector_discount_feeds_the_next_imagined_states_slow_q_into_the_base_reward():
     """beh.selector_discount: train_step hands the selector base rewards of reward_base + gamma *
-    max_m q_slow(s_1, m); the arm's stay the paper's table; 0 keeps the base at reward_base."""
+    max_m q_slow(s_1, m), s_1 the rollout's state one step after its start; the arm's stay the
+    paper's table; 0 keeps the base at reward_base."""
     wm = _world_model()
     start = {k: v.detach() for k, v in wm.rssm.initial(64).items()}
-    for discount, base in ((0.0, 0.0), (0.5, 1.5)):
+    start["deter"] = torch.randn_like(start["deter"])  # distinct starts: q_slow differs between states
+    for discount in (0.0, 0.5):
         torch.manual_seed(1)
         h = Hierarchy(wm.rssm.feat_dim, wm.cfg.deter, dataclasses.replace(CFG, selector_discount=discount))
-        h.selector.slow["reach"].out.bias.data[:] = torch.tensor([1.0, 3.0])  # q_slow = (1, 3) everywhere
-        seen, update_q = [], h.selector.update_q
+        slow = h.selector.slow["reach"]
+        torch.nn.init.normal_(slow.out.weight)  # a slow critic whose best embodiment varies by state
+        seen, update_q, imagine = [], h.selector.update_q, h.imagine
 
-        def spy(inputs, actions, reward, mu):  # what the selector is handed, then its real update
-            seen.append((actions[:, 0, 1] > 0.5, reward))
+        def keep(*args, **kwargs):  # the rollout train_step imagines
+            seen.append(imagine(*args, **kwargs))
+            return seen[-1]
+
+        def spy(inputs, actions, reward, mu):  # what the selector is handed, its slow q at the
+            with torch.no_grad():               # rollout's first two states, then its real update
+                q = [slow(h.selector_inputs(seen[0]["feat"][t])).float() for t in (0, 1)]
+            seen.append((actions[:, 0, 1] > 0.5, reward, q))
             return update_q(inputs, actions, reward, mu)
-        h.selector.update_q = spy
+        h.selector.update_q, h.imagine = spy, keep
         h.train_step(wm, start)
-        (arm, r), = seen
+        _, (arm, r, q) = seen
         assert 0 < int(arm.sum()) < 64
-        assert torch.all(r[~arm] == base)
         assert set(r[arm].tolist()) <= {2.0, -1.0}
+        if discount == 0.0:
+            assert torch.all(r[~arm] == 0.0)
+            continue
+        assert len(set(q[1].argmax(-1).tolist())) == 2  # max over embodiments, not one column
+        assert torch.allclose(r[~arm], 0.5 * q[1].max(-1).values[~arm])
+        assert not torch.allclose(r[~arm], 0.5 * q[0].max(-1).values[~arm])  # s_1, not the start
     with pytest.raises(ConfigError, match="selector_discount"):
         dataclasses.replace(BehaviorConfig(), selector_discount=1.0).validate()
 
