@@ -88,7 +88,8 @@ DIRECTOR_TRACES=([0]=results/sweep_obase30k_far2/director_s0/obstacle_base_direc
 # pair_seeds TEMPLATE WHAT [--baseline BASE_TEMPLATE BASE_NAME] SEED...: to stdout, each seed's final 50
 # and 200 further episodes at 30000 steps (TEMPLATE: its eval_traces folder, {s} standing for the seed; a
 # seed or evaluation not there yet is left out) paired with the same seed on the default demos (or, with
-# --baseline, the run of BASE_TEMPLATE, named BASE_NAME in the titles) and with Director of that seed where
+# --baseline, the run of BASE_TEMPLATE, named BASE_NAME in the titles; an empty BASE_TEMPLATE keeps the
+# default demos and only renames them) and with Director of that seed where
 # there is one (WHAT names this run's setting in the titles); fills the arrays traces (this run's files),
 # others (the baseline's files, in the same order), evals and default_evals (the 200-episode ones)
 pair_seeds() {
