@@ -9,8 +9,8 @@ import torch
 from mmdirector.behavior.actor_critic import ActorCritic
 from mmdirector.behavior.config import BehaviorConfig
 from mmdirector.behavior.hierarchy import Hierarchy, abstract_rewards, worker_windows
-from mmdirector.behavior.rewards import (cosine_max, lambda_return, predictive_reachability,
-                                         reachability_reward, selector_mu, bootstrap_base)
+from mmdirector.behavior.rewards import (bootstrap_base, cosine_max, lambda_return, predictive_reachability,
+                                         reachability_reward, selector_mu)
 from mmdirector.config import ConfigError
 from mmdirector.sim import actions
 from mmdirector.worldmodel.model import WorldModel

@@ -51,8 +51,6 @@ def bootstrap_base(reward: torch.Tensor, arm_selected: torch.Tensor, q_next: tor
     selector is the one-step value (discount 0): it takes the arm wherever the arm's expected
     reward beats the base's constant, not where one more base step would make the arm surer.
     reward, arm_selected (N,), q_next (N, M) -> (N,)."""
-    if discount == 0.0:
-        return reward
     return torch.where(arm_selected, reward, reward + discount * q_next.max(-1).values)
 
 

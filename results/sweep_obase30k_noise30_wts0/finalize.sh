@@ -16,10 +16,9 @@ report_one $F /tmp/wts0 wts0 $F/runs "$ev"
 pair_seeds "$F/runs/obstacle_base_mmdirector_s{s}/eval_traces" "arm-noise demos, worker task critic off (0, here)" \
   --baseline "results/sweep_obase30k_noise30/runs/obstacle_base_mmdirector_s{s}/eval_traces" \
   "arm-noise demos, worker task critic on (1)" 0 > $F/paired.txt
-mine=("${traces[@]}") theirs=("${others[@]}")
-counts $F "${mine[@]}" "${theirs[@]}"
-far_arms $F "${mine[@]}"
-"$PY" scripts/first_arm_distance.py "${mine[@]}" "${theirs[@]}" 2>&1 | grep -v "argv\[0\]" > $F/first_arm_distance.txt
+counts $F "${traces[@]}" "${others[@]}"
+far_arms $F "${traces[@]}"
+"$PY" scripts/first_arm_distance.py "${traces[@]}" "${others[@]}" 2>&1 | grep -v "argv\[0\]" > $F/first_arm_distance.txt
 if [ -n "$ev" ]; then
   near_misses $F "$ev"
   s0=$A/obstacle_base_mmdirector_s0  # the run folder (the training machine): does this worker still hold the arm?
