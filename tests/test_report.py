@@ -427,6 +427,29 @@ def test_paired_success_script(tmp_path):
         mod.main(str(tmp_path / "c.npz"), str(tmp_path / "d.npz"))
 
 
+def test_arm_delay_wrapper():
+    """scripts/arm_delay.py: the first D arm selections of each episode go to the base (the act is
+    asked again with the base mask), later ones and forced masks stand, and a new episode counts
+    again from 0."""
+    import torch
+    from mmdirector.train.episodes import BASE_MASK
+    mod = load_script("arm_delay")
+    calls = []
+
+    def act(obs, carry, first, greedy, mask=None):  # a selector that always picks the arm
+        calls.append(mask)
+        chosen = np.array([0.0, 1.0]) if mask is None else mask[0].numpy()
+        return int(np.argmax(chosen)), carry, {"mask": chosen}
+
+    act2 = mod.delayed(act, 2)
+    picked = [int(np.argmax(act2(None, None, t == 0, True)[2]["mask"])) for t in range(4)]
+    assert picked == [0, 0, 1, 1]
+    assert len(calls) == 6 and all(torch.equal(calls[i], BASE_MASK) for i in (1, 3))
+    assert int(np.argmax(act2(None, None, True, True)[2]["mask"])) == 0  # reset at the episode's first step
+    forced = torch.tensor([[0.0, 1.0]])
+    assert int(np.argmax(act2(None, None, True, True, forced)[2]["mask"])) == 1  # a forced mask stands
+
+
 def test_far_arm_selections_script(tmp_path):
     """scripts/far_arm_selections.py: arm selections at >= 0.8 m, and which of them the oracle accepts."""
     mod = load_script("far_arm_selections")
