@@ -21,7 +21,7 @@ import numpy as np
 
 from mmdirector.sim import actions
 from mmdirector.sim.reachability import aim_error
-from mmdirector.sim.scenes import SCENES
+from mmdirector.sim.scenes import SCENES, get_scene
 
 
 def main(root):
@@ -51,7 +51,8 @@ def handover(folder: str) -> dict:
     path = os.path.join(folder, "metadata.json")
     try:
         with open(path) as f:
-            goal = np.asarray(SCENES[json.load(f)["environment"]].goal)
+            meta = json.load(f)
+        goal = np.asarray(get_scene(meta.get("scene_file", meta["environment"])).goal)
     except (OSError, ValueError, KeyError) as e:
         sys.exit(f"demo_stats: {path}: no readable metadata with a known 'environment' ({e!r})")
     files = sorted(glob.glob(os.path.join(folder, "episode_*.npz")))

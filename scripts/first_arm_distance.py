@@ -13,7 +13,7 @@ import numpy as np
 from mmdirector.experiments.runs import episodes, trace_config
 from mmdirector.sim.actions import ARM
 from mmdirector.sim.reachability import aim_error
-from mmdirector.sim.scenes import SCENES
+from mmdirector.sim.scenes import get_scene
 
 BINS = (0.0, 0.5, 0.6, 0.7, 0.8, np.inf)  # metres; the paper's near rule is < 0.8 m
 YAW_LIMIT = 0.15  # [rad] the expert's demos end within 0.11 rad of the aim (scripts/demo_stats.py --handover)
@@ -44,7 +44,7 @@ def by_first_arm_yaw(path: str, limit: float = YAW_LIMIT, cut: list | None = Non
     """{"off": (episodes, successes), "on": (episodes, successes)} over the episodes that select the
     arm: |aim_error| at the first arm selection above limit ("off") or not, against the goal of the
     run's scene (trace_config)."""
-    goal = SCENES[trace_config(path)["env"]].goal
+    goal = get_scene(trace_config(path)["env"]).goal
     cut = load(path) if cut is None else cut
     first = [(e, np.flatnonzero(e["selected"] == ARM)) for e in cut]
     err = np.array([abs(aim_error(e["base_pose"][i[0]], goal)) for e, i in first if len(i)])

@@ -288,6 +288,18 @@ def test_existing_dataset_needs_overwrite(dataset, tmp_path):
         assert json.load(f)["episodes"] == 1
 
 
+def test_demos_in_a_scene_file(tmp_path):
+    """A scene file (docs/scenes.md) through `mmdirector demos`: two-stage demos that reach its
+    goal, a folder named after the scene, and metadata that records the file for show-demos."""
+    scene = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "examples", "scenes", "kitchen.json"))
+    opts = _options("", env=scene, episodes=1, probes=0)
+    assert opts.folder(opts.envs()[0]) == os.path.join("data", "demos", "kitchen")
+    meta = collect(_options(tmp_path / "kitchen", env=scene, episodes=1, probes=0), progress=False)[scene]["demos"]
+    assert (meta["environment"], meta["scene_file"], meta["successes"]) == ("kitchen", scene, 1)
+    (ep,) = load_dataset(str(tmp_path / "kitchen"), demo=True)
+    assert np.linalg.norm(ep["priv_ee_position"][-1] - np.asarray(get_scene(scene).goal)) < SUCCESS_RADIUS
+
+
 def test_options_are_validated():
     from mmdirector.config import override
     with pytest.raises(ConfigError, match="unknown environment 'kitchen'"):

@@ -1,4 +1,6 @@
 """Simulation: kinematics, limits, the 12-step arm bound, collisions, success, determinism, API."""
+import os
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -77,6 +79,60 @@ def test_out_of_range_action_raises(envs):
 def test_unknown_environment_lists_valid_names():
     with pytest.raises(ValueError, match="empty, obstacle_base, obstacle_arm, room"):
         mmdirector.make_env("kitchen")
+
+
+KITCHEN = os.path.join(os.path.dirname(__file__), "..", "examples", "scenes", "kitchen.json")
+
+
+def test_scene_file_builds_an_environment_with_an_oracle():
+    """examples/scenes/kitchen.json (docs/scenes.md): every field read, an environment that resets
+    inside its start area, steps, and whose oracle finds the goal reachable from some base poses
+    in front of the counter and from none in the start area."""
+    from mmdirector.sim.scenes import get_scene, scene_name
+    scene = get_scene(KITCHEN)
+    assert (scene.name, scene.goal, scene.train_length, scene.rays) == ("kitchen", (0.0, 0.3, 0.92), 100, True)
+    assert [o.kind for o in scene.obstacles] == ["box", "box", "cylinder"] and scene.obstacles[2].size == (0.04, 0.9)
+    assert scene.start_areas["near"] == ((-1.3, -0.3, -0.2), (-1.0, 0.3, 0.2)) and scene_name(KITCHEN) == "kitchen"
+    env = mmdirector.make_env(KITCHEN, mode="eval")
+    try:
+        obs, info = env.reset(seed=3)
+        low, high = scene.start_areas["far"]
+        assert all(lo <= v <= hi for lo, v, hi in zip(low, info["base_pose"], high))
+        assert obs["rays"].shape == (32,) and env.max_steps == 100
+        obs, _, _, _, info = env.step(actions.NAMES.index("forward"))
+        oracle = env.unwrapped
+        assert oracle.reachable(np.array([-0.6, 0.3, 0.0])) and not oracle.reachable(np.array([-3.0, 0.0, 0.0]))
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"colour": 1}, "unknown key 'colour'"),
+    ({"goal": None}, "missing key 'goal'"),
+    ({"goal": [0, 0]}, "'goal' must have 3 numbers"),
+    ({"name": "empty"}, "not a built-in scene"),
+    ({"start_areas": {"near": [[0, 0, 0], [1, 1, 1]]}}, "include 'far'"),
+    ({"start_areas": {"far": [[0, 0, 0], [-1, 1, 1]]}}, "start_areas.far: low"),
+    ({"obstacles": [{"kind": "cone", "size": [1, 1], "position": [0, 0, 0], "rgba": [1, 1, 1, 1]}]},
+     r"obstacles\[0\].kind must be box or cylinder"),
+    ({"obstacles": [{"kind": "box", "size": [1, 1], "position": [0, 0, 0], "rgba": [1, 1, 1, 1]}]},
+     r"obstacles\[0\].size' must have 3 numbers"),
+    ({"train_length": 0}, "'train_length' must be a positive whole number"),
+])
+def test_scene_file_errors_name_the_file_and_key(tmp_path, change, message):
+    import json
+    from mmdirector.sim.scenes import get_scene
+    with open(KITCHEN) as f:
+        spec = json.load(f)
+    spec.update(change)
+    spec = {k: v for k, v in spec.items() if v is not None}
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(spec))
+    with pytest.raises(ValueError, match=message) as e:
+        get_scene(str(path))
+    assert str(path) in str(e.value)
+    with pytest.raises(ValueError, match="no such scene file"):
+        get_scene(str(tmp_path / "missing.json"))
 
 
 def test_wrap_angle_maps_into_minus_pi_to_pi():

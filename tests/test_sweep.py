@@ -56,6 +56,27 @@ def test_plan_names_threads_and_train_options():
     assert main(["sweep", "train.env=room"]) == 2  # the grid sets env: train.env is no option
 
 
+def test_a_scene_file_names_runs_and_folders_by_its_name(tmp_path):
+    """envs=path/to/scene.json (docs/scenes.md): runs, demo folders and the report's groups take
+    the scene's name; the runs and the demos get the file's absolute path, for any working folder."""
+    from mmdirector.experiments.runs import RunData
+    scene = os.path.join(os.path.dirname(__file__), "..", "examples", "scenes", "kitchen.json")
+    runs, demos = sweep.plan(_opts(f"envs={scene}", "agents=mmdirector", "seeds=0", "out=/x/sw"))
+    assert [r["name"] for r in runs] == ["kitchen_mmdirector_s0"] and set(demos) == {"kitchen"}
+    train = config.override(TrainOptions(), config.parse_args(runs[0]["command"][1:]))
+    assert train.env == os.path.abspath(scene) and train.demos == "/x/sw/demos/kitchen"
+    assert f"env={os.path.abspath(scene)}" in demos["kitchen"]["command"]
+    alone = TrainOptions(env=scene)
+    alone.validate()
+    assert (alone.run_dir, alone.demo_dir) == ("runs/kitchen_mmdirector_cpu_s0", "data/demos/kitchen")
+    run = RunData("r", str(tmp_path), {"env": os.path.abspath(scene)}, [], None, None, None)
+    assert (run.env, run.scene) == ("kitchen", os.path.abspath(scene))
+    with pytest.raises(ConfigError, match="no such scene file"):
+        sweep.plan(_opts("envs=nowhere.json"))
+    with pytest.raises(ConfigError, match="option 'env': nowhere.json: no such scene file"):
+        TrainOptions(env="nowhere.json").validate()
+
+
 def test_obstacle_base_protocol_adds_the_relaxed_collision_runs():
     """The paper's ObstacleBase protocol: Director and DreamerV2 also run with collision -0.01, under
     their own names in the same folder; other environments and protocol=false add nothing."""

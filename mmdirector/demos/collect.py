@@ -35,7 +35,7 @@ from mmdirector.demos.expert import STOP_BAND, demo_episode, stop_candidates
 from mmdirector.demos.probes import check_probe_kinds, probe_episode, probe_kinds
 from mmdirector.demos.rollout import ExpertFailure, Rollout
 from mmdirector.sim import actions, robot
-from mmdirector.sim.scenes import SCENES, get_scene
+from mmdirector.sim.scenes import SCENES, get_scene, is_scene_file
 
 PROBES_DIR = "probes"
 MAX_ATTEMPTS = 20  # per episode; more failures than this is a bug, not bad luck
@@ -45,7 +45,7 @@ STREAMS = {"demos": 0, "probes": 1}
 
 @dataclass(frozen=True)
 class DemoOptions:
-    env: str = field(default="empty", metadata={"help": "environment (empty, obstacle_base, obstacle_arm, room) or all"})
+    env: str = field(default="empty", metadata={"help": "environment (empty, obstacle_base, obstacle_arm, room), the path of a scene file (*.json, docs/scenes.md), or all"})
     episodes: int = field(default=100, metadata={"help": "demonstrations per environment"})
     probes: int = field(default=20, metadata={"help": "probe episodes (negatives) per environment, in <out>/probes"})
     probe_kinds: str = field(default="", metadata={"help": "comma-separated probe kinds, taken in turn (near_miss, "
@@ -107,12 +107,15 @@ class DemoOptions:
         return check_probe_kinds(scene, [k.strip() for k in self.probe_kinds.split(",") if k.strip()])
 
     def envs(self):
-        return list(SCENES) if self.env == "all" else [get_scene(self.env).name]
+        """The scenes to collect: names, or a scene file's path (the workers load it themselves)."""
+        if self.env == "all":
+            return list(SCENES)
+        return [os.path.abspath(self.env) if is_scene_file(self.env) else get_scene(self.env).name]
 
     def folder(self, env: str) -> str:
         if self.env == "all":
             return os.path.join(self.out or os.path.join("data", "demos"), env)
-        return self.out or os.path.join("data", "demos", env)
+        return self.out or os.path.join("data", "demos", get_scene(env).name)
 
 
 # ------------------------------------------------------------------------------------- worker
@@ -218,6 +221,7 @@ def metadata(env_name, stream, summaries, opts: DemoOptions, seconds: float) -> 
     steps = sum(s["length"] for s in summaries)
     meta = {
         "environment": scene.name, "env_id": scene.env_id, "kind": stream,
+        **({"scene_file": os.path.abspath(env_name)} if is_scene_file(env_name) else {}),
         "robot_version": robot.ROBOT_VERSION, "action_table_version": actions.ACTION_TABLE_VERSION,
         "resolution": opts.resolution, "start_area": opts.start_area, "seed": opts.seed, "subgoal_k": SUBGOAL_K,
         "env_mode": "train", "env_max_steps": MAX_STEPS,

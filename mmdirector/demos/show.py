@@ -11,6 +11,7 @@ reachability_map.npz (recomputed if the environment or robot version differ).
 """
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -20,7 +21,7 @@ import numpy as np
 from mmdirector.config import ConfigError
 from mmdirector.data.episodes import EpisodeError, list_episodes, load_episode
 from mmdirector.sim import robot
-from mmdirector.sim.scenes import get_scene
+from mmdirector.sim.scenes import SCENES, get_scene
 
 
 @dataclass(frozen=True)
@@ -50,7 +51,10 @@ def cached_reachability_map(env, folder):
     """env.reachability_map(), cached in folder/reachability_map.npz: dict of arrays (see
     ReachabilityOracle.reachability_map)."""
     path = os.path.join(folder, "reachability_map.npz")
-    tag = f"{env.unwrapped.scene.name}/{robot.ROBOT_VERSION}"
+    scene = env.unwrapped.scene
+    tag = f"{scene.name}/{robot.ROBOT_VERSION}"
+    if scene.name not in SCENES:  # a scene file: its map is recomputed when the file changes
+        tag += "/" + hashlib.sha1(repr(scene).encode()).hexdigest()[:12]
     if os.path.isfile(path):
         with np.load(path) as f:
             if str(f["tag"]) == tag:
@@ -150,7 +154,11 @@ def show_dataset(folder, out, gif_episodes=3, size=256):
     import mmdirector
     with open(os.path.join(folder, "metadata.json")) as f:
         meta = json.load(f)
-    scene = get_scene(meta["environment"])
+    scene_arg = meta.get("scene_file", meta["environment"])  # a scene file's path, or a built-in's name
+    try:
+        scene = get_scene(scene_arg)
+    except ValueError as e:
+        raise ConfigError(f"{folder}/metadata.json: {e}") from None
     try:
         files = list_episodes(folder)
         demos = [load_episode(p, demo=True) for p in files]
@@ -159,7 +167,7 @@ def show_dataset(folder, out, gif_episodes=3, size=256):
     except EpisodeError as e:
         raise ConfigError(str(e)) from None
     os.makedirs(out, exist_ok=True)
-    env = mmdirector.make_env(scene.name, resolution=meta.get("resolution", 64))
+    env = mmdirector.make_env(scene_arg, resolution=meta.get("resolution", 64))
     try:
         rmap = cached_reachability_map(env, folder)
         png = os.path.join(out, "base_paths.png")

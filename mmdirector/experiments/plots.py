@@ -76,7 +76,7 @@ def start_areas(path: str, env: str, agent: str, curves: dict, budget: int, refe
 
 
 def arm_selection_maps(path: str, env: str, maps: dict, rmap):
-    """One panel per agent: {agent: (poses (n, 3), successful trajectories, all trajectories)},
+    """env: a scene's name or the path of its scene file. One panel per agent: {agent: (poses (n, 3), successful trajectories, all trajectories)},
     the base placements of its arm selections over the oracle's reachability map."""
     from mmdirector.sim.pictures import draw_scene, plot_reachability_map
     from mmdirector.sim.scenes import get_scene
@@ -100,7 +100,7 @@ def arm_selection_maps(path: str, env: str, maps: dict, rmap):
                      f"from {wins} successful of {total} trajectories", fontsize=8)
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
-    fig.suptitle(f"{title(env)}: base placements where the arm was selected (evaluation, successful "
+    fig.suptitle(f"{title(scene.name if scene is not None else env)}: base placements where the arm was selected (evaluation, successful "
                  f"trajectories){'' if rmap is not None else ' - no reachability_map.npz in the runs'}", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

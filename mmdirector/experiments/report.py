@@ -153,7 +153,7 @@ def reachability_map(out, env, runs, compute: bool):
             rmap = {k: d[k] for k in d.files}
     if rmap is None and compute:
         from mmdirector.sim.env import MMDirectorEnv
-        env_ = MMDirectorEnv(env, resolution=16, mode="eval")
+        env_ = MMDirectorEnv(runs[0].scene if runs else env, resolution=16, mode="eval")
         try:
             rmap = env_.reachability_map()
         finally:
@@ -172,7 +172,7 @@ def maps_section(out, main, compute_maps: bool) -> Section:
         maps = {a: (*metrics.arm_poses(rs), sum(len(r.trace["success"]) for r in rs)) for a, rs in agents.items()}
         rmap = reachability_map(out, env, [r for rs in agents.values() for r in rs], compute_maps)
         name = f"arm_selections_{env}.png"
-        plots.arm_selection_maps(os.path.join(out, name), env, maps, rmap)
+        plots.arm_selection_maps(os.path.join(out, name), next(iter(agents.values()))[0].scene, maps, rmap)
         s.images.append(name)
     if not s.images:
         s.text.append("No finished run with final-evaluation traces yet.")

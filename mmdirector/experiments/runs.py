@@ -51,6 +51,13 @@ class RunData:
 
     @property
     def env(self) -> str:
+        """The scene's short name (a scene file's "name"), for grouping, titles and file names."""
+        from mmdirector.sim.scenes import scene_name
+        return scene_name(self.scene)
+
+    @property
+    def scene(self) -> str:
+        """The run's env option as given: a scene's name or id, or the path of a scene file."""
         return self.config.get("env", "?")
 
     @property

@@ -70,7 +70,7 @@ RunOverrides = _run_overrides_class()
 @dataclass(frozen=True)
 class SweepOptions:
     agents: tuple[str, ...] = option(("mmdirector", "director", "dreamerv2"), "agents (train's agent=), comma-separated")
-    envs: tuple[str, ...] = option(("empty",), "environments, comma-separated")
+    envs: tuple[str, ...] = option(("empty",), "environments, comma-separated (names or scene files, docs/scenes.md)")
     seeds: tuple[int, ...] = option((0, 1, 2), "seeds, comma-separated")
     start_areas: tuple[str, ...] = option((MAIN_AREA,), "start areas (near, mid, far), comma-separated")
     preset: str = option("cpu", "size preset of every run")
@@ -139,7 +139,7 @@ def demos_ready(demos: dict) -> bool:
 def plan(opts: SweepOptions):
     """The grid as ([run dicts], {demo key: demo dict}); every run's TrainOptions is built and
     validated here, so a bad option fails before anything starts."""
-    from mmdirector.sim.scenes import get_scene
+    from mmdirector.sim.scenes import get_scene, is_scene_file
     from mmdirector.train.options import TrainOptions
     from mmdirector.worldmodel.presets import resolve
 
@@ -153,16 +153,17 @@ def plan(opts: SweepOptions):
             scene = get_scene(env)
         except ValueError as e:
             raise ConfigError(f"option 'envs': {e}") from None
+        env_arg = os.path.abspath(env) if is_scene_file(env) else env  # a scene file: for any working folder
         for area in opts.start_areas:
             if area not in scene.start_areas:
                 raise ConfigError(f"option 'start_areas': {env} has no start area {area!r}; valid: "
                                   f"{', '.join(scene.start_areas)}")
-            key = env if area == MAIN_AREA else f"{env}_{area}"
+            key = scene.name if area == MAIN_AREA else f"{scene.name}_{area}"
             demo_dir = os.path.abspath(opts.train.demos) if opts.train.demos else os.path.join(out, "demos", key)
             for agent in protocol_agents(env, opts.agents) if opts.protocol else opts.agents:
                 for seed in opts.seeds:
-                    name = run_name(env, agent, seed, area)
-                    values = {**given, "env": env, "agent": agent, "seed": seed, "start_area": area,
+                    name = run_name(scene.name, agent, seed, area)
+                    values = {**given, "env": env_arg, "agent": agent, "seed": seed, "start_area": area,
                               "preset": opts.preset, "run": os.path.join(out, name), "demos": demo_dir,
                               "threads": threads, **({"probes": os.path.abspath(opts.train.probes)} if opts.train.probes else {})}
                     args = [f"{k}={_arg(v)}" for k, v in values.items()]
@@ -181,7 +182,7 @@ def plan(opts: SweepOptions):
             resolution = resolve(opts.preset, opts.train.wm).resolution
             owned = not opts.train.demos  # only the sweep's own folder is ever overwritten
             demos[key] = {"name": f"demos/{key}", "folder": demo_dir, "owned": owned,
-                          "command": ["demos", f"env={env}", f"out={demo_dir}", f"episodes={opts.train.demo_episodes}",
+                          "command": ["demos", f"env={env_arg}", f"out={demo_dir}", f"episodes={opts.train.demo_episodes}",
                                       "probes=0", "seed=0", f"resolution={resolution}", f"start_area={area}",
                                       f"workers={threads}", f"overwrite={str(owned).lower()}"]}
     return runs, demos

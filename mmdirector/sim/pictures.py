@@ -17,7 +17,7 @@ from mmdirector.sim.scenes import SCENES, Scene
 
 @dataclass(frozen=True)
 class RenderOptions:
-    env: str = field(default="all", metadata={"help": "environment short name, or all"})
+    env: str = field(default="all", metadata={"help": "environment short name, the path of a scene file (*.json, docs/scenes.md), or all"})
     out: str = field(default="runs/render", metadata={"help": "output folder"})
     resolution: int = field(default=64, metadata={"help": "camera resolution (square)"})
     steps: int = field(default=60, metadata={"help": "length of the rendered episode"})
@@ -143,13 +143,21 @@ def render_command(opts: RenderOptions):
     from tqdm import tqdm
 
     from mmdirector import make_env
+    from mmdirector.config import ConfigError
     from mmdirector.sim.scenes import get_scene
 
-    names = list(SCENES) if opts.env == "all" else [get_scene(opts.env).name]
+    if opts.env != "all":
+        try:
+            get_scene(opts.env)
+        except ValueError as e:
+            raise ConfigError(f"option 'env': {e} or all") from None
+    scenes = list(SCENES) if opts.env == "all" else [opts.env]  # names, or a scene file's path
     os.makedirs(opts.out, exist_ok=True)
-    tiles = []
-    for name in tqdm(names, desc="render"):
-        env = make_env(name, resolution=opts.resolution, mode="eval")
+    tiles, names = [], []
+    for scene in tqdm(scenes, desc="render"):
+        env = make_env(scene, resolution=opts.resolution, mode="eval")
+        name = env.scene.name
+        names.append(name)
         frames = scripted_episode(env, opts.seed, opts.steps)
         ov, rgb, depth = frames[0]
         depth3 = np.repeat(depth, 3, axis=-1)

@@ -128,11 +128,131 @@ ROOM = Scene(
 
 SCENES = {s.name: s for s in (EMPTY, OBSTACLE_BASE, OBSTACLE_ARM, ROOM)}
 
+# ------------------------------------------------------------------------- your own scene
+# A scene file is JSON with the fields of Scene (`name`, `goal`, `start_areas` required; the rest
+# default as above) and `obstacles` as a list of {"kind", "size", "position", "rgba"[,
+# "quaternion"]}; every command takes its path where it takes an environment name (env=my.json).
+# docs/scenes.md walks through one (examples/scenes/kitchen.json).
+_LOADED: dict = {}  # absolute path -> (mtime, Scene)
+_OBSTACLE_KEYS = {"kind": None, "size": None, "position": 3, "rgba": 4, "quaternion": 4}
+
+
+def _numbers(path, key, value, length=None) -> tuple:
+    """value as a tuple of floats (of `length`), or a ValueError naming the file and key."""
+    try:
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{path}: {key!r} must be a list of numbers, got {value!r}") from None
+    if length is not None and len(out) != length:
+        raise ValueError(f"{path}: {key!r} must have {length} numbers, got {len(out)}")
+    return out
+
+
+def _obstacle(path, i, spec) -> Obstacle:
+    where = f"obstacles[{i}]"
+    if not isinstance(spec, dict):
+        raise ValueError(f"{path}: {where} must be an object with kind, size, position, rgba")
+    unknown = sorted(set(spec) - set(_OBSTACLE_KEYS))
+    missing = sorted({"kind", "size", "position", "rgba"} - set(spec))
+    if unknown or missing:
+        raise ValueError(f"{path}: {where}: " + (f"unknown key {unknown[0]!r}" if unknown else f"missing key {missing[0]!r}")
+                         + f"; its keys are {', '.join(_OBSTACLE_KEYS)}")
+    sizes = {"box": 3, "cylinder": 2}  # box: half extents; cylinder: (radius, length)
+    if spec["kind"] not in sizes:
+        raise ValueError(f"{path}: {where}.kind must be box or cylinder, got {spec['kind']!r}")
+    values = {k: _numbers(path, f"{where}.{k}", spec[k], sizes[spec["kind"]] if k == "size" else n)
+              for k, n in _OBSTACLE_KEYS.items() if k in spec and k != "kind"}
+    if min(values["size"]) <= 0:
+        raise ValueError(f"{path}: {where}.size must be positive, got {list(values['size'])}")
+    return Obstacle(spec["kind"], **values)
+
+
+def load_scene(path: str) -> Scene:
+    """A Scene from a JSON file (see above); ValueError naming the file and the offending key."""
+    import json
+    import os
+    full = os.path.abspath(path)
+    if not os.path.isfile(full):
+        raise ValueError(f"{path}: no such scene file")
+    mtime = os.path.getmtime(full)
+    if full in _LOADED and _LOADED[full][0] == mtime:
+        return _LOADED[full][1]
+    try:
+        with open(full) as f:
+            spec = json.load(f)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON ({e})") from None
+    if not isinstance(spec, dict):
+        raise ValueError(f"{path}: a scene file holds one JSON object")
+    fields = {f.name for f in Scene.__dataclass_fields__.values()}
+    unknown = sorted(set(spec) - fields)
+    if unknown:
+        raise ValueError(f"{path}: unknown key {unknown[0]!r}; a scene's keys are {', '.join(sorted(fields))}")
+    for key in ("name", "goal", "start_areas"):
+        if key not in spec:
+            raise ValueError(f"{path}: missing key {key!r}")
+    name = spec["name"]
+    if not isinstance(name, str) or not name.replace("_", "").isalnum() or name in SCENES:
+        raise ValueError(f"{path}: 'name' must be letters, digits and _ and not a built-in scene "
+                         f"({', '.join(SCENES)}), got {name!r}")
+    areas = spec["start_areas"]
+    if not isinstance(areas, dict) or "far" not in areas:
+        raise ValueError(f"{path}: 'start_areas' must map area names to [[x, y, yaw] low, [x, y, yaw] high] "
+                         "and include 'far' (the default start area)")
+    values = {"name": name, "env_id": spec.get("env_id", f"mmdirector/{name}"),
+              "goal": _numbers(path, "goal", spec["goal"], 3),
+              "obstacles": tuple(_obstacle(path, i, o) for i, o in enumerate(spec.get("obstacles", []))),
+              "start_areas": {}}
+    for area, box in areas.items():
+        if not isinstance(box, (list, tuple)) or len(box) != 2:
+            raise ValueError(f"{path}: start_areas.{area} must be [[x, y, yaw] low, [x, y, yaw] high]")
+        low, high = (_numbers(path, f"start_areas.{area}", b, 3) for b in box)
+        if any(lo > hi for lo, hi in zip(low, high)):
+            raise ValueError(f"{path}: start_areas.{area}: low {list(low)} above high {list(high)}")
+        values["start_areas"][area] = (low, high)
+    if "bounds" in spec:
+        bounds = spec["bounds"]
+        if not isinstance(bounds, (list, tuple)) or len(bounds) != 2:
+            raise ValueError(f"{path}: 'bounds' must be [[x low, x high], [y low, y high]]")
+        values["bounds"] = tuple(_numbers(path, f"bounds[{i}]", b, 2) for i, b in enumerate(bounds))
+    for key in ("train_length", "eval_length"):
+        if key in spec:
+            if not isinstance(spec[key], int) or isinstance(spec[key], bool) or spec[key] < 1:
+                raise ValueError(f"{path}: {key!r} must be a positive whole number, got {spec[key]!r}")
+            values[key] = spec[key]
+    if "rays" in spec:
+        if not isinstance(spec["rays"], bool):
+            raise ValueError(f"{path}: 'rays' must be true or false, got {spec['rays']!r}")
+        values["rays"] = spec["rays"]
+    for key, n in (("overview_eye", 3), ("overview_target", 3), ("floor_rgba", 4)):
+        if key in spec:
+            values[key] = _numbers(path, key, spec[key], n)
+    scene = Scene(**values)
+    _LOADED[full] = (mtime, scene)
+    return scene
+
+
+def is_scene_file(name: str) -> bool:
+    return name.endswith(".json")
+
+
+def scene_name(env: str) -> str:
+    """The short name behind an environment name, id or scene file (for folder and run names);
+    env itself where it names no scene (the option's validation reports that)."""
+    try:
+        return get_scene(env).name
+    except ValueError:
+        return env
+
 
 def get_scene(name: str) -> Scene:
-    """The scene for a short name or a gymnasium id; an unknown name lists the valid ones."""
+    """The scene for a short name, a gymnasium id or the path of a scene file (*.json); an
+    unknown name lists the valid ones."""
+    if is_scene_file(name):
+        return load_scene(name)
     for s in SCENES.values():
         if name in (s.name, s.env_id):
             return s
     raise ValueError(f"unknown environment {name!r}; valid environments: {', '.join(SCENES)} "
-                     f"(or their ids {', '.join(s.env_id for s in SCENES.values())})")
+                     f"(or their ids {', '.join(s.env_id for s in SCENES.values())}), or the path of a scene file "
+                     "(*.json, docs/scenes.md)")

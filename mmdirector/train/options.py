@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from mmdirector.behavior.config import BehaviorConfig
 from mmdirector import config
 from mmdirector.config import ConfigError, option
+from mmdirector.sim.scenes import scene_name
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, _optional_fields, resolve
 
 BehaviorOverrides = _optional_fields(BehaviorConfig, "BehaviorOverrides")
@@ -39,7 +40,7 @@ LEGACY_BEHAVIOR = {"goal_units": 0, "goal_layers": 0, "goal_kl_target": 0.0, "co
 
 @dataclass(frozen=True)
 class TrainOptions:
-    env: str = option("empty", "environment: empty, obstacle_base, obstacle_arm, room")
+    env: str = option("empty", "environment: empty, obstacle_base, obstacle_arm, room, or the path of a scene file (*.json, docs/scenes.md)")
     agent: str = option("mmdirector", "agent configuration: mmdirector, director, dreamerv2, de, dg, no, flat, "
                                      "explore, modified, director_relaxed, dreamerv2_relaxed")
     seed: int = option(0, "seed of the model, the replay sampling and the episodes")
@@ -75,7 +76,10 @@ class TrainOptions:
     def validate(self):
         from mmdirector.sim.scenes import get_scene
         from mmdirector.train.variants import get_variant
-        get_scene(self.env)
+        try:
+            get_scene(self.env)
+        except ValueError as e:
+            raise ConfigError(f"option 'env': {e}") from None
         get_variant(self.agent)
         if self.preset not in PRESETS:
             raise ConfigError(f"option 'preset': unknown {self.preset!r}; valid: {', '.join(PRESETS)}")
@@ -92,11 +96,11 @@ class TrainOptions:
 
     @property
     def run_dir(self) -> str:
-        return self.run or f"runs/{self.env}_{self.agent}_{self.preset}_s{self.seed}"
+        return self.run or f"runs/{scene_name(self.env)}_{self.agent}_{self.preset}_s{self.seed}"
 
     @property
     def demo_dir(self) -> str:
-        return self.demos or f"data/demos/{self.env}"
+        return self.demos or f"data/demos/{scene_name(self.env)}"
 
 
 def resolve_behavior(opts: TrainOptions) -> BehaviorConfig:

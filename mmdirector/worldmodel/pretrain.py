@@ -33,7 +33,7 @@ from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, resolve
 
 @dataclass(frozen=True)
 class PretrainOptions:
-    env: str = option("empty", "scene name (for the goal position in the near-miss report)")
+    env: str = option("empty", "scene name or scene file (for the goal position in the near-miss report)")
     preset: str = option("cpu", f"world-model size preset: {', '.join(PRESETS)}")
     demos: str = option("data/demos/empty", "demonstration dataset folder")
     probes: str = option("auto", "probe episode folder; auto = <demos>/probes if present; none = no probes")
