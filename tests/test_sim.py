@@ -118,6 +118,9 @@ def test_scene_file_builds_an_environment_with_an_oracle():
     ({"obstacles": [{"kind": "box", "size": [1, 1], "position": [0, 0, 0], "rgba": [1, 1, 1, 1]}]},
      r"obstacles\[0\].size' must have 3 numbers"),
     ({"train_length": 0}, "'train_length' must be a positive whole number"),
+    ({"obstacles": 5}, "'obstacles' must be a list"),
+    ({"obstacles": [{"kind": ["box"], "size": [1, 1, 1], "position": [0, 0, 0], "rgba": [1, 1, 1, 1]}]},
+     r"obstacles\[0\].kind must be box or cylinder"),
 ])
 def test_scene_file_errors_name_the_file_and_key(tmp_path, change, message):
     import json
@@ -133,6 +136,28 @@ def test_scene_file_errors_name_the_file_and_key(tmp_path, change, message):
     assert str(path) in str(e.value)
     with pytest.raises(ValueError, match="no such scene file"):
         get_scene(str(tmp_path / "missing.json"))
+    (tmp_path / "latin1.json").write_bytes(b'{"name": "caf\xe9"}')
+    with pytest.raises(ValueError, match="latin1.json: not valid JSON"):
+        get_scene(str(tmp_path / "latin1.json"))
+
+
+def test_commands_report_a_bad_scene_file_by_option(tmp_path):
+    """demos, pretrain and train name the option and the file; a file's message has no "or all";
+    a scene file that cannot be read still names its folders (by its file name)."""
+    import json
+    from mmdirector.config import ConfigError
+    from mmdirector.demos.collect import DemoOptions
+    from mmdirector.sim.scenes import scene_name
+    from mmdirector.train.options import TrainOptions
+    from mmdirector.worldmodel.pretrain import PretrainOptions
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"name": "bad", "goal": [0, 0], "start_areas": {"far": [[0, 0, 0], [1, 1, 1]]}}))
+    with pytest.raises(ConfigError, match=f"^option 'env': {bad}: 'goal' must have 3 numbers, got 2$"):
+        DemoOptions(env=str(bad)).validate()
+    for opts in (PretrainOptions(env=str(bad)), TrainOptions(env=str(bad))):
+        with pytest.raises(ConfigError, match=f"option 'env': {bad}: 'goal'"):
+            opts.validate()
+    assert scene_name(str(tmp_path / "gone" / "kitchen.json")) == "kitchen"
 
 
 def test_wrap_angle_maps_into_minus_pi_to_pi():

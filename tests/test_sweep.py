@@ -71,6 +71,19 @@ def test_a_scene_file_names_runs_and_folders_by_its_name(tmp_path):
     assert (alone.run_dir, alone.demo_dir) == ("runs/kitchen_mmdirector_cpu_s0", "data/demos/kitchen")
     run = RunData("r", str(tmp_path), {"env": os.path.abspath(scene)}, [], None, None, None)
     assert (run.env, run.scene) == ("kitchen", os.path.abspath(scene))
+    # a run folder keeps the file as trained, and reports read that copy once the file is gone
+    from mmdirector.train.options import write_option_files
+    moved = tmp_path / "elsewhere.json"
+    shutil.copyfile(scene, moved)
+    given = TrainOptions(env=str(moved))
+    write_option_files(str(tmp_path), given, given)
+    moved.unlink()
+    run = RunData("r", str(tmp_path), {"env": str(moved)}, [], None, None, None)
+    assert (run.env, run.scene) == ("kitchen", str(tmp_path / "scene.json"))
+    twin = tmp_path / "twin.json"
+    shutil.copyfile(scene, twin)
+    with pytest.raises(ConfigError, match="are both scene 'kitchen'"):
+        sweep.plan(_opts(f"envs={scene},{twin}"))
     with pytest.raises(ConfigError, match="no such scene file"):
         sweep.plan(_opts("envs=nowhere.json"))
     with pytest.raises(ConfigError, match="option 'env': nowhere.json: no such scene file"):

@@ -70,7 +70,7 @@ class DemoOptions:
             try:
                 get_scene(self.env)
             except ValueError as e:
-                raise ConfigError(f"option 'env': {e} or all") from None
+                raise ConfigError(f"option 'env': {e}" + ("" if is_scene_file(self.env) else " or all")) from None
         if self.episodes < 1 or self.probes < 0:
             raise ConfigError(f"episodes must be >= 1 and probes >= 0, got {self.episodes} and {self.probes}")
         if not 0.0 <= self.arm_noise < 1.0:

@@ -11,7 +11,6 @@ reachability_map.npz (recomputed if the environment or robot version differ).
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from dataclasses import dataclass, field
@@ -21,7 +20,7 @@ import numpy as np
 from mmdirector.config import ConfigError
 from mmdirector.data.episodes import EpisodeError, list_episodes, load_episode
 from mmdirector.sim import robot
-from mmdirector.sim.scenes import SCENES, get_scene
+from mmdirector.sim.scenes import SCENES, get_scene, scene_tag
 
 
 @dataclass(frozen=True)
@@ -51,10 +50,9 @@ def cached_reachability_map(env, folder):
     """env.reachability_map(), cached in folder/reachability_map.npz: dict of arrays (see
     ReachabilityOracle.reachability_map)."""
     path = os.path.join(folder, "reachability_map.npz")
-    scene = env.unwrapped.scene
-    tag = f"{scene.name}/{robot.ROBOT_VERSION}"
-    if scene.name not in SCENES:  # a scene file: its map is recomputed when the file changes
-        tag += "/" + hashlib.sha1(repr(scene).encode()).hexdigest()[:12]
+    tag = f"{env.unwrapped.scene.name}/{robot.ROBOT_VERSION}"
+    if env.unwrapped.scene.name not in SCENES:  # a scene file: its map is recomputed when the file changes
+        tag = f"{scene_tag(env.unwrapped.scene)}/{robot.ROBOT_VERSION}"
     if os.path.isfile(path):
         with np.load(path) as f:
             if str(f["tag"]) == tag:

@@ -147,7 +147,12 @@ def curves_section(out, main) -> Section:
 def reachability_map(out, env, runs, compute: bool):
     """The oracle's map from a run folder, else from the report's cache, else computed (compute)."""
     rmap = next((r.rmap for r in runs if r.rmap is not None), None)
-    path = os.path.join(out, f"reachability_{env}.npz")
+    from mmdirector.sim.scenes import get_scene, scene_tag
+    try:  # a scene file's map is cached under its contents
+        tag = scene_tag(get_scene(runs[0].scene if runs else env)).replace("/", "_")
+    except ValueError:
+        tag = env
+    path = os.path.join(out, f"reachability_{tag}.npz")
     if rmap is None and os.path.exists(path):
         with np.load(path) as d:
             rmap = {k: d[k] for k in d.files}

@@ -30,7 +30,7 @@ SKIP_DIRS = {"report", "demos", "episodes", "eval_traces"}
 # What `export_runs` copies of a run folder: what a report reads, what a sweep needs to skip the
 # finished run, and the small outputs (options, curves, figures); never checkpoints or episodes.
 EXPORT_FILES = ("config.json", "behavior.json", "worldmodel.json", "eval.jsonl", "final_eval.json", "eval_latest.json",
-                "metrics.jsonl", "episode_lengths.json", "random_policy.json", "reachability_map.npz")
+                "metrics.jsonl", "episode_lengths.json", "random_policy.json", "reachability_map.npz", "scene.json")
 EVALUATIONS = ("final", "eval")  # which evaluation a report reads: the training run's final one, or `mmdirector eval`'s
 EXPORT_ROOT_FILES = ("sweep.json", "status.json")
 CURVE_TAGS = ("pretrained", "periodic", "final")  # the training run's own evaluations (not `mmdirector eval`)
@@ -57,8 +57,11 @@ class RunData:
 
     @property
     def scene(self) -> str:
-        """The run's env option as given: a scene's name or id, or the path of a scene file."""
-        return self.config.get("env", "?")
+        """What get_scene takes for the run: a scene's name or id, or a scene file (the run's own
+        copy, scene.json, where `mmdirector train` wrote one)."""
+        env = self.config.get("env", "?")
+        copy = os.path.join(self.folder, "scene.json")
+        return copy if env.endswith(".json") and os.path.isfile(copy) else env
 
     @property
     def agent(self) -> str:

@@ -147,13 +147,16 @@ def plan(opts: SweepOptions):
     defaults = config.flat_dict(config.to_dict(RunOverrides()))
     given = {k: v for k, v in config.flat_dict(config.to_dict(opts.train)).items() if v != defaults.get(k)}
     threads = threads_per_run(opts)
-    runs, demos = [], {}
+    runs, demos, named = [], {}, {}
     for env in opts.envs:
         try:
             scene = get_scene(env)
         except ValueError as e:
             raise ConfigError(f"option 'envs': {e}") from None
         env_arg = os.path.abspath(env) if is_scene_file(env) else env  # a scene file: for any working folder
+        if named.setdefault(scene.name, env_arg) != env_arg:  # runs and demos are named by the scene
+            raise ConfigError(f"option 'envs': {named[scene.name]} and {env_arg} are both scene {scene.name!r}; "
+                              "give one of them another 'name'")
         for area in opts.start_areas:
             if area not in scene.start_areas:
                 raise ConfigError(f"option 'start_areas': {env} has no start area {area!r}; valid: "

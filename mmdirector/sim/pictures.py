@@ -150,7 +150,7 @@ def render_command(opts: RenderOptions):
         try:
             get_scene(opts.env)
         except ValueError as e:
-            raise ConfigError(f"option 'env': {e} or all") from None
+            raise ConfigError(f"option 'env': {e}" + ("" if opts.env.endswith(".json") else " or all")) from None
     scenes = list(SCENES) if opts.env == "all" else [opts.env]  # names, or a scene file's path
     os.makedirs(opts.out, exist_ok=True)
     tiles, names = [], []

@@ -6,6 +6,7 @@ boxes over (x, y, yaw) sampled uniformly at reset.
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -158,7 +159,7 @@ def _obstacle(path, i, spec) -> Obstacle:
         raise ValueError(f"{path}: {where}: " + (f"unknown key {unknown[0]!r}" if unknown else f"missing key {missing[0]!r}")
                          + f"; its keys are {', '.join(_OBSTACLE_KEYS)}")
     sizes = {"box": 3, "cylinder": 2}  # box: half extents; cylinder: (radius, length)
-    if spec["kind"] not in sizes:
+    if not isinstance(spec["kind"], str) or spec["kind"] not in sizes:
         raise ValueError(f"{path}: {where}.kind must be box or cylinder, got {spec['kind']!r}")
     values = {k: _numbers(path, f"{where}.{k}", spec[k], sizes[spec["kind"]] if k == "size" else n)
               for k, n in _OBSTACLE_KEYS.items() if k in spec and k != "kind"}
@@ -170,7 +171,6 @@ def _obstacle(path, i, spec) -> Obstacle:
 def load_scene(path: str) -> Scene:
     """A Scene from a JSON file (see above); ValueError naming the file and the offending key."""
     import json
-    import os
     full = os.path.abspath(path)
     if not os.path.isfile(full):
         raise ValueError(f"{path}: no such scene file")
@@ -180,7 +180,7 @@ def load_scene(path: str) -> Scene:
     try:
         with open(full) as f:
             spec = json.load(f)
-    except json.JSONDecodeError as e:
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise ValueError(f"{path}: not valid JSON ({e})") from None
     if not isinstance(spec, dict):
         raise ValueError(f"{path}: a scene file holds one JSON object")
@@ -199,6 +199,8 @@ def load_scene(path: str) -> Scene:
     if not isinstance(areas, dict) or "far" not in areas:
         raise ValueError(f"{path}: 'start_areas' must map area names to [[x, y, yaw] low, [x, y, yaw] high] "
                          "and include 'far' (the default start area)")
+    if not isinstance(spec.get("obstacles", []), list):
+        raise ValueError(f"{path}: 'obstacles' must be a list of objects with kind, size, position, rgba")
     values = {"name": name, "env_id": spec.get("env_id", f"mmdirector/{name}"),
               "goal": _numbers(path, "goal", spec["goal"], 3),
               "obstacles": tuple(_obstacle(path, i, o) for i, o in enumerate(spec.get("obstacles", []))),
@@ -238,11 +240,18 @@ def is_scene_file(name: str) -> bool:
 
 def scene_name(env: str) -> str:
     """The short name behind an environment name, id or scene file (for folder and run names);
-    env itself where it names no scene (the option's validation reports that)."""
+    for a scene file that cannot be read its file name without .json, else env itself (the
+    option's validation reports either)."""
     try:
         return get_scene(env).name
     except ValueError:
-        return env
+        return os.path.basename(env)[:-len(".json")] if is_scene_file(env) else env
+
+
+def scene_tag(scene: Scene) -> str:
+    """A cache key of what the oracle's maps depend on: the name, and a scene file's contents."""
+    import hashlib
+    return scene.name if scene.name in SCENES else f"{scene.name}/{hashlib.sha1(repr(scene).encode()).hexdigest()[:12]}"
 
 
 def get_scene(name: str) -> Scene:

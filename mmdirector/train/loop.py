@@ -321,6 +321,10 @@ class Trainer:
 
 
 def train_command(opts: TrainOptions) -> int:
+    import dataclasses
+    from mmdirector.sim.scenes import is_scene_file
+    if is_scene_file(opts.env):  # recorded absolute: eval, report and resume from any working folder
+        opts = dataclasses.replace(opts, env=os.path.abspath(opts.env))
     try:
         Trainer(opts).train()
     except CheckpointError as e:

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from mmdirector.behavior.config import BehaviorConfig
 from mmdirector import config
 from mmdirector.config import ConfigError, option
-from mmdirector.sim.scenes import scene_name
+from mmdirector.sim.scenes import is_scene_file, scene_name
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, _optional_fields, resolve
 
 BehaviorOverrides = _optional_fields(BehaviorConfig, "BehaviorOverrides")
@@ -138,6 +138,10 @@ def write_option_files(folder: str, given: TrainOptions, opts: TrainOptions):
     later resume, not only on the first."""
     legacy = [k for k in LEGACY_BEHAVIOR if getattr(opts.beh, k) != getattr(given.beh, k)]
     config.save_json(given, os.path.join(folder, "config.json"))
+    if is_scene_file(given.env):  # the scene file as trained, for reports made where the file is not
+        import shutil
+        shutil.copyfile(given.env, os.path.join(folder, "scene.json.tmp"))
+        os.replace(os.path.join(folder, "scene.json.tmp"), os.path.join(folder, "scene.json"))
     config.save_json(resolve(opts.preset, opts.wm), os.path.join(folder, "worldmodel.json"))
     config.save_json(resolve_behavior(opts), os.path.join(folder, "behavior.json"), leave_out=legacy)
 
