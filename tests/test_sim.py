@@ -141,6 +141,14 @@ def test_scene_file_errors_name_the_file_and_key(tmp_path, change, message):
         get_scene(str(tmp_path / "latin1.json"))
 
 
+def test_render_a_scene_file(tmp_path):
+    """`mmdirector render env=FILE` names its pictures by the scene's name."""
+    from mmdirector.cli import main
+    assert main(["render", f"env={KITCHEN}", f"out={tmp_path}", "reachability=false", "steps=2", "resolution=16"]) == 0
+    assert {"kitchen_overview.png", "kitchen_camera_rgb.png", "kitchen_episode.gif", "environments.png"} <= set(os.listdir(tmp_path))
+    assert main(["render", f"env={tmp_path / 'missing.json'}", f"out={tmp_path}"]) == 2
+
+
 def test_commands_report_a_bad_scene_file_by_option(tmp_path):
     """demos, pretrain and train name the option and the file; a file's message has no "or all";
     a scene file that cannot be read still names its folders (by its file name)."""
