@@ -1,6 +1,6 @@
 """The README's demonstration table from the datasets' metadata.json files.
 
-    python scripts/demo_stats.py data/demos            # one row per <env>/metadata.json below it
+    python scripts/demo_stats.py data/demos            # one row per <env>/metadata.json below it (scene files too)
     python scripts/demo_stats.py --handover DEMO_DIR [...]
 
 Prints a markdown table: demos (rejected attempts), base and arm stage lengths min/mean/max,
@@ -26,7 +26,8 @@ from mmdirector.sim.scenes import SCENES, get_scene
 
 def main(root):
     rows = []
-    for env in SCENES:
+    own = sorted(d for d in os.listdir(root) if d not in SCENES and os.path.isfile(os.path.join(root, d, "metadata.json")))
+    for env in [*SCENES, *own]:  # the built-in scenes in their order, then any scene of one's own
         path = os.path.join(root, env, "metadata.json")
         if not os.path.exists(path):
             continue

@@ -508,6 +508,21 @@ def test_first_arm_yaw_counts_misaimed_hand_overs(tmp_path):
     assert got == {"off": (1, 0), "on": (1, 1)}
 
 
+def test_demo_table_lists_built_in_scenes_then_own_ones(tmp_path, capsys):
+    """scripts/demo_stats.py ROOT: a row per ROOT/<env>/metadata.json, the built-in scenes in
+    their order first, then the folders of scenes of one's own."""
+    mod = load_script("demo_stats")
+    stages = {k: {"min": 1, "mean": 2.0, "max": 3} for k in ("base", "arm")}
+    for env in ("kitchen", "room", "empty"):
+        os.makedirs(tmp_path / env)
+        (tmp_path / env / "metadata.json").write_text(json.dumps({
+            "episodes": 4, "rejected_attempts": 0, "stage_lengths": stages, "goal_in_view_fraction": 1.0,
+            "seconds": 1.0, "options": {"workers": 1}}))
+    mod.main(str(tmp_path))
+    rows = [line.split("|")[1].strip() for line in capsys.readouterr().out.splitlines()[2:]]
+    assert rows == ["empty", "room", "kitchen"]
+
+
 def test_demo_handover_reads_the_first_arm_step(tmp_path):
     """scripts/demo_stats.py --handover: each demo's base-goal distance and |yaw error| at its first
     arm step, against the goal of the scene metadata.json names; a folder without metadata is
