@@ -277,6 +277,28 @@ def _check_worker_inputs_script(run):
     assert 0 < expected[0] < 1 and got["raw"] == pytest.approx(expected) and got["stg2"] == pytest.approx(expected)
 
 
+def test_a_scene_file_trains_and_its_run_keeps_the_scene(tmp_path):
+    """`mmdirector train env=FILE` (docs/scenes.md) with a relative path: demos made in the scene,
+    a run whose config.json holds the absolute path and whose scene.json is the file as trained,
+    which the report's run reader takes once the file is gone; `mmdirector eval` evaluates it."""
+    import shutil
+    from mmdirector.experiments.runs import load_run
+    scene = tmp_path / "my_scene.json"
+    shutil.copyfile(os.path.join(os.path.dirname(__file__), "..", "examples", "scenes", "kitchen.json"), scene)
+    run = tmp_path / "run"
+    args = [f"{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in
+            {**TINY, "env": os.path.relpath(scene), "demo_episodes": 1, "steps": 30, "eval_every": 30,
+             "final_eval_episodes": 1, "figures": False, "run": run, "demos": tmp_path / "demos"}.items()]
+    assert main(["train", *args]) == 0
+    assert json.load(open(run / "config.json"))["env"] == str(scene)
+    assert json.load(open(tmp_path / "demos" / "metadata.json"))["scene_file"] == str(scene)
+    assert (run / "scene.json").read_text() == scene.read_text()
+    assert main(["eval", f"run={run}", "episodes=1", "figures=false"]) == 0
+    scene.unlink()
+    got = load_run(str(tmp_path), str(run))
+    assert (got.env, got.scene) == ("kitchen", str(run / "scene.json"))
+
+
 def test_probes_join_the_online_replay_and_pretraining(tmp_path, demos):
     from mmdirector.demos.collect import DemoOptions, collect
     loop.Trainer(_opts(tmp_path / "first", demos, pretrain_updates=0, steps=0))  # the demos, generated once
