@@ -255,6 +255,44 @@ def test_arm_latch_holds_the_first_arm_selection_in_evaluation(monkeypatch):
         dataclasses.replace(resolve_behavior(TrainOptions(agent="director", preset="tiny")), arm_latch=True).validate()
 
 
+def test_arm_explore_extends_arm_stages_in_collection_only(monkeypatch):
+    """beh.arm_explore = N: in a training-sample episode, where the selector hands an arm stage of
+    2 or more steps back to the base, the arm acts for up to N more steps of the episode (asked
+    again with the arm's mask); a 1-step arm selection, a greedy (evaluation) episode and N = 0
+    keep the selector's mask at every step. Refused without a selector, and below 0."""
+    from mmdirector.train.episodes import run_episode
+    wm = resolve("tiny")
+    base = resolve_behavior(TrainOptions(env="empty", preset="tiny"))
+    stages = [0, 1, 1, 0, 0, 0, 1, 0, 1, 1, 0]  # the selector's own choices at each step
+
+    def selections(arm_explore, greedy, script=stages):
+        torch.manual_seed(0)
+        env = mmdirector.make_env("empty", resolution=wm.resolution, max_steps=len(script))
+        agent = Agent(wm, dataclasses.replace(base, arm_explore=arm_explore, epsilon_selector=0.0), env.num_rays)
+        act, calls = agent.beh.act, []
+
+        def scripted(feat, greedy, mask=None):
+            calls.append(mask is not None)
+            m = mask if mask is not None else torch.eye(2)[[script[calls.count(False) - 1]]]
+            return act(feat, greedy, m)
+        monkeypatch.setattr(agent.beh, "act", scripted)
+        out = run_episode(env, agent, seed=0, greedy=greedy)
+        env.close()
+        assert all(actions.GROUP[a] == s for a, s in zip(out["trace"]["action"], out["trace"]["selected"]))
+        return out["trace"]["selected"].tolist()
+
+    assert selections(2, greedy=False) == [0, 1, 1, 1, 1, 0, 1, 0, 1, 1, 0]  # two added, then the budget is spent
+    assert selections(3, greedy=False) == [0, 1, 1, 1, 1, 1, 1, 0, 1, 1, 0]  # the third one: the stage goes on
+    assert selections(2, greedy=True) == stages
+    assert selections(0, greedy=False) == stages
+    single = [0, 1, 0, 0, 1, 0, 0]  # 1-step arm selections (an epsilon draw, mostly) are not extended
+    assert selections(5, greedy=False, script=single) == single
+    with pytest.raises(ConfigError, match="arm_explore.*no selector"):
+        dataclasses.replace(resolve_behavior(TrainOptions(agent="director", preset="tiny")), arm_explore=2).validate()
+    with pytest.raises(ConfigError, match="arm_explore.*>= 0"):
+        dataclasses.replace(base, arm_explore=-1).validate()
+
+
 def test_evaluation_episodes_replay_from_their_seeds_and_leave_the_stream():
     """evaluation_episodes (Trainer.evaluate's episodes): each episode's draws follow its own seed,
     so an episode replays alone exactly as it ran second in a list, and the caller's random stream

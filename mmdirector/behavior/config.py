@@ -35,6 +35,7 @@ class BehaviorConfig:
     reward_base: float = option(0.0, "reachability reward, base selected (paper)")
     select_rollouts: int = option(0, "(ours) 0: the selector's policy chooses the embodiment in the environment (paper); N > 0: N imagined arm rollouts from the current state choose it, the arm where their mean reachability reward beats reward_base (the value the selector's critic learns); docs/behavior.md")
     select_greedy: bool = option(False, "(ours) with select_rollouts: the arm rollouts' manager and worker take their modes without epsilon, as the arm acts in evaluation (false: drawn as in training); docs/behavior.md")
+    arm_explore: int = option(0, "(ours) training collection only: where the selector hands an arm stage of 2 or more steps back to the base, the arm keeps acting (the worker's training draws) for up to N more steps per episode, so the replay holds what the arm does after a near miss; 0 = the mask at every step (paper); docs/behavior.md")
     arm_latch: bool = option(False, "(ours) evaluation: once the selector picks the arm, the arm stays selected to the episode's end, the order of the two-stage demos (base, then arm); false = the mask is updated at every step (paper); docs/behavior.md")
     eval_sample: str = option("", "(ours) the levels that sample their output in evaluation instead of taking the mode: a comma list of selector, manager, worker; '' = every level takes its mode. Director's evaluation samples the manager's skill and takes the worker's mode (eval_sample=manager); docs/behavior.md")
     # selector critic target Q = mu r + (1 - mu) Q_slow, mu = mu_predefined - mu_loss_scale * l_rew
@@ -96,6 +97,11 @@ class BehaviorConfig:
             raise ConfigError(f"option 'select_rollouts' must be >= 0 (0 = the selector's policy), got {self.select_rollouts}")
         if self.select_greedy and not self.select_rollouts:
             raise ConfigError("option 'select_greedy' shapes the imagined arm rollouts of select_rollouts; set select_rollouts=N > 0 with it")
+        if self.arm_explore < 0:
+            raise ConfigError(f"option 'arm_explore' must be >= 0 (0 = off), got {self.arm_explore}")
+        if self.arm_explore and not self.selector:
+            raise ConfigError("option 'arm_explore' extends the selector's arm stages; this agent has no selector "
+                              "(director, dreamerv2: the embodiment is the action's group)")
         if self.arm_latch and not self.selector:
             raise ConfigError("option 'arm_latch' holds the selector's arm selection; this agent has no selector "
                               "(director, dreamerv2: the embodiment is the action's group)")

@@ -42,8 +42,14 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False, 
     uses_selector = agent.beh_cfg.selector
     latch = greedy and agent.beh_cfg.arm_latch  # beh.arm_latch (evaluation): the first arm selection holds
     latched = False
+    explore = 0 if greedy else agent.beh_cfg.arm_explore  # beh.arm_explore (collection): arm steps to add
+    arm_run = 0  # consecutive arm selections so far
     while True:
         action, carry, out = agent.act(obs, carry, first, greedy, mask=ARM_MASK if latched else None)
+        if (explore and arm_run >= 2 and not latched and uses_selector
+                and int(np.argmax(out["mask"])) == action_table.BASE):
+            explore -= 1  # the selector ends an arm stage: the arm acts once more, from the same observation
+            action, carry, out = agent.act(obs, carry, first, greedy, mask=ARM_MASK)
         if on_step is not None:
             on_step(len(steps), carry, out, info)
         step = {"image": obs["image"], "depth": obs["depth"], "proprio": obs["proprio"],
@@ -54,6 +60,7 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False, 
         # the embodiment selection: the selector's mask, or the action's group (post-hoc) without one
         selected = int(np.argmax(out["mask"])) if uses_selector else int(action_table.GROUP[action])
         latched = latched or (latch and selected == action_table.ARM)
+        arm_run = arm_run + 1 if selected == action_table.ARM else 0
         trace["base_pose"].append(info["base_pose"])
         trace["selected"].append(selected)
         trace["action"].append(action)
