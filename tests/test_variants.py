@@ -222,32 +222,37 @@ def test_eval_sample_names_the_levels_that_sample_in_greedy_acting():
         dataclasses.replace(base, eval_sample="manager,critic").validate()
 
 
+def _scripted_selections(monkeypatch, script, greedy, **changes):
+    """The embodiments run_episode selects (its trace) when the selector's own choice at step t is
+    script[t] (asked again with a fixed mask, as arm_latch and arm_explore do, it takes that mask),
+    under the tiny preset's behaviour with `changes` and no selector epsilon."""
+    from mmdirector.train.episodes import run_episode
+    wm = resolve("tiny")
+    beh = dataclasses.replace(resolve_behavior(TrainOptions(env="empty", preset="tiny")), epsilon_selector=0.0, **changes)
+    torch.manual_seed(0)
+    env = mmdirector.make_env("empty", resolution=wm.resolution, max_steps=len(script))
+    agent = Agent(wm, beh, env.num_rays)
+    act, own = agent.beh.act, []
+
+    def scripted(feat, greedy, mask=None):
+        if mask is None:
+            own.append(True)
+            mask = torch.eye(2)[[script[len(own) - 1]]]
+        return act(feat, greedy, mask)
+    monkeypatch.setattr(agent.beh, "act", scripted)
+    out = run_episode(env, agent, seed=0, greedy=greedy)
+    env.close()
+    assert all(actions.GROUP[a] == s for a, s in zip(out["trace"]["action"], out["trace"]["selected"]))
+    return out["trace"]["selected"].tolist()
+
+
 def test_arm_latch_holds_the_first_arm_selection_in_evaluation(monkeypatch):
     """beh.arm_latch: in a greedy (evaluation) episode the selector's first arm selection holds to
     the episode's end, the worker only acts with the arm from there; without it, or in a
     training-sample episode, the selector's mask is taken at every step (paper). An agent
     without a selector refuses the option by name."""
-    from mmdirector.train.episodes import run_episode
-    wm = resolve("tiny")
-    base = resolve_behavior(TrainOptions(env="empty", preset="tiny"))
     script = [0, 0, 1, 0, 0, 1, 0, 0]  # the selector's own choices: arm at steps 2 and 5 only
-
-    def selections(arm_latch, greedy):
-        torch.manual_seed(0)
-        env = mmdirector.make_env("empty", resolution=wm.resolution, max_steps=len(script))
-        agent = Agent(wm, dataclasses.replace(base, arm_latch=arm_latch, epsilon_selector=0.0), env.num_rays)
-        act, calls = agent.beh.act, []
-
-        def scripted(feat, greedy, mask=None):
-            calls.append(mask is not None)
-            m = mask if mask is not None else torch.eye(2)[[script[len(calls) - 1]]]
-            return act(feat, greedy, m)
-        monkeypatch.setattr(agent.beh, "act", scripted)
-        out = run_episode(env, agent, seed=0, greedy=greedy)
-        env.close()
-        assert all(actions.GROUP[a] == s for a, s in zip(out["trace"]["action"], out["trace"]["selected"]))
-        return out["trace"]["selected"].tolist()
-
+    selections = lambda latch, greedy: _scripted_selections(monkeypatch, script, greedy, arm_latch=latch)
     assert selections(True, greedy=True) == [0, 0, 1, 1, 1, 1, 1, 1]
     assert selections(False, greedy=True) == script
     assert selections(True, greedy=False) == script
@@ -260,27 +265,8 @@ def test_arm_explore_extends_arm_stages_in_collection_only(monkeypatch):
     2 or more steps back to the base, the arm acts for up to N more steps of the episode (asked
     again with the arm's mask); a 1-step arm selection, a greedy (evaluation) episode and N = 0
     keep the selector's mask at every step. Refused without a selector, and below 0."""
-    from mmdirector.train.episodes import run_episode
-    wm = resolve("tiny")
-    base = resolve_behavior(TrainOptions(env="empty", preset="tiny"))
     stages = [0, 1, 1, 0, 0, 0, 1, 0, 1, 1, 0]  # the selector's own choices at each step
-
-    def selections(arm_explore, greedy, script=stages):
-        torch.manual_seed(0)
-        env = mmdirector.make_env("empty", resolution=wm.resolution, max_steps=len(script))
-        agent = Agent(wm, dataclasses.replace(base, arm_explore=arm_explore, epsilon_selector=0.0), env.num_rays)
-        act, calls = agent.beh.act, []
-
-        def scripted(feat, greedy, mask=None):
-            calls.append(mask is not None)
-            m = mask if mask is not None else torch.eye(2)[[script[calls.count(False) - 1]]]
-            return act(feat, greedy, m)
-        monkeypatch.setattr(agent.beh, "act", scripted)
-        out = run_episode(env, agent, seed=0, greedy=greedy)
-        env.close()
-        assert all(actions.GROUP[a] == s for a, s in zip(out["trace"]["action"], out["trace"]["selected"]))
-        return out["trace"]["selected"].tolist()
-
+    selections = lambda n, greedy, script=stages: _scripted_selections(monkeypatch, script, greedy, arm_explore=n)
     assert selections(2, greedy=False) == [0, 1, 1, 1, 1, 0, 1, 0, 1, 1, 0]  # two added, then the budget is spent
     assert selections(3, greedy=False) == [0, 1, 1, 1, 1, 1, 1, 0, 1, 1, 0]  # the third one: the stage goes on
     assert selections(2, greedy=True) == stages
@@ -290,7 +276,7 @@ def test_arm_explore_extends_arm_stages_in_collection_only(monkeypatch):
     with pytest.raises(ConfigError, match="arm_explore.*no selector"):
         dataclasses.replace(resolve_behavior(TrainOptions(agent="director", preset="tiny")), arm_explore=2).validate()
     with pytest.raises(ConfigError, match="arm_explore.*>= 0"):
-        dataclasses.replace(base, arm_explore=-1).validate()
+        dataclasses.replace(resolve_behavior(TrainOptions(env="empty", preset="tiny")), arm_explore=-1).validate()
 
 
 def test_evaluation_episodes_replay_from_their_seeds_and_leave_the_stream():
