@@ -35,7 +35,7 @@ from mmdirector.demos.expert import STOP_BAND, demo_episode, stop_candidates
 from mmdirector.demos.probes import check_probe_kinds, probe_episode, probe_kinds
 from mmdirector.demos.rollout import ExpertFailure, Rollout
 from mmdirector.sim import actions, robot
-from mmdirector.sim.scenes import SCENES, get_scene, is_scene_file
+from mmdirector.sim.scenes import SCENES, get_scene, is_scene_file, scene_option
 
 PROBES_DIR = "probes"
 MAX_ATTEMPTS = 20  # per episode; more failures than this is a bug, not bad luck
@@ -67,10 +67,7 @@ class DemoOptions:
 
     def validate(self):
         if self.env != "all":
-            try:
-                get_scene(self.env)
-            except ValueError as e:
-                raise ConfigError(f"option 'env': {e}" + ("" if is_scene_file(self.env) else " or all")) from None
+            scene_option(self.env, or_all=True)
         if self.episodes < 1 or self.probes < 0:
             raise ConfigError(f"episodes must be >= 1 and probes >= 0, got {self.episodes} and {self.probes}")
         if not 0.0 <= self.arm_noise < 1.0:

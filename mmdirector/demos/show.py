@@ -20,7 +20,7 @@ import numpy as np
 from mmdirector.config import ConfigError
 from mmdirector.data.episodes import EpisodeError, list_episodes, load_episode
 from mmdirector.sim import robot
-from mmdirector.sim.scenes import SCENES, get_scene, scene_tag
+from mmdirector.sim.scenes import get_scene, scene_tag
 
 
 @dataclass(frozen=True)
@@ -50,9 +50,7 @@ def cached_reachability_map(env, folder):
     """env.reachability_map(), cached in folder/reachability_map.npz: dict of arrays (see
     ReachabilityOracle.reachability_map)."""
     path = os.path.join(folder, "reachability_map.npz")
-    tag = f"{env.unwrapped.scene.name}/{robot.ROBOT_VERSION}"
-    if env.unwrapped.scene.name not in SCENES:  # a scene file: its map is recomputed when the file changes
-        tag = f"{scene_tag(env.unwrapped.scene)}/{robot.ROBOT_VERSION}"
+    tag = f"{scene_tag(env.unwrapped.scene)}/{robot.ROBOT_VERSION}"  # a scene file's: by its contents
     if os.path.isfile(path):
         with np.load(path) as f:
             if str(f["tag"]) == tag:

@@ -148,8 +148,9 @@ def reachability_map(out, env, runs, compute: bool):
     """The oracle's map from a run folder, else from the report's cache, else computed (compute)."""
     rmap = next((r.rmap for r in runs if r.rmap is not None), None)
     from mmdirector.sim.scenes import get_scene, scene_tag
+    scene = runs[0].scene if runs else env  # a name, or the run's scene file
     try:  # a scene file's map is cached under its contents
-        tag = scene_tag(get_scene(runs[0].scene if runs else env)).replace("/", "_")
+        tag = scene_tag(get_scene(scene)).replace("/", "_")
     except ValueError:
         tag = env
     path = os.path.join(out, f"reachability_{tag}.npz")
@@ -158,7 +159,7 @@ def reachability_map(out, env, runs, compute: bool):
             rmap = {k: d[k] for k in d.files}
     if rmap is None and compute:
         from mmdirector.sim.env import MMDirectorEnv
-        env_ = MMDirectorEnv(runs[0].scene if runs else env, resolution=16, mode="eval")
+        env_ = MMDirectorEnv(scene, resolution=16, mode="eval")
         try:
             rmap = env_.reachability_map()
         finally:

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mmdirector.config import ConfigError
+from mmdirector.sim.scenes import is_scene_file, scene_name
 
 SKIP_DIRS = {"report", "demos", "episodes", "eval_traces"}
 # What `export_runs` copies of a run folder: what a report reads, what a sweep needs to skip the
@@ -52,7 +53,6 @@ class RunData:
     @property
     def env(self) -> str:
         """The scene's short name (a scene file's "name"), for grouping, titles and file names."""
-        from mmdirector.sim.scenes import scene_name
         return scene_name(self.scene)
 
     @property
@@ -61,7 +61,7 @@ class RunData:
         copy, scene.json, where `mmdirector train` wrote one)."""
         env = self.config.get("env", "?")
         copy = os.path.join(self.folder, "scene.json")
-        return copy if env.endswith(".json") and os.path.isfile(copy) else env
+        return copy if is_scene_file(env) and os.path.isfile(copy) else env
 
     @property
     def agent(self) -> str:

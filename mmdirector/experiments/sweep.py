@@ -139,7 +139,7 @@ def demos_ready(demos: dict) -> bool:
 def plan(opts: SweepOptions):
     """The grid as ([run dicts], {demo key: demo dict}); every run's TrainOptions is built and
     validated here, so a bad option fails before anything starts."""
-    from mmdirector.sim.scenes import get_scene, is_scene_file
+    from mmdirector.sim.scenes import is_scene_file, scene_option
     from mmdirector.train.options import TrainOptions
     from mmdirector.worldmodel.presets import resolve
 
@@ -149,10 +149,7 @@ def plan(opts: SweepOptions):
     threads = threads_per_run(opts)
     runs, demos, named = [], {}, {}
     for env in opts.envs:
-        try:
-            scene = get_scene(env)
-        except ValueError as e:
-            raise ConfigError(f"option 'envs': {e}") from None
+        scene = scene_option(env, "envs")
         env_arg = os.path.abspath(env) if is_scene_file(env) else env  # a scene file: for any working folder
         if named.setdefault(scene.name, env_arg) != env_arg:  # runs and demos are named by the scene
             raise ConfigError(f"option 'envs': {named[scene.name]} and {env_arg} are both scene {scene.name!r}; "

@@ -143,14 +143,10 @@ def render_command(opts: RenderOptions):
     from tqdm import tqdm
 
     from mmdirector import make_env
-    from mmdirector.config import ConfigError
-    from mmdirector.sim.scenes import get_scene
+    from mmdirector.sim.scenes import scene_option
 
     if opts.env != "all":
-        try:
-            get_scene(opts.env)
-        except ValueError as e:
-            raise ConfigError(f"option 'env': {e}" + ("" if opts.env.endswith(".json") else " or all")) from None
+        scene_option(opts.env, or_all=True)
     scenes = list(SCENES) if opts.env == "all" else [opts.env]  # names, or a scene file's path
     os.makedirs(opts.out, exist_ok=True)
     tiles, names = [], []

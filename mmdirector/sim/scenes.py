@@ -254,6 +254,16 @@ def scene_tag(scene: Scene) -> str:
     return scene.name if scene.name in SCENES else f"{scene.name}/{hashlib.sha1(repr(scene).encode()).hexdigest()[:12]}"
 
 
+def scene_option(value: str, key: str = "env", or_all: bool = False) -> Scene:
+    """get_scene(value) for a command's option `key`: a ConfigError naming the option where value
+    names no scene (or_all: the option also takes "all", which its caller handles)."""
+    from mmdirector.config import ConfigError
+    try:
+        return get_scene(value)
+    except ValueError as e:
+        raise ConfigError(f"option {key!r}: {e}" + (" or all" if or_all and not is_scene_file(value) else "")) from None
+
+
 def get_scene(name: str) -> Scene:
     """The scene for a short name, a gymnasium id or the path of a scene file (*.json); an
     unknown name lists the valid ones."""

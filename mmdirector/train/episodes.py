@@ -46,8 +46,7 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False, 
     arm_run = 0  # consecutive arm selections so far
     while True:
         action, carry, out = agent.act(obs, carry, first, greedy, mask=ARM_MASK if latched else None)
-        if (explore and arm_run >= 2 and not latched and uses_selector
-                and int(np.argmax(out["mask"])) == action_table.BASE):
+        if explore and arm_run >= 2 and int(np.argmax(out["mask"])) == action_table.BASE:  # (a selector: validated)
             explore -= 1  # the selector ends an arm stage: the arm acts once more, from the same observation
             action, carry, out = agent.act(obs, carry, first, greedy, mask=ARM_MASK)
         if on_step is not None:

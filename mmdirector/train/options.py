@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from mmdirector.behavior.config import BehaviorConfig
 from mmdirector import config
 from mmdirector.config import ConfigError, option
-from mmdirector.sim.scenes import is_scene_file, scene_name
+from mmdirector.sim.scenes import is_scene_file, scene_name, scene_option
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, _optional_fields, resolve
 
 BehaviorOverrides = _optional_fields(BehaviorConfig, "BehaviorOverrides")
@@ -74,12 +74,8 @@ class TrainOptions:
     beh: BehaviorOverrides = field(default_factory=BehaviorOverrides, metadata={"help": "behaviour overrides"})
 
     def validate(self):
-        from mmdirector.sim.scenes import get_scene
         from mmdirector.train.variants import get_variant
-        try:
-            get_scene(self.env)
-        except ValueError as e:
-            raise ConfigError(f"option 'env': {e}") from None
+        scene_option(self.env)
         get_variant(self.agent)
         if self.preset not in PRESETS:
             raise ConfigError(f"option 'preset': unknown {self.preset!r}; valid: {', '.join(PRESETS)}")

@@ -55,11 +55,8 @@ class PretrainOptions:
                                     metadata={"help": "world-model overrides, e.g. wm.deter=256"})
 
     def validate(self):
-        from mmdirector.sim.scenes import get_scene
-        try:
-            get_scene(self.env)
-        except ValueError as e:
-            raise ConfigError(f"option 'env': {e}") from None
+        from mmdirector.sim.scenes import scene_option
+        scene_option(self.env)
         if self.preset not in PRESETS:
             raise ConfigError(f"option 'preset': unknown {self.preset!r}; valid: {', '.join(PRESETS)}")
         if not 0.0 <= self.holdout < 1.0:
