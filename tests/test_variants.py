@@ -222,10 +222,12 @@ def test_eval_sample_names_the_levels_that_sample_in_greedy_acting():
         dataclasses.replace(base, eval_sample="manager,critic").validate()
 
 
-def _scripted_selections(monkeypatch, script, greedy, **changes):
+def _scripted_selections(monkeypatch, script, greedy, asked_again=None, **changes):
     """The embodiments run_episode selects (its trace) when the selector's own choice at step t is
     script[t] (asked again with a fixed mask, as arm_latch and arm_explore do, it takes that mask),
-    under the tiny preset's behaviour with `changes` and no selector epsilon."""
+    under the tiny preset's behaviour with `changes` and no selector epsilon. Where the agent is
+    asked twice from one observation, both asks must start from the same carry (the world model's
+    state before this observation); asked_again (a list) collects one entry per such second ask."""
     from mmdirector.train.episodes import run_episode
     wm = resolve("tiny")
     beh = dataclasses.replace(resolve_behavior(TrainOptions(env="empty", preset="tiny")), epsilon_selector=0.0, **changes)
@@ -240,6 +242,16 @@ def _scripted_selections(monkeypatch, script, greedy, **changes):
             mask = torch.eye(2)[[script[len(own) - 1]]]
         return act(feat, greedy, mask)
     monkeypatch.setattr(agent.beh, "act", scripted)
+    agent_act, asks = agent.act, []
+
+    def recorded(obs, carry, *args, **kwargs):
+        if asks and asks[-1][0] is obs:  # the same observation again: not a second world-model step
+            assert asks[-1][1] is carry, "asked again from the carry the first ask returned"
+            if asked_again is not None:
+                asked_again.append(len(asks))
+        asks.append((obs, carry))
+        return agent_act(obs, carry, *args, **kwargs)
+    monkeypatch.setattr(agent, "act", recorded)
     out = run_episode(env, agent, seed=0, greedy=greedy)
     env.close()
     assert all(actions.GROUP[a] == s for a, s in zip(out["trace"]["action"], out["trace"]["selected"]))
@@ -267,7 +279,9 @@ def test_arm_explore_extends_arm_stages_in_collection_only(monkeypatch):
     keep the selector's mask at every step. Refused without a selector, and below 0."""
     stages = [0, 1, 1, 0, 0, 0, 1, 0, 1, 1, 0]  # the selector's own choices at each step
     selections = lambda n, greedy, script=stages: _scripted_selections(monkeypatch, script, greedy, arm_explore=n)
-    assert selections(2, greedy=False) == [0, 1, 1, 1, 1, 0, 1, 0, 1, 1, 0]  # two added, then the budget is spent
+    again = []
+    assert _scripted_selections(monkeypatch, stages, False, again, arm_explore=2) == [0, 1, 1, 1, 1, 0, 1, 0, 1, 1, 0]
+    assert len(again) == 2  # two added (each from the state before its observation), then the budget is spent
     assert selections(3, greedy=False) == [0, 1, 1, 1, 1, 1, 1, 0, 1, 1, 0]  # the third one: the stage goes on
     assert selections(2, greedy=True) == stages
     assert selections(0, greedy=False) == stages

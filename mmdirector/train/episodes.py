@@ -45,10 +45,11 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False, 
     explore = 0 if greedy else agent.beh_cfg.arm_explore  # beh.arm_explore (collection): arm steps to add
     arm_run = 0  # consecutive arm selections so far
     while True:
-        action, carry, out = agent.act(obs, carry, first, greedy, mask=ARM_MASK if latched else None)
+        action, after, out = agent.act(obs, carry, first, greedy, mask=ARM_MASK if latched else None)
         if explore and arm_run >= 2 and int(np.argmax(out["mask"])) == action_table.BASE:  # (a selector: validated)
-            explore -= 1  # the selector ends an arm stage: the arm acts once more, from the same observation
-            action, carry, out = agent.act(obs, carry, first, greedy, mask=ARM_MASK)
+            explore -= 1  # the selector ends an arm stage: the arm acts once more, asked from the same state
+            action, after, out = agent.act(obs, carry, first, greedy, mask=ARM_MASK)
+        carry = after
         if on_step is not None:
             on_step(len(steps), carry, out, info)
         step = {"image": obs["image"], "depth": obs["depth"], "proprio": obs["proprio"],
