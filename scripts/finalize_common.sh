@@ -112,3 +112,26 @@ pair_seeds() {
     done
   done
 }
+
+# variant FOLDER SWEEP_DIR AGENT WHAT BASE_NAME SEED...: the results folder FOLDER of the ObstacleBase runs
+# (30000 steps, probes and far misses, default demos) of AGENT in SWEEP_DIR with one thing changed (WHAT, in
+# the titles) against MMDirector of the same seeds (BASE_NAME names its setting): runs/ (the finished ones),
+# the reports, paired.txt (pair_seeds: against that MMDirector and Director of the seed), failure_counts.txt,
+# far_arm_selections.txt, first_arm_distance.txt and, once evaluated on 200 episodes, near_misses.txt.
+# Rerun once more of it has finished.
+variant() {
+  local f=$1 a=$2 agent=$3 what=$4 base=$5 r ev name; shift 5
+  name=$(basename "$f")
+  if ls "$a"/obstacle_base_"${agent}"_s*/final_eval.json >/dev/null 2>&1; then
+    export_runs "$a" "$f/runs"
+    for r in "$f"/runs/obstacle_base_*; do [ -f "$r/final_eval.json" ] || rm -rf "$r"; done  # still training
+  fi
+  [ -d "$f/runs" ] || { echo "$f: no finished run yet"; return 0; }
+  ev=$(ls "$f"/runs/obstacle_base_"${agent}"_s*/eval_traces/eval_*.npz 2>/dev/null | head -1 || true)
+  report_one "$f" "/tmp/$name" "$name" "$f/runs" "$ev"
+  pair_seeds "$f/runs/obstacle_base_${agent}_s{s}/eval_traces" "$what" --baseline "" "$base" "$@" > "$f/paired.txt"
+  counts "$f" "${traces[@]}" "${others[@]}"
+  far_arms "$f" "${traces[@]}" "${others[@]}"
+  "$PY" scripts/first_arm_distance.py "${traces[@]}" "${others[@]}" 2>&1 | grep -v "argv\[0\]" > "$f/first_arm_distance.txt"
+  if [ ${#evals[@]} -gt 0 ]; then near_misses "$f" "${evals[@]}" "${default_evals[@]}"; fi
+}
