@@ -31,10 +31,11 @@ class Agent:
         return None
 
     @torch.no_grad()
-    def act(self, obs: dict, carry, is_first: bool, greedy: bool, mask: torch.Tensor | None = None):
-        """One step in one environment. obs: the env's observation dict (numpy). Returns the action
-        index, the new carry and a dict with the chosen embodiment mask (M,), subgoal (D,) and the
-        posterior features (1, F). mask (1, M) fixes the embodiment (diagnostics)."""
+    def observe(self, obs: dict, carry, is_first: bool) -> dict:
+        """The world model's step over one observation in one environment: the posterior state
+        (B = 1) from the carry (None at an episode's start) and obs (the env's dict, numpy). A
+        caller that asks for more than one decision on one observation (run_episode's
+        beh.arm_explore, scripts/arm_delay.py) observes once and decides from this state again."""
         wm = self.wm
         wm.eval()
         state, prev = carry if carry is not None else (wm.rssm.initial(1), torch.zeros(1, action_table.NUM_ACTIONS))
@@ -45,13 +46,27 @@ class Agent:
             inputs = wm.preprocess(batch)
             embed = wm.encode(inputs["pixels"], inputs["vector"])[:, 0]  # (1, E)
             post, _ = wm.rssm.obs_step(state, inputs["action"][:, 0], embed, inputs["is_first"][:, 0])
-        feat = wm.rssm.feat(post).float()  # (1, F)
+        return post
+
+    @torch.no_grad()
+    def decide(self, post: dict, greedy: bool, mask: torch.Tensor | None = None):
+        """The hierarchy's decision on a posterior state (observe's). Returns the action index, its
+        one-hot (1, A) (the next carry's previous action) and a dict with the chosen embodiment
+        mask (M,), subgoal (D,) and the posterior features (1, F). mask (1, M) fixes the embodiment."""
+        feat = self.wm.rssm.feat(post).float()  # (1, F)
         info = {}
         if mask is None and self.beh_cfg.select_rollouts:
             mask, info["arm_value"] = self.imagined_selection(post, self.beh_cfg.select_rollouts, self.beh_cfg.select_greedy)
         action, mask, subgoal = self.beh.act(feat, greedy, None if mask is None else mask.to(feat.device))
         index = int(action[0].argmax())
-        return index, (post, action.cpu()), {"mask": mask[0].cpu().numpy(), "subgoal": subgoal[0], "feat": feat, **info}
+        return index, action.cpu(), {"mask": mask[0].cpu().numpy(), "subgoal": subgoal[0], "feat": feat, **info}
+
+    def act(self, obs: dict, carry, is_first: bool, greedy: bool, mask: torch.Tensor | None = None):
+        """One step in one environment: observe, then decide. Returns the action index, the new
+        carry (posterior state, action one-hot) and decide's dict."""
+        post = self.observe(obs, carry, is_first)
+        index, action, out = self.decide(post, greedy, mask)
+        return index, (post, action), out
 
     @torch.no_grad()
     def imagined_selection(self, post: dict, rollouts: int, greedy: bool = False):

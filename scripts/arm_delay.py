@@ -20,19 +20,24 @@ from mmdirector.train.loop import trainer_on_copy
 BINS = ((0.0, 0.5), (0.5, 0.6), (0.6, 0.7), (0.7, 0.8), (0.8, np.inf))  # metres, as first_arm_distance.py
 
 
-def delayed(act, delay: int):
-    """agent.act with the first `delay` arm selections of each episode given to the base."""
-    given = [0]
+def delay_arm(agent, delay: int):
+    """Makes agent's decisions give the first `delay` arm selections of each episode to the base:
+    the same posterior state decided again with the base mask. Forced masks stand; the count
+    starts again at each episode's first observation."""
+    observe, decide, given = agent.observe, agent.decide, [0]
 
-    def act_delayed(obs, carry, first, greedy, mask=None):
-        if first:
+    def observe_counting(obs, carry, is_first):
+        if is_first:
             given[0] = 0
-        out = act(obs, carry, first, greedy, mask)
+        return observe(obs, carry, is_first)
+
+    def decide_delayed(post, greedy, mask=None):
+        out = decide(post, greedy, mask)
         if mask is None and int(np.argmax(out[2]["mask"])) == action_table.ARM and given[0] < delay:
             given[0] += 1
-            out = act(obs, carry, first, greedy, BASE_MASK)  # the same observation, the base's action
+            out = decide(post, greedy, BASE_MASK)
         return out
-    return act_delayed
+    agent.observe, agent.decide = observe_counting, decide_delayed
 
 
 def main(run: str, traces: str, delay: int, episodes: int | None):
@@ -41,7 +46,7 @@ def main(run: str, traces: str, delay: int, episodes: int | None):
         before = np.asarray(f["success"], bool)[:episodes]
     trainer = trainer_on_copy(run)  # nothing in run changes
     agent = trainer.agent
-    agent.act = delayed(agent.act, delay)
+    delay_arm(agent, delay)
     results = evaluation_episodes(trainer.eval_env, agent, seeds)
     won = np.array([r["success"] for r in results], bool)
     first = np.array([float(r["trace"]["goal_distance_2d"][np.flatnonzero(r["trace"]["selected"] == action_table.ARM)[0]])

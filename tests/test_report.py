@@ -428,26 +428,31 @@ def test_paired_success_script(tmp_path):
 
 
 def test_arm_delay_wrapper():
-    """scripts/arm_delay.py: the first D arm selections of each episode go to the base (the act is
-    asked again with the base mask), later ones and forced masks stand, and a new episode counts
-    again from 0."""
+    """scripts/arm_delay.py: the first D arm selections of each episode go to the base (the same
+    posterior state decided again with the base mask), later ones and forced masks stand, and a
+    new episode counts again from 0."""
+    import types
+
     import torch
     from mmdirector.train.episodes import BASE_MASK
     mod = load_script("arm_delay")
     calls = []
 
-    def act(obs, carry, first, greedy, mask=None):  # a selector that always picks the arm
-        calls.append(mask)
+    def decide(post, greedy, mask=None):  # a selector that always picks the arm
+        calls.append((post, mask))
         chosen = np.array([0.0, 1.0]) if mask is None else mask[0].numpy()
-        return int(np.argmax(chosen)), carry, {"mask": chosen}
+        return int(np.argmax(chosen)), None, {"mask": chosen}
 
-    act2 = mod.delayed(act, 2)
-    picked = [int(np.argmax(act2(None, None, t == 0, True)[2]["mask"])) for t in range(4)]
-    assert picked == [0, 0, 1, 1]
-    assert len(calls) == 6 and all(torch.equal(calls[i], BASE_MASK) for i in (1, 3))
-    assert int(np.argmax(act2(None, None, True, True)[2]["mask"])) == 0  # reset at the episode's first step
-    forced = torch.tensor([[0.0, 1.0]])
-    assert int(np.argmax(act2(None, None, True, True, forced)[2]["mask"])) == 1  # a forced mask stands
+    agent = types.SimpleNamespace(observe=lambda obs, carry, first: {"t": obs}, decide=decide)
+    mod.delay_arm(agent, 2)
+
+    def step(t, first, mask=None):
+        return int(np.argmax(agent.decide(agent.observe(t, None, first), True, mask)[2]["mask"]))
+    assert [step(t, t == 0) for t in range(4)] == [0, 0, 1, 1]
+    assert len(calls) == 6 and all(torch.equal(calls[i][1], BASE_MASK) for i in (1, 3))
+    assert all(calls[i][0] is calls[i - 1][0] for i in (1, 3))  # decided again on the same state
+    assert step(0, True) == 0  # reset at the episode's first step
+    assert step(0, True, torch.tensor([[0.0, 1.0]])) == 1  # a forced mask stands
 
 
 def test_far_arm_selections_script(tmp_path):

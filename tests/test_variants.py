@@ -224,10 +224,11 @@ def test_eval_sample_names_the_levels_that_sample_in_greedy_acting():
 
 def _scripted_selections(monkeypatch, script, greedy, asked_again=None, **changes):
     """The embodiments run_episode selects (its trace) when the selector's own choice at step t is
-    script[t] (asked again with a fixed mask, as arm_latch and arm_explore do, it takes that mask),
-    under the tiny preset's behaviour with `changes` and no selector epsilon. Where the agent is
-    asked twice from one observation, both asks must start from the same carry (the world model's
-    state before this observation); asked_again (a list) collects one entry per such second ask."""
+    script[t] (decided again with a fixed mask, as arm_latch and arm_explore do, it takes that mask),
+    under the tiny preset's behaviour with `changes` and no selector epsilon. The world model
+    steps once per observation: each decision is on the posterior of the latest observe, and
+    observe gets the previous step's posterior with the action executed last; asked_again (a list)
+    collects one entry per decision on an already decided state."""
     from mmdirector.train.episodes import run_episode
     wm = resolve("tiny")
     beh = dataclasses.replace(resolve_behavior(TrainOptions(env="empty", preset="tiny")), epsilon_selector=0.0, **changes)
@@ -242,18 +243,26 @@ def _scripted_selections(monkeypatch, script, greedy, asked_again=None, **change
             mask = torch.eye(2)[[script[len(own) - 1]]]
         return act(feat, greedy, mask)
     monkeypatch.setattr(agent.beh, "act", scripted)
-    agent_act, asks = agent.act, []
+    observe, decide, posts, decided = agent.observe, agent.decide, [], []
 
-    def recorded(obs, carry, *args, **kwargs):
-        if asks and asks[-1][0] is obs:  # the same observation again: not a second world-model step
-            assert asks[-1][1] is carry, "asked again from the carry the first ask returned"
-            if asked_again is not None:
-                asked_again.append(len(asks))
-        asks.append((obs, carry))
-        return agent_act(obs, carry, *args, **kwargs)
-    monkeypatch.setattr(agent, "act", recorded)
+    def observed(obs, carry, first):
+        if posts:  # the carry: the last posterior and the one-hot of the last decision (the action executed)
+            assert carry[0] is posts[-1] and int(carry[1].argmax()) == decided[-1][1]
+        posts.append(observe(obs, carry, first))
+        return posts[-1]
+
+    def recorded(post, *args, **kwargs):
+        assert post is posts[-1], "decided on a state other than the latest observation's"
+        if asked_again is not None and decided and decided[-1][0] is post:
+            asked_again.append(len(decided))
+        out = decide(post, *args, **kwargs)
+        decided.append((post, out[0]))
+        return out
+    monkeypatch.setattr(agent, "observe", observed)
+    monkeypatch.setattr(agent, "decide", recorded)
     out = run_episode(env, agent, seed=0, greedy=greedy)
     env.close()
+    assert len(posts) == len(out["trace"]["action"])  # one world-model step per executed action
     assert all(actions.GROUP[a] == s for a, s in zip(out["trace"]["action"], out["trace"]["selected"]))
     return out["trace"]["selected"].tolist()
 

@@ -10,7 +10,7 @@ from mmdirector.experiments.paper import NEAR_GOAL_M
 from mmdirector.sim import actions as action_table
 
 A = action_table.NUM_ACTIONS
-# (1, 2) selection masks that force one embodiment (agent.act's mask)
+# (1, 2) selection masks that force one embodiment (agent.decide's and agent.act's mask)
 BASE_MASK = torch.eye(2)[[action_table.BASE]]
 ARM_MASK = torch.eye(2)[[action_table.ARM]]
 
@@ -31,7 +31,7 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False, 
     "trace": per-decision arrays (base_pose, selected embodiment, action, ...), "success", ...}.
     on_step(t, carry, out, info), for diagnostics, is called after each action is chosen, before
     it is executed (carry: the agent's state after this step's observation, its posterior first;
-    out: agent.act's dict, whose arm_value keys, if the hook sets them, go into the trace; info:
+    out: agent.decide's dict, whose arm_value keys, if the hook sets them, go into the trace; info:
     the environment's info of that observation)."""
     obs, info = env.reset(seed=int(seed))
     carry, first = None, True
@@ -45,11 +45,12 @@ def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False, 
     explore = 0 if greedy else agent.beh_cfg.arm_explore  # beh.arm_explore (collection): arm steps to add
     arm_run = 0  # consecutive arm selections so far
     while True:
-        action, after, out = agent.act(obs, carry, first, greedy, mask=ARM_MASK if latched else None)
+        post = agent.observe(obs, carry, first)
+        action, onehot, out = agent.decide(post, greedy, mask=ARM_MASK if latched else None)
         if explore and arm_run >= 2 and int(np.argmax(out["mask"])) == action_table.BASE:  # (a selector: validated)
-            explore -= 1  # the selector ends an arm stage: the arm acts once more, asked from the same state
-            action, after, out = agent.act(obs, carry, first, greedy, mask=ARM_MASK)
-        carry = after
+            explore -= 1  # the selector ends an arm stage: the arm acts once more, decided on the same state
+            action, onehot, out = agent.decide(post, greedy, mask=ARM_MASK)
+        carry = (post, onehot)
         if on_step is not None:
             on_step(len(steps), carry, out, info)
         step = {"image": obs["image"], "depth": obs["depth"], "proprio": obs["proprio"],
