@@ -288,9 +288,23 @@ def test_existing_dataset_needs_overwrite(dataset, tmp_path):
         assert json.load(f)["episodes"] == 1
 
 
+def _stand_in_reachability_map(folder, scene):
+    """A coarse stand-in for the (slow) reachability map of `scene`, stored where show-demos' cache
+    looks for it: reachable within 0.7 m of the goal."""
+    from mmdirector.sim.scenes import scene_tag
+    (x0, x1), (y0, y1) = scene.bounds
+    xs, ys = np.arange(x0, x1, 0.2), np.arange(y0, y1, 0.2)
+    gx, gy = np.meshgrid(xs, ys)
+    near = np.hypot(gx - scene.goal[0], gy - scene.goal[1]) < 0.7
+    np.savez(os.path.join(folder, "reachability_map.npz"), tag=np.array(f"{scene_tag(scene)}/{robot.ROBOT_VERSION}"),
+             xs=xs, ys=ys, free=np.ones_like(near), reachable=near, path_reachable=near, yaw=np.zeros(near.shape))
+
+
 def test_demos_in_a_scene_file(tmp_path):
     """A scene file (docs/scenes.md) through `mmdirector demos`: two-stage demos that reach its
-    goal, a folder named after the scene, and metadata that records the file for show-demos."""
+    goal, a folder named after the scene, and metadata that records the file, from which
+    show-demos rebuilds the scene (its name alone is no built-in environment)."""
+    from mmdirector.demos.show import ShowDemosOptions, show_demos_command
     scene = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "examples", "scenes", "kitchen.json"))
     opts = _options("", env=scene, episodes=1, probes=0)
     assert opts.folder(opts.envs()[0]) == os.path.join("data", "demos", "kitchen")
@@ -298,6 +312,9 @@ def test_demos_in_a_scene_file(tmp_path):
     assert (meta["environment"], meta["scene_file"], meta["successes"]) == ("kitchen", scene, 1)
     (ep,) = load_dataset(str(tmp_path / "kitchen"), demo=True)
     assert np.linalg.norm(ep["priv_ee_position"][-1] - np.asarray(get_scene(scene).goal)) < SUCCESS_RADIUS
+    _stand_in_reachability_map(tmp_path / "kitchen", get_scene(scene))
+    show_demos_command(ShowDemosOptions(dir=str(tmp_path / "kitchen"), out=str(tmp_path / "figs"), gif_episodes=1, size=32))
+    assert os.path.getsize(tmp_path / "figs" / "demos.gif") > 0 and os.path.getsize(tmp_path / "figs" / "base_paths.png") > 10_000
 
 
 def test_options_are_validated():
@@ -334,12 +351,7 @@ def test_show_demos_writes_gif_and_plot(dataset, tmp_path):
     from mmdirector.demos.show import ShowDemosOptions, show_demos_command
     folder = tmp_path / "empty"
     shutil.copytree(os.path.join(dataset[0], "empty"), folder)
-    # A coarse stand-in for the (slow) reachability map, stored where the cache looks for it.
-    (x0, x1), (y0, y1) = get_scene("empty").bounds
-    xs, ys = np.arange(x0, x1, 0.2), np.arange(y0, y1, 0.2)
-    near = np.hypot(*np.meshgrid(xs, ys)) < 0.7
-    np.savez(folder / "reachability_map.npz", tag=np.array(f"empty/{robot.ROBOT_VERSION}"), xs=xs, ys=ys,
-             free=np.ones_like(near), reachable=near, path_reachable=near, yaw=np.zeros(near.shape))
+    _stand_in_reachability_map(folder, get_scene("empty"))
     show_demos_command(ShowDemosOptions(dir=str(tmp_path), out=str(tmp_path / "figs"), gif_episodes=1, size=64))
     import imageio.v2 as imageio
     frames = imageio.mimread(tmp_path / "figs" / "empty" / "demos.gif")
