@@ -108,8 +108,7 @@ def arm_selection_map(env, results, path, rmap, title=None):
 def imagine_from(agent, obs, arm=True):
     """Posterior of one observation, then an H-step imagined rollout with the embodiment fixed.
     Returns images (H+1, R, R, 3) uint8, reward (H+1,), collision (H+1,), reachable bool."""
-    _, carry, _ = agent.act(obs, None, True, greedy=True)
-    state = carry[0]
+    state = agent.observe(obs, None, True)  # the posterior only: no decision is needed here
     beh, wm, c = agent.beh, agent.wm, agent.beh_cfg
     mask = torch.tensor([[0.0, 1.0] if arm else [1.0, 0.0]], device=agent.device)
     if not c.selector:
