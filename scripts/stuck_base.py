@@ -34,16 +34,17 @@ def main(src, episodes=20, trace=None, reps=32):
 
     def to_arm_end(seed):
         """Play the greedy agent from the episode seed to the first base decision after an arm
-        stage. Returns (obs, info, carry before that decision, its output) there, or the episode's
-        success (bool) when it ends first."""
+        stage. Returns (obs, info, carry before that decision, the posterior and decide's dict of
+        that decision) there, or the episode's success (bool) when it ends first."""
         obs, info = env.reset(seed=seed)
         carry, was_arm = None, False
         while True:
-            index, new_carry, out = agent.act(obs, carry, carry is None, True)
+            post = agent.observe(obs, carry, carry is None)
+            index, onehot, out = agent.decide(post, True)
             arm_now = bool(out["mask"][1] > 0.5)
             if was_arm and not arm_now:
-                return obs, info, carry, (new_carry, out)
-            carry, was_arm = new_carry, arm_now
+                return obs, info, carry, post, out
+            carry, was_arm = (post, onehot), arm_now
             obs, _, terminated, truncated, info = env.step(index)
             if terminated or truncated:
                 return bool(info["success"])
@@ -55,12 +56,12 @@ def main(src, episodes=20, trace=None, reps=32):
         end = to_arm_end(seed)
         if isinstance(end, bool):
             return end
-        obs, _, carry, _ = end
+        obs, _, carry, _, _ = end
         t = 0
         while True:
-            index, carry, _ = agent.act(obs, carry, False, True)
-            if t < forced:
-                index, carry = FORWARD, (carry[0], eye[FORWARD][None])
+            post = agent.observe(obs, carry, False)
+            index, onehot, _ = (FORWARD, eye[FORWARD][None], None) if t < forced else agent.decide(post, True)
+            carry = (post, onehot)
             obs, _, terminated, truncated, info = env.step(index)
             t += 1
             if terminated or truncated:
@@ -87,7 +88,7 @@ def main(src, episodes=20, trace=None, reps=32):
         if isinstance(end, bool):
             print(f"episode {i}: {'success' if end else 'failed'} without a failed arm stage")
             continue
-        _, info, _, ((post, _), out) = end
+        _, info, _, post, out = end
         with torch.no_grad():
             feat = wm.rssm.feat(post).float()
             probs = beh.worker.logits(torch.cat([feat, out["subgoal"][None], BASE_MASK], -1),
