@@ -78,11 +78,12 @@ seed2_variant() {
 
 # The ObstacleBase runs at 30000 steps with probes and far misses that a changed-demo run is paired with
 # (the same start poses): MMDirector seed s on the default demos (DEFAULT_TRACES[s]) and Director seed s
-# (DIRECTOR_TRACES[s], seeds 0 and 2)
+# (DIRECTOR_TRACES[s], seeds 0-2)
 DEFAULT_TRACES=(results/sweep_obase30k_far/runs/obstacle_base_mmdirector_s0/eval_traces
                 results/sweep_obase30k_far2/runs/obstacle_base_mmdirector_s1/eval_traces
                 results/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces)
 DIRECTOR_TRACES=([0]=results/sweep_obase30k_far2/director_s0/obstacle_base_director_s0/eval_traces
+                 [1]=results/sweep_obase30k_dir_s1/runs/obstacle_base_director_s1/eval_traces
                  [2]=results/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces)
 
 # pair_seeds TEMPLATE WHAT [--baseline BASE_TEMPLATE BASE_NAME] SEED...: to stdout, each seed's final 50
