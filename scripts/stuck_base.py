@@ -60,7 +60,10 @@ def main(src, episodes=20, trace=None, reps=32):
         t = 0
         while True:
             post = agent.observe(obs, carry, False)
-            index, onehot, _ = (FORWARD, eye[FORWARD][None], None) if t < forced else agent.decide(post, True)
+            if t < forced:
+                index, onehot = FORWARD, eye[FORWARD][None]
+            else:
+                index, onehot, _ = agent.decide(post, True)
             carry = (post, onehot)
             obs, _, terminated, truncated, info = env.step(index)
             t += 1
