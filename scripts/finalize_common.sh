@@ -105,7 +105,7 @@ pair_seeds() {
       [ -f "$u/${e}_00030000.npz" ] || continue
       title=$([ $e = final ] && echo "final 50" || echo "200 further episodes")
       paired "seed $s: $name against $what, $title (the same start poses)" "$d/${e}_00030000.npz" "$u/${e}_00030000.npz"
-      if [ -n "${DIRECTOR_TRACES[$s]:-}" ] && [ "${DIRECTOR_TRACES[$s]}" != "$u" ]; then  # not a Director run with itself
+      if [ -n "${DIRECTOR_TRACES[$s]:-}" ] && [ "$(realpath "${DIRECTOR_TRACES[$s]}")" != "$(realpath "$u")" ]; then  # not a Director run with itself
         paired "seed $s: Director against MMDirector on $what, $title" "${DIRECTOR_TRACES[$s]}/${e}_00030000.npz" "$u/${e}_00030000.npz"
       fi
       traces+=("$u/${e}_00030000.npz") others+=("$d/${e}_00030000.npz")
