@@ -106,7 +106,7 @@ pair_seeds() {
       title=$([ $e = final ] && echo "final 50" || echo "200 further episodes")
       paired "seed $s: $name against $what, $title (the same start poses)" "$d/${e}_00030000.npz" "$u/${e}_00030000.npz"
       if [ -n "${DIRECTOR_TRACES[$s]:-}" ] && [ "$(realpath "${DIRECTOR_TRACES[$s]}")" != "$(realpath "$u")" ]; then  # not a Director run with itself
-        paired "seed $s: Director against MMDirector on $what, $title" "${DIRECTOR_TRACES[$s]}/${e}_00030000.npz" "$u/${e}_00030000.npz"
+        paired "seed $s: Director against $what, $title" "${DIRECTOR_TRACES[$s]}/${e}_00030000.npz" "$u/${e}_00030000.npz"
       fi
       traces+=("$u/${e}_00030000.npz") others+=("$d/${e}_00030000.npz")
       if [ $e = eval ]; then evals+=("$u/eval_00030000.npz") default_evals+=("$d/eval_00030000.npz"); fi
