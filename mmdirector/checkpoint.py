@@ -113,3 +113,25 @@ def _check_tree(x, where):
         return
     raise TypeError(f"checkpoint value {where} has type {type(x).__name__}; only tensors, numbers, "
                     f"strings, None and dicts / lists of them can be saved safely")
+
+
+def torch_rng_state() -> dict:
+    """torch's random streams for a checkpoint: the CPU generator and, where CUDA is in use, every
+    device's (the sampling of a GPU run draws from those)."""
+    state = {"cpu": torch.get_rng_state()}
+    if torch.cuda.is_available() and torch.cuda.is_initialized():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
+
+
+def set_torch_rng_state(state):
+    """Restore what torch_rng_state saved. The states go back to the CPU first (a checkpoint loaded
+    with map_location=cuda holds them on the GPU, and torch takes a generator state only as a CPU
+    byte tensor); a bare tensor is a checkpoint written before the CUDA streams were saved."""
+    if isinstance(state, torch.Tensor):
+        state = {"cpu": state}
+    torch.set_rng_state(state["cpu"].cpu())
+    if "cuda" in state and torch.cuda.is_available():
+        cuda = [s.cpu() for s in state["cuda"]]
+        if len(cuda) == torch.cuda.device_count():
+            torch.cuda.set_rng_state_all(cuda)

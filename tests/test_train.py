@@ -4,6 +4,7 @@ import os
 
 import numpy as np
 import pytest
+import torch
 
 from mmdirector.cli import main
 from mmdirector.config import ConfigError, override
@@ -417,6 +418,32 @@ def test_resume_with_other_options_is_an_error(tmp_path, demos):
         loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))
     path.write_text(json.dumps(saved))
     loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0, eval_every=7))  # execution keys may differ
+
+
+def test_each_seed_starts_from_its_own_initial_weights(tmp_path, demos):
+    def weights(name, seed):
+        t = loop.Trainer(_opts(tmp_path / name, demos, steps=0, pretrain_updates=0, seed=seed))
+        return torch.cat([p.detach().reshape(-1) for p in t.agent.wm.parameters()])
+    first = weights("a", 0)
+    assert torch.equal(first, weights("b", 0))  # a seed gives the same network every time
+    assert not torch.equal(first, weights("c", 1))
+
+
+def test_an_interrupted_demo_generation_is_made_again(tmp_path, demos, monkeypatch):
+    loop.Trainer(_opts(tmp_path / "first", demos, pretrain_updates=0, steps=0))  # the demos, generated once
+    monkeypatch.chdir(tmp_path)
+    default = tmp_path / "data" / "demos" / "empty"  # the folder train generates when no demos= is given
+    default.mkdir(parents=True)
+    os.symlink(os.path.join(demos, "episode_000000.npz"), default / "episode_000000.npz")  # 1 of 2, no metadata
+    opts = _opts(tmp_path, "", pretrain_updates=0, steps=0)
+    assert loop.ensure_demos(opts, 64) == "data/demos/empty"
+    assert (default / "metadata.json").exists() and len(list(default.glob("episode_*.npz"))) == 2
+    # a folder given as demos= is used as it is, metadata or not
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    os.symlink(os.path.join(demos, "episode_000000.npz"), mine / "episode_000000.npz")
+    assert loop.ensure_demos(_opts(tmp_path, str(mine)), 64) == str(mine)
+    assert not (mine / "metadata.json").exists()
 
 
 def test_a_run_folder_held_by_another_trainer_is_refused(tmp_path, demos):

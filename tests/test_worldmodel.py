@@ -10,7 +10,7 @@ import pytest
 import torch
 
 import mmdirector
-from mmdirector.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from mmdirector.checkpoint import CheckpointError, load_checkpoint, save_checkpoint, set_torch_rng_state, torch_rng_state
 from mmdirector.config import ConfigError
 from mmdirector.data.episodes import save_episode, stage_labels
 from mmdirector.data.replay import Replay, episodes_to_batch, to_torch
@@ -313,6 +313,21 @@ def test_checkpoint_round_trip_gives_identical_outputs(tmp_path, batch):
     rng = np.random.default_rng()
     rng.bit_generator.state = tree["numpy_rng"]
     assert rng.integers(1 << 30) == np.random.default_rng(5).integers(1 << 30)
+
+
+def test_torch_random_streams_come_back_from_a_checkpoint(tmp_path):
+    # (the CUDA streams are saved and restored the same way where a GPU is in use; not testable here)
+    torch.manual_seed(3)
+    path = str(tmp_path / "rng.pt")
+    save_checkpoint(path, {"torch_rng": torch_rng_state(), "legacy": torch.get_rng_state()})
+    expected = torch.rand(4)
+    tree = load_checkpoint(path)
+    torch.manual_seed(99)
+    set_torch_rng_state(tree["torch_rng"])
+    assert torch.equal(torch.rand(4), expected)
+    torch.manual_seed(99)
+    set_torch_rng_state(tree["legacy"])  # a checkpoint from before the CUDA streams were saved: a bare tensor
+    assert torch.equal(torch.rand(4), expected)
 
 
 def test_corrupted_checkpoint_gives_a_clear_error(tmp_path):

@@ -29,7 +29,8 @@ from tqdm import tqdm
 
 from mmdirector import config
 from mmdirector.agent import Agent
-from mmdirector.checkpoint import CheckpointError, FolderBusyError, load_checkpoint, lock_folder, save_checkpoint
+from mmdirector.checkpoint import (CheckpointError, FolderBusyError, load_checkpoint, lock_folder, save_checkpoint,
+                                   set_torch_rng_state, torch_rng_state)
 from mmdirector.config import ConfigError
 from mmdirector.data.episodes import EpisodeError, list_episodes, load_dataset
 from mmdirector.data.replay import Replay
@@ -62,21 +63,33 @@ def _check_resume(run, opts):
 
 
 def ensure_demos(opts: TrainOptions, resolution: int) -> str:
-    """The demonstration folder, generated with the expert when it is missing."""
+    """The demonstration folder, generated with the expert when it is missing. `mmdirector demos`
+    writes metadata.json after the last episode, so the default folder (no `demos=` given) with
+    episodes but no metadata is a generation killed part way: it is made again, not trained on. A
+    folder given as `demos=` is used as it is (a dataset of one's own need not have metadata)."""
     from mmdirector.demos.collect import DemoOptions, check_stop_band, collect
     folder = opts.demo_dir
     try:
-        list_episodes(folder)
+        found = list_episodes(folder)
     except Exception:
-        pass
-    else:
+        found = []
+    no_metadata = bool(found) and not os.path.exists(os.path.join(folder, "metadata.json"))
+    partial = no_metadata and not opts.demos
+    if found and not partial:
+        if no_metadata:
+            print(f"train: note: {folder} has no metadata.json; its {len(found)} episodes are used as they are "
+                  f"(if a generation there was interrupted, delete the folder to make it again)")
         note = check_stop_band(folder)
         if note:
             print(f"train: note: {note}")
         return folder
-    print(f"train: no demonstrations in {folder}; generating {opts.demo_episodes} with the expert")
+    if partial:
+        print(f"train: {folder} holds {len(found)} demonstrations but no metadata.json (a generation that was "
+              f"interrupted); generating all {opts.demo_episodes} again")
+    else:
+        print(f"train: no demonstrations in {folder}; generating {opts.demo_episodes} with the expert")
     collect(DemoOptions(env=opts.env, episodes=opts.demo_episodes, out=folder, seed=opts.seed,
-                        resolution=resolution, start_area=opts.start_area))
+                        resolution=resolution, start_area=opts.start_area, overwrite=partial))
     return folder
 
 
@@ -112,10 +125,10 @@ class Trainer:
                           {"train_episode_length": self.env.max_steps, "eval_time_limit": self.eval_env.max_steps})
         self.demo_dir = ensure_demos(opts, res)
         self.demos = load_dataset(self.demo_dir, demo=True)
+        self.rng = np.random.default_rng(opts.seed)
+        self._seed(opts.seed)  # before the networks are built: each seed starts from its own initial weights
         self.agent = Agent(self.wm_cfg, self.beh_cfg, self.env.num_rays, self.device)
         self.counters = {"updates": 0, "pretrain_updates": 0, "env_steps": 0, "episodes": 0, "next_eval": 0}
-        self.rng = np.random.default_rng(opts.seed)
-        self._seed(opts.seed)
         ckpt = os.path.join(self.run, "checkpoint.pt")
         resumed = os.path.exists(ckpt)
         if resumed:
@@ -197,7 +210,7 @@ class Trainer:
     def save(self):
         tree = {"agent": self.agent.checkpoint_state(), "counters": dict(self.counters),
                 "numpy_rng": json.dumps(self.rng.bit_generator.state),
-                "torch_rng": torch.get_rng_state(), "python_rng": json.dumps(random.getstate())}
+                "torch_rng": torch_rng_state(), "python_rng": json.dumps(random.getstate())}
         save_checkpoint(os.path.join(self.run, "checkpoint.pt"), tree)
         self.last_save = time.time()
 
@@ -206,7 +219,7 @@ class Trainer:
         self.agent.load_checkpoint_state(tree["agent"])
         self.counters.update({k: int(v) for k, v in tree["counters"].items()})
         self.rng.bit_generator.state = json.loads(tree["numpy_rng"])
-        torch.set_rng_state(tree["torch_rng"])
+        set_torch_rng_state(tree["torch_rng"])
         state = json.loads(tree["python_rng"])
         random.setstate((state[0], tuple(state[1]), state[2]))
 

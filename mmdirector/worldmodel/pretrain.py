@@ -20,7 +20,8 @@ import numpy as np
 import torch
 
 from mmdirector import config
-from mmdirector.checkpoint import FolderBusyError, load_checkpoint, lock_folder, save_checkpoint
+from mmdirector.checkpoint import (FolderBusyError, load_checkpoint, lock_folder, save_checkpoint, set_torch_rng_state,
+                                   torch_rng_state)
 from mmdirector.config import ConfigError, option
 from mmdirector.data.episodes import EpisodeError, list_episodes, load_episode
 from mmdirector.data.replay import Replay, to_torch
@@ -103,13 +104,13 @@ def pretrain_command(opts: PretrainOptions) -> int:
         wm.load_checkpoint_state(tree["worldmodel"])
         step = int(tree["step"])
         rng.bit_generator.state = tree["numpy_rng"]
-        torch.set_rng_state(tree["torch_rng"])
+        set_torch_rng_state(tree["torch_rng"])
         print(f"pretrain: resuming {ckpt_path} at update {step}")
     logger = Logger(opts.run, opts.tensorboard, resume_step=step if step else None)
 
     def save():
         save_checkpoint(ckpt_path, {"worldmodel": wm.checkpoint_state(), "step": step,
-                                    "numpy_rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+                                    "numpy_rng": rng.bit_generator.state, "torch_rng": torch_rng_state(),
                                     "worldmodel_config": config.to_dict(cfg)})
 
     from tqdm import tqdm
