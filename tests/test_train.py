@@ -405,6 +405,18 @@ def test_a_kill_in_pretraining_leaves_one_line_per_update(tmp_path, demos, monke
     assert updates == sorted(set(updates)) and updates[:6] == [1, 2, 3, 4, 5, 6]
 
 
+def test_a_final_evaluation_made_again_leaves_one_final_row(tmp_path, demos):
+    """A run killed after its last checkpoint but before final_eval.json (or simply run again)
+    evaluates its final step once more; the earlier final row and trace give way to it."""
+    kw = dict(steps=30, pretrain_updates=0, eval_every=30)
+    loop.Trainer(_opts(tmp_path, demos, **kw)).train()
+    (tmp_path / "run" / "final_eval.json").unlink()  # as if killed before it was written
+    loop.Trainer(_opts(tmp_path, demos, **kw)).train()
+    finals = [r for r in map(json.loads, open(tmp_path / "run" / "eval.jsonl")) if r["tag"] == "final"]
+    assert [r["env_steps"] for r in finals] == [30]
+    assert [f for f in os.listdir(tmp_path / "run" / "eval_traces") if f.startswith("final")] == ["final_00000030.npz"]
+
+
 def test_resume_with_other_options_is_an_error(tmp_path, demos):
     loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))
     with pytest.raises(ConfigError, match="seed"):

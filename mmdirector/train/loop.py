@@ -196,8 +196,14 @@ class Trainer:
     def _prune_evaluations(self):
         """Drop the training's own evaluations (eval.jsonl rows and traces) made after the
         checkpoint: they are made again, and a curve must not hold two values for one step.
-        Evaluations of `mmdirector eval` (other tags) are kept."""
+        Evaluations of `mmdirector eval` (other tags) are kept. A run whose checkpoint is at its
+        budget makes its final evaluation again (killed before final_eval.json, or run once more),
+        so a final row at that step is dropped too."""
+        done = self.counters["env_steps"] >= self.opts.steps
+
         def stale(tag, step):
+            if tag == "final" and done and step >= self.counters["env_steps"]:
+                return True
             return tag in CURVE_TAGS and self._after_checkpoint(step=step, pretrained=tag == "pretrained")
         filter_jsonl(os.path.join(self.run, "eval.jsonl"), lambda row: not stale(row.get("tag", "periodic"),
                                                                                  row.get("env_steps", 0)))
