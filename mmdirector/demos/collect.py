@@ -195,6 +195,12 @@ def stop_band(band=STOP_BAND) -> list:
     return [round(float(v), 3) for v in band]
 
 
+def finished(folder: str) -> bool:
+    """Whether a dataset folder holds a finished `mmdirector demos` run: metadata.json is written
+    after the last episode, so a generation killed part way has episodes but no metadata."""
+    return os.path.exists(os.path.join(folder, "metadata.json"))
+
+
 def check_stop_band(folder: str) -> str | None:
     """A note when the demos in folder were made by an expert with another hand-over band than
     this code's, else None."""

@@ -132,7 +132,8 @@ def demos_ready(demos: dict) -> bool:
     demonstration); a folder given as train.demos: any episodes, as the train command decides."""
     folder = demos["folder"]
     if demos["owned"]:
-        return os.path.exists(os.path.join(folder, "metadata.json"))
+        from mmdirector.demos.collect import finished
+        return finished(folder)
     return os.path.isdir(folder) and any(f.startswith("episode_") and f.endswith(".npz") for f in os.listdir(folder))
 
 

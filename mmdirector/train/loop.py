@@ -67,29 +67,28 @@ def ensure_demos(opts: TrainOptions, resolution: int) -> str:
     writes metadata.json after the last episode, so the default folder (no `demos=` given) with
     episodes but no metadata is a generation killed part way: it is made again, not trained on. A
     folder given as `demos=` is used as it is (a dataset of one's own need not have metadata)."""
-    from mmdirector.demos.collect import DemoOptions, check_stop_band, collect
+    from mmdirector.demos.collect import DemoOptions, check_stop_band, collect, finished
     folder = opts.demo_dir
     try:
         found = list_episodes(folder)
     except Exception:
         found = []
-    no_metadata = bool(found) and not os.path.exists(os.path.join(folder, "metadata.json"))
-    partial = no_metadata and not opts.demos
-    if found and not partial:
-        if no_metadata:
+    complete = finished(folder)
+    if found and (complete or opts.demos):
+        if not complete:
             print(f"train: note: {folder} has no metadata.json; its {len(found)} episodes are used as they are "
                   f"(if a generation there was interrupted, delete the folder to make it again)")
         note = check_stop_band(folder)
         if note:
             print(f"train: note: {note}")
         return folder
-    if partial:
+    if found:
         print(f"train: {folder} holds {len(found)} demonstrations but no metadata.json (a generation that was "
               f"interrupted); generating all {opts.demo_episodes} again")
     else:
         print(f"train: no demonstrations in {folder}; generating {opts.demo_episodes} with the expert")
     collect(DemoOptions(env=opts.env, episodes=opts.demo_episodes, out=folder, seed=opts.seed,
-                        resolution=resolution, start_area=opts.start_area, overwrite=partial))
+                        resolution=resolution, start_area=opts.start_area, overwrite=bool(found)))
     return folder
 
 
@@ -186,25 +185,23 @@ class Trainer:
             if f.startswith("episode_") and f.endswith(".npz") and int(f[8:14]) >= keep:
                 os.remove(os.path.join(folder, f))
 
-    def _after_checkpoint(self, step=0, updates=0, pretrained=False) -> bool:
+    def _after_checkpoint(self, step=0, updates=0, pretrained=False, final=False) -> bool:
         """Whether what was logged at environment step `step` after `updates` updates (or, with
         `pretrained`, the pretrained evaluation) came after the checkpoint: an interrupted attempt's,
-        made again on resume. The pretrained evaluation follows the checkpoint saved before it."""
+        made again on resume. The pretrained evaluation follows the checkpoint saved before it; with
+        `final`, the final evaluation of a run whose checkpoint is at its budget is made again at
+        that step (killed before final_eval.json, or run once more)."""
         c = self.counters
-        return step > c["env_steps"] or updates > c["updates"] or (pretrained and c["next_eval"] == 0)
+        return (step > c["env_steps"] or updates > c["updates"] or (pretrained and c["next_eval"] == 0)
+                or (final and step == c["env_steps"] >= self.opts.steps))
 
     def _prune_evaluations(self):
         """Drop the training's own evaluations (eval.jsonl rows and traces) made after the
         checkpoint: they are made again, and a curve must not hold two values for one step.
-        Evaluations of `mmdirector eval` (other tags) are kept. A run whose checkpoint is at its
-        budget makes its final evaluation again (killed before final_eval.json, or run once more),
-        so a final row at that step is dropped too."""
-        done = self.counters["env_steps"] >= self.opts.steps
-
+        Evaluations of `mmdirector eval` (other tags) are kept."""
         def stale(tag, step):
-            if tag == "final" and done and step >= self.counters["env_steps"]:
-                return True
-            return tag in CURVE_TAGS and self._after_checkpoint(step=step, pretrained=tag == "pretrained")
+            return tag in CURVE_TAGS and self._after_checkpoint(step=step, pretrained=tag == "pretrained",
+                                                                final=tag == "final")
         filter_jsonl(os.path.join(self.run, "eval.jsonl"), lambda row: not stale(row.get("tag", "periodic"),
                                                                                  row.get("env_steps", 0)))
         traces = os.path.join(self.run, "eval_traces")
