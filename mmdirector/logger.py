@@ -30,9 +30,11 @@ class Logger:
                 purge = None if resume_step is None else resume_step + 1
                 self.writer = SummaryWriter(directory, purge_step=purge)
 
-    def log(self, step: int, metrics: dict, prefix: str = ""):
-        """Write scalars {name: number} for `step`; names get `prefix/` when given."""
-        row = {"step": int(step), "time": round(time.time(), 3)}
+    def log(self, step: int, metrics: dict, prefix: str = "", tag: str | None = None):
+        """Write scalars {name: number} for `step`; names get `prefix/` when given. `tag` goes into
+        the metrics.jsonl line only (the trainer's evaluations name their kind: a resume can
+        then tell a final evaluation's lines from a periodic one's at the same step)."""
+        row = {"step": int(step), "time": round(time.time(), 3)} | ({"tag": tag} if tag else {})
         for k, v in metrics.items():
             name = f"{prefix}/{k}" if prefix else k
             v = float(v)

@@ -120,6 +120,20 @@ def test_capacity_and_reload_from_disk(tmp_path):
     assert (tmp_path / "episode_000006.npz").exists()  # numbering continues after a resume
 
 
+def test_a_resumed_replay_holds_fixed_episodes_where_a_fresh_one_does(tmp_path):
+    probes = [fake_episode(10, tag=100 + i) for i in range(3)]
+    fresh = Replay(str(tmp_path), capacity=55, seq_len=4, fixed=probes)
+    for i in range(3):
+        fresh.add_episode(fake_episode(15, tag=i))
+    assert len(list(tmp_path.glob("episode_*.npz"))) == 3  # the fixed episodes are not written
+    order = [int(ep["proprio"][0, 0]) for ep in fresh.online]
+    assert order == [102, 0, 1, 2] and fresh.online_steps == 55  # the oldest probes evicted first
+    resumed = Replay(str(tmp_path), capacity=55, seq_len=4, fixed=probes)
+    assert [int(ep["proprio"][0, 0]) for ep in resumed.online] == order
+    draws = [fresh.sample(4, np.random.default_rng(3)), resumed.sample(4, np.random.default_rng(3))]
+    np.testing.assert_array_equal(draws[0]["proprio"], draws[1]["proprio"])  # the same seed, the same batch
+
+
 def test_add_step_stores_episode_on_last(tmp_path):
     replay = Replay(str(tmp_path), capacity=1000, seq_len=4)
     ep = fake_episode(6, tag=3, rays=4)

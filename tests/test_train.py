@@ -415,6 +415,8 @@ def test_a_final_evaluation_made_again_leaves_one_final_row(tmp_path, demos):
     finals = [r for r in map(json.loads, open(tmp_path / "run" / "eval.jsonl")) if r["tag"] == "final"]
     assert [r["env_steps"] for r in finals] == [30]
     assert [f for f in os.listdir(tmp_path / "run" / "eval_traces") if f.startswith("final")] == ["final_00000030.npz"]
+    rows = [r for r in map(json.loads, open(tmp_path / "run" / "metrics.jsonl")) if "eval/success_rate" in r]
+    assert [(r["step"], r.get("tag")) for r in rows] == [(0, "pretrained"), (30, "periodic"), (30, "final")]
 
 
 def test_resume_with_other_options_is_an_error(tmp_path, demos):

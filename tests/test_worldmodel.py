@@ -445,6 +445,44 @@ def test_pretrain_command_runs_and_resumes(tmp_path, episodes):
     assert "by_distance_m" not in evaluate.success_step_prediction(two, preds * 2)  # no goal given
 
 
+def test_a_pretraining_killed_in_an_evaluation_makes_it_again(tmp_path, episodes, monkeypatch):
+    """Killed in the evaluation before its first checkpoint, then in the evaluation at a save step:
+    each rerun drops what the killed attempt logged after its checkpoint and redoes that evaluation."""
+    from mmdirector.config import override
+    from mmdirector.worldmodel import pretrain
+    demos = tmp_path / "demos"
+    demos.mkdir()
+    for i, ep in enumerate(episodes):
+        save_episode(str(demos / f"episode_{i:03d}.npz"), ep)
+    run = tmp_path / "run"
+    opts = override(pretrain.PretrainOptions(), {"preset": "tiny", "demos": str(demos), "run": str(run),
+                                                 "steps": "9", "eval_every": "3", "log_every": "3",
+                                                 "save_every": "3", "holdout": "0.25", "tensorboard": "false"})
+    evaluation = pretrain.run_evaluation
+
+    class Killed(Exception):
+        pass
+
+    def killed_at(kill_step):
+        def run_evaluation(wm, data, opts, step, logger):
+            if step == kill_step:
+                raise Killed
+            return evaluation(wm, data, opts, step, logger)
+        return run_evaluation
+
+    for kill_step, checkpoint_step in ((3, None), (6, 3)):
+        monkeypatch.setattr(pretrain, "run_evaluation", killed_at(kill_step))
+        with pytest.raises(Killed):
+            pretrain.pretrain_command(opts)
+        assert (load_checkpoint(str(run / "checkpoint.pt"))["step"] if (run / "checkpoint.pt").exists()
+                else None) == checkpoint_step
+    monkeypatch.setattr(pretrain, "run_evaluation", evaluation)
+    assert pretrain.pretrain_command(opts) == 0
+    rows = read_metrics(str(run / "metrics.jsonl"))
+    assert [r["step"] for r in rows if "train/loss" in r] == [3, 6, 9]
+    assert [r["step"] for r in rows if "eval/l_rew" in r] == [3, 6, 9]
+
+
 def test_pretrain_probe_share_fixes_the_probe_rows_of_a_batch(episodes):
     from mmdirector.worldmodel.pretrain import PretrainOptions, training_replay
     probe = {k: v for k, v in dict(episodes[0], reward=np.zeros(24, np.float32)).items()

@@ -32,10 +32,14 @@ DEMO_SEQUENCE_KEYS = SEQUENCE_KEYS + ("expert",)
 
 class Replay:
     def __init__(self, directory: str | None, capacity: int, seq_len: int, demo_share: float = 0.0,
-                 end_share: float = 0.0):
+                 end_share: float = 0.0, fixed: list = ()):
         """directory: the run's episode folder (None: memory only); capacity: online steps kept in
         memory; seq_len: T; demo_share: fraction of each batch drawn from demonstrations;
-        end_share: probability that a sequence ends at its episode's last step."""
+        end_share: probability that a sequence ends at its episode's last step; fixed: episodes
+        that join the online source without being written to the run folder (probe episodes as
+        extra experience). They come before the online episodes and count against `capacity`
+        like them; a resumed run passes them again, so its online source holds what an
+        uninterrupted run's would, in the same order (the same draws follow the same seed)."""
         if not 0.0 <= demo_share <= 1.0:
             raise ValueError(f"demo_share must be in [0, 1], got {demo_share}")
         if not 0.0 <= end_share <= 1.0:
@@ -53,6 +57,8 @@ class Replay:
         self._next_index = 0
         self._pending: dict = {}  # worker -> list of step dicts of the unfinished episode
         self._index_cache: dict = {}
+        for episode in fixed:
+            self._append_online(episode)
         if directory is not None:
             os.makedirs(directory, exist_ok=True)
             self._reload()
@@ -75,13 +81,6 @@ class Replay:
         if save and self.directory is not None:
             save_episode(os.path.join(self.directory, name), episode)
         self._append_online(episode)
-
-    def add_fixed(self, episodes: list):
-        """Add episodes to the online source without writing them to the run folder (probe
-        episodes as extra experience; a resumed run adds them again). They count against
-        `capacity` like the online episodes."""
-        for episode in episodes:
-            self._append_online(episode)
 
     def load_demos(self, directory: str) -> int:
         """Load a demonstration dataset folder (validated); returns the number of episodes."""

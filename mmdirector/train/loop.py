@@ -136,19 +136,20 @@ class Trainer:
         if not evaluation:  # `mmdirector eval` leaves the run it reads (maybe still training) as it is
             self._prune_episodes(episodes_dir, self.counters["episodes"])
             self._prune_evaluations()
-        self.replay = Replay(episodes_dir, opts.capacity, self.wm_cfg.seq_len, opts.demo_share)
+        self.probes = self._load_probes(opts.probes)
+        self.replay = Replay(episodes_dir, opts.capacity, self.wm_cfg.seq_len, opts.demo_share, fixed=self.probes)
         if self.variant["experience"]:
             self.replay.add_demos(self.demos)
-        self.probes = self._load_probes(opts.probes)
-        self.replay.add_fixed(self.probes)
         # a new run drops what an attempt killed before its first checkpoint logged; a resumed one
         # what the interrupted attempt logged after its checkpoint: lines of later environment
-        # steps, and at step 0 those of later pre-training updates and of a repeated pretrained evaluation
+        # steps, at step 0 those of later pre-training updates and of a repeated pretrained
+        # evaluation, and those of a final evaluation made again (as _prune_evaluations)
         self.logger = Logger(self.run, opts.tensorboard, resume_step=None if evaluation else
                              self.counters["env_steps"] if resumed else -1,
                              stale=lambda row: self._after_checkpoint(
-                                 updates=row.get("train/updates", 0),
-                                 pretrained=any(k.startswith("eval/") for k in row)))
+                                 step=row["step"], updates=row.get("train/updates", 0),
+                                 pretrained=row["step"] == 0 and any(k.startswith("eval/") for k in row),
+                                 final=row.get("tag") == "final"))
         self.last_save = time.time()
         if resumed:
             print(f"train: resumed {self.run} at {self.counters['env_steps']} env steps, "
@@ -279,7 +280,8 @@ class Trainer:
             row["select_rollouts"], row["select_greedy"] = self.beh_cfg.select_rollouts, self.beh_cfg.select_greedy
         with open(os.path.join(self.run, "eval.jsonl"), "a") as f:
             f.write(json.dumps(row) + "\n")
-        self.logger.log(c["env_steps"], {k: v for k, v in metrics.items() if isinstance(v, (int, float))}, "eval")
+        self.logger.log(c["env_steps"], {k: v for k, v in metrics.items() if isinstance(v, (int, float))}, "eval",
+                        tag=tag)
         self.logger.flush()
         if self.opts.figures:
             figures.write_all(self, results)

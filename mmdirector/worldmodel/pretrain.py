@@ -106,7 +106,9 @@ def pretrain_command(opts: PretrainOptions) -> int:
         rng.bit_generator.state = tree["numpy_rng"]
         set_torch_rng_state(tree["torch_rng"])
         print(f"pretrain: resuming {ckpt_path} at update {step}")
-    logger = Logger(opts.run, opts.tensorboard, resume_step=step if step else None)
+    # a resumed run drops what the interrupted attempt logged after its checkpoint; a new one all
+    # that an attempt killed before its first checkpoint logged (-1)
+    logger = Logger(opts.run, opts.tensorboard, resume_step=step if step else -1)
 
     def save():
         save_checkpoint(ckpt_path, {"worldmodel": wm.checkpoint_state(), "step": step,
@@ -131,11 +133,11 @@ def pretrain_command(opts: PretrainOptions) -> int:
                     logger.log(step, means, prefix="train")
                     bar.set_postfix(loss=f"{means['loss']:.1f}", rew=f"{means['reward_loss']:.4f}")
                     sums, count, t0 = {}, 0, time.perf_counter()
+                if step % opts.eval_every == 0 and step < opts.steps:  # before the save at this
+                    run_evaluation(wm, data, opts, step, logger)  # step: a kill in it redoes it
+                    t0 = time.perf_counter()
                 if step % opts.save_every == 0 or step == opts.steps:
                     save()
-                if step % opts.eval_every == 0 and step < opts.steps:
-                    run_evaluation(wm, data, opts, step, logger)
-                    t0 = time.perf_counter()
     except KeyboardInterrupt:
         save()
         print(f"\npretrain: interrupted; saved update {step} to {ckpt_path} (rerun to resume)")
@@ -230,10 +232,9 @@ def training_replay(data: dict, seq_len: int, probe_share: float, end_share: flo
     demos, probes = data["train_demos"], data["train_probes"]
     pooled = probe_share < 0
     replay = Replay(None, capacity=max(1, sum(len(ep["reward"]) for ep in probes)), seq_len=seq_len,
-                    demo_share=1.0 if pooled else 1.0 - probe_share, end_share=end_share)
+                    demo_share=1.0 if pooled else 1.0 - probe_share, end_share=end_share,
+                    fixed=() if pooled else probes)
     replay.add_demos(demos + probes if pooled else demos)
-    if not pooled:
-        replay.add_fixed(probes)
     return replay
 
 
