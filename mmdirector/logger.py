@@ -3,8 +3,9 @@
 A resumed run passes `resume_step`: lines and events logged after that step by the interrupted
 run are dropped, so a curve never holds two values for one step; `stale(row)` names further lines
 of the interrupted run to drop (the trainer's: pre-training lines of updates after its
-checkpoint, which all lie at environment step 0). TensorBoard is optional: without
-the `tensorboard` package only metrics.jsonl is written (and a note says so).
+checkpoint, which all lie at environment step 0). TensorBoard draws those in a sub-run
+(RUN/pretraining, over the pre-training updates), resumed at its own step. TensorBoard is
+optional: without the `tensorboard` package only metrics.jsonl is written (and a note says so).
 """
 from __future__ import annotations
 
@@ -15,12 +16,17 @@ import time
 
 
 class Logger:
-    def __init__(self, directory: str, tensorboard: bool = True, resume_step: int | None = None, stale=None):
+    def __init__(self, directory: str, tensorboard: bool = True, resume_step: int | None = None, stale=None,
+                 board_resume: dict | None = None):
+        """board_resume {name: step}: the resume step of each TensorBoard sub-run that `log`'s
+        `board` writes to (their own x axis; -1: drop all an earlier attempt wrote there)."""
         os.makedirs(directory, exist_ok=True)
+        self.directory = directory
         self.path = os.path.join(directory, "metrics.jsonl")
         if resume_step is not None:
             filter_jsonl(self.path, lambda row: row["step"] <= resume_step and not (stale and stale(row)))
-        self.writer = None
+        self.writer, self._writer_class, self._boards = None, None, {}
+        self._board_resume = dict(board_resume or {})
         if tensorboard:
             try:
                 from torch.utils.tensorboard import SummaryWriter
@@ -28,21 +34,33 @@ class Logger:
                 print("logger: tensorboard is not installed; writing metrics.jsonl only")
             else:
                 purge = None if resume_step is None else resume_step + 1
-                self.writer = SummaryWriter(directory, purge_step=purge)
+                self.writer, self._writer_class = SummaryWriter(directory, purge_step=purge), SummaryWriter
 
-    def log(self, step: int, metrics: dict, prefix: str = "", tag: str | None = None):
+    def log(self, step: int, metrics: dict, prefix: str = "", tag: str | None = None, board: tuple | None = None):
         """Write scalars {name: number} for `step`; names get `prefix/` when given. `tag` goes into
         the metrics.jsonl line only (the trainer's evaluations name their kind: a resume can
-        then tell a final evaluation's lines from a periodic one's at the same step)."""
+        then tell a final evaluation's lines from a periodic one's at the same step). `board`
+        (name, x): the TensorBoard scalars go to the sub-run `name` (a subfolder) at x instead
+        (the trainer's pre-training: all at environment step 0, so drawn over its updates)."""
         row = {"step": int(step), "time": round(time.time(), 3)} | ({"tag": tag} if tag else {})
+        writer, x = (self.writer, step) if board is None else (self._board(board[0]), board[1])
         for k, v in metrics.items():
             name = f"{prefix}/{k}" if prefix else k
             v = float(v)
             row[name] = v if math.isfinite(v) else str(v)
-            if self.writer is not None:
-                self.writer.add_scalar(name, v, step)
+            if writer is not None:
+                writer.add_scalar(name, v, x)
         with open(self.path, "a") as f:
             f.write(json.dumps(row) + "\n")
+
+    def _board(self, name):
+        if self.writer is None:
+            return None
+        if name not in self._boards:
+            resume = self._board_resume.get(name)
+            self._boards[name] = self._writer_class(os.path.join(self.directory, name),
+                                                    purge_step=None if resume is None else resume + 1)
+        return self._boards[name]
 
     def image(self, step: int, name: str, image):
         """An (H, W, 3) uint8 image to TensorBoard (figures go to PNG files separately)."""
@@ -50,12 +68,14 @@ class Logger:
             self.writer.add_image(name, image, step, dataformats="HWC")
 
     def flush(self):
-        if self.writer is not None:
-            self.writer.flush()
+        for writer in (self.writer, *self._boards.values()):
+            if writer is not None:
+                writer.flush()
 
     def close(self):
-        if self.writer is not None:
-            self.writer.close()
+        for writer in (self.writer, *self._boards.values()):
+            if writer is not None:
+                writer.close()
 
 
 def filter_jsonl(path: str, keep):

@@ -419,6 +419,15 @@ def test_a_final_evaluation_made_again_leaves_one_final_row(tmp_path, demos):
     assert [(r["step"], r.get("tag")) for r in rows] == [(0, "pretrained"), (30, "periodic"), (30, "final")]
 
 
+def test_pre_training_is_drawn_over_its_updates_in_tensorboard(tmp_path, demos):
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=3, tensorboard=True)).train()
+    acc = EventAccumulator(str(tmp_path / "run" / "pretraining"))
+    acc.Reload()
+    assert [e.step for e in acc.Scalars("train/wm/loss")] == [1, 2, 3]  # not all at environment step 0
+
+
 def test_resume_with_other_options_is_an_error(tmp_path, demos):
     loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))
     with pytest.raises(ConfigError, match="seed"):

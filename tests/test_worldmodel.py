@@ -379,6 +379,30 @@ def test_logger_writes_jsonl_and_truncates_on_resume(tmp_path):
     assert [r.get("train/updates") for r in read_metrics(str(tmp_path / "metrics.jsonl"))] == [25, 50, None]
 
 
+def test_logger_tensorboard_sub_run_has_its_own_axis_and_resume(tmp_path):
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    def scalars(folder, name):
+        acc = EventAccumulator(str(folder))
+        acc.Reload()
+        return [(e.step, e.value) for e in acc.Scalars(name)]
+    log = Logger(str(tmp_path))
+    for u in (1, 2, 3, 4):  # pre-training as the trainer logs it: environment step 0, drawn over updates
+        log.log(0, {"loss": u}, prefix="train", board=("pretraining", u))
+    log.log(5, {"loss": 50.0}, prefix="train")
+    log.close()
+    assert scalars(tmp_path / "pretraining", "train/loss") == [(1, 1.0), (2, 2.0), (3, 3.0), (4, 4.0)]
+    assert scalars(tmp_path, "train/loss") == [(5, 50.0)]
+    # resumed at update 2 of the sub-run: what the attempt drew after it gives way to the new values
+    log = Logger(str(tmp_path), resume_step=0, board_resume={"pretraining": 2})
+    for u in (3, 4):
+        log.log(0, {"loss": 10 * u}, prefix="train", board=("pretraining", u))
+    log.close()
+    assert scalars(tmp_path / "pretraining", "train/loss") == [(1, 1.0), (2, 2.0), (3, 30.0), (4, 40.0)]
+    assert [r["step"] for r in read_metrics(str(tmp_path / "metrics.jsonl"))] == [0, 0, 0, 0, 0, 0]
+
+
 # ------------------------------------------------------------------------- end to end
 def test_pretrain_command_runs_and_resumes(tmp_path, episodes):
     from mmdirector.config import override

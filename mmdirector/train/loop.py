@@ -149,7 +149,8 @@ class Trainer:
                              stale=lambda row: self._after_checkpoint(
                                  step=row["step"], updates=row.get("train/updates", 0),
                                  pretrained=row["step"] == 0 and any(k.startswith("eval/") for k in row),
-                                 final=row.get("tag") == "final"))
+                                 final=row.get("tag") == "final"),
+                             board_resume={"pretraining": self.counters["pretrain_updates"] if resumed else -1})
         self.last_save = time.time()
         if resumed:
             print(f"train: resumed {self.run} at {self.counters['env_steps']} env steps, "
@@ -250,7 +251,7 @@ class Trainer:
                 self._acc.setdefault(k, []).append(v)
         if c["updates"] % self.opts.log_every == 0:
             self.logger.log(c["env_steps"], {k: np.mean(v) for k, v in self._acc.items()} | {"updates": c["updates"]},
-                            "train")
+                            "train", board=("pretraining", c["pretrain_updates"]) if pretrain else None)
             self._acc = {}
 
     def _demo_batch(self):
