@@ -132,6 +132,7 @@ def test_table2_carries_the_numbers_it_was_given(sweep):
     assert (float(m["paper_arm_near_share"]), float(m["paper_first_arm_ratio"]), m["paper_first_arm_trajectories"]) \
         == (1.0, 0.843, "300")
     assert m["few_arm_selections"] == "True"  # 6 < 20: flagged
+    assert (m["success_seed_min"], m["success_seed_max"]) == ("0.5", "0.5")  # 1 of 2 in each seed
     d = rows["director"]
     assert (d["arm_selections"], float(d["arm_near_share"]), float(d["paper_arm_near_share"])) == ("4", 0.0, 0.485)
     assert rows["explore"]["paper_arm_near_share"] == ""  # not in the paper
@@ -141,8 +142,8 @@ def test_table2_carries_the_numbers_it_was_given(sweep):
     assert (per_run["arm selections"], float(per_run["near share"]), float(per_run["pooled near share"])) == ("5", 0.625, 0.4)
     assert rows["modified"]["runs"] == "1"  # only its far run: the main tables are the far start area
     md = open(os.path.join(sweep, "report", "table2.md")).read()
-    assert "| Empty | MMDirector | 2 | 100 | 4 | 0.50 (0.15-0.85) | 6 | 0.667 * | 1.000 | 0.667 | 3 | 0.450 | 0.843 (300) |" in md
-    assert "| Empty | Dreamer | 1 | 100 | 2 | 0.50 (0.09-0.91) | 5 | 0.625 * | 0.696 | 0.400 | 2 | 0.250 | 0.802 (300) |" in md
+    assert "| Empty | MMDirector | 2 | 100 | 4 | 0.50 (0.15-0.85) | 0.50-0.50 | 6 | 0.667 * | 1.000 | 0.667 | 3 | 0.450 | 0.843 (300) |" in md
+    assert "| Empty | Dreamer | 1 | 100 | 2 | 0.50 (0.09-0.91) | – | 5 | 0.625 * | 0.696 | 0.400 | 2 | 0.250 | 0.802 (300) |" in md
 
 
 def test_near_share_is_averaged_over_trajectories_as_the_paper_and_pooled():
@@ -207,6 +208,11 @@ def test_report_on_the_latest_mmdirector_eval(tmp_path, capsys):
     runs = {r["agent"]: r for r in _csv(str(tmp_path / "eval" / "runs.csv"))}
     assert (runs["mmdirector"]["evaluation"], runs["mmdirector"]["episodes"]) == ("eval", "3")
     assert (runs["director"]["evaluation"], runs["director"]["episodes"]) == ("final", "1")
+    with open(os.path.join(mmd, "eval_latest.json"), "w") as f:  # made with the first arm selection held
+        json.dump({"env_steps": 100, "episodes": 3, "success_rate": 2 / 3, "arm_latch": True}, f)
+    write_report(ReportOptions(dir=root, out=str(tmp_path / "latched"), maps=False, evaluation="eval"))
+    runs = {r["agent"]: r for r in _csv(str(tmp_path / "latched" / "runs.csv"))}
+    assert runs["mmdirector"]["evaluation"] == "eval (arm_latch=True)"
     dest = str(tmp_path / "carried")
     assert main(["report", f"dir={root}", f"out={tmp_path / 'r'}", "maps=false", f"export={dest}"]) == 0
     assert sorted(os.listdir(os.path.join(dest, "empty_mmdirector_s0", "eval_traces"))) == \
@@ -263,6 +269,58 @@ def test_a_repeated_evaluation_step_counts_once_the_later_row(tmp_path):
     fake_run(str(tmp_path), "r", "empty", "mmdirector", 0, curve=((0, 0.0), (50, 0.2), (50, 0.6), (100, 0.5)))
     steps, rates = metrics.seed_curve(load_runs(str(tmp_path))[0], 100)
     assert list(steps) == [0, 50, 100] and list(rates) == pytest.approx([0.0, 0.6, 0.5])
+
+
+def test_curves_end_at_the_finished_runs_budget_with_points_there(tmp_path):
+    """A run that has just begun does not cut the others' curves (it is left out until it gets
+    there); a seed evaluated at 60 and 120 gets its point at the budget 100 interpolated."""
+    root = str(tmp_path)
+    fake_run(root, "a", "empty", "mmdirector", 0, curve=((0, 0.0), (50, 0.2), (100, 0.4)))
+    fake_run(root, "b", "empty", "mmdirector", 1, curve=((0, 0.0), (60, 0.6), (120, 0.8)))
+    os.remove(fake_run(root, "c", "empty", "mmdirector", 2, curve=((0, 0.0), (20, 0.5))) + "/final_eval.json")
+    runs = load_runs(root)
+    budget, note = metrics.common_budget(runs)
+    assert budget == 100 and "left out, not there yet: c (20)" in note and "truncated there: b (120)" in note
+    steps, rates = metrics.seed_curve(runs[1], budget)
+    assert list(steps) == [0, 60, 100] and rates[-1] == pytest.approx(0.6 + 0.2 * 40 / 60)
+    curve = metrics.mean_curve(runs, budget)
+    assert curve["seeds"] == 2 and curve["mean"][-1] == pytest.approx((0.4 + 0.6 + 0.2 * 40 / 60) / 2)
+    # none finished: the smallest budget of all (the curves so far)
+    for name in ("a", "b"):
+        os.remove(os.path.join(root, name, "final_eval.json"))
+    assert metrics.common_budget(load_runs(root))[0] == 20
+
+
+def test_a_seed_found_twice_counts_once(tmp_path):
+    root = str(tmp_path)
+    fake_run(root, "copy/empty_mmdirector_s0", "empty", "mmdirector", 0, curve=((0, 0.0), (50, 0.5)))
+    fake_run(root, "sweep/empty_mmdirector_s0", "empty", "mmdirector", 0)  # the finished run, to 100
+    fake_run(root, "sweep/empty_mmdirector_s1", "empty", "mmdirector", 1)
+    runs, left_out = metrics.distinct_seeds(load_runs(root))
+    assert [r.name for r in runs] == ["sweep/empty_mmdirector_s0", "sweep/empty_mmdirector_s1"]
+    assert [(r.name, kept.name) for r, kept in left_out] == [("copy/empty_mmdirector_s0", "sweep/empty_mmdirector_s0")]
+    write_report(ReportOptions(dir=root, out=str(tmp_path / "out"), maps=False))
+    md = open(tmp_path / "out" / "report.md").read()
+    assert "Left out: copy/empty_mmdirector_s0, the same environment, agent, start area and seed as " \
+           "sweep/empty_mmdirector_s0" in md
+    assert "steps (100, 50)" not in md  # the copy is gone, the seeds left agree
+    table = {r["agent"]: r for r in _csv(str(tmp_path / "out" / "table2.csv"))}
+    assert table["mmdirector"]["runs"] == "2"
+    fake_run(root, "sweep/empty_mmdirector_s2", "empty", "mmdirector", 2, curve=((0, 0.0), (200, 0.5)))
+    write_report(ReportOptions(dir=root, out=str(tmp_path / "out"), maps=False))
+    assert "Note: the empty mmdirector runs (far start) pooled as seeds differ in steps (100, 200)" in \
+        open(tmp_path / "out" / "report.md").read()
+
+
+def test_the_final_traces_read_are_those_final_eval_json_summarises(tmp_path):
+    """A finished run trained on to a larger budget, killed between its new final traces and its
+    new final_eval.json: the report keeps reading the evaluation the summary describes."""
+    run = fake_run(str(tmp_path), "r", "empty", "mmdirector", 0, eps=MMD[0])
+    write_trace(os.path.join(run, "eval_traces", "final_00000200.npz"), MMD[1])
+    r = load_runs(str(tmp_path))[0]
+    assert r.trace_file.endswith("final_00000100.npz") and len(r.trace["success"]) == len(MMD[0])
+    os.remove(os.path.join(run, "final_eval.json"))  # unfinished: the newest final traces
+    assert load_runs(str(tmp_path))[0].trace_file.endswith("final_00000200.npz")
 
 
 def test_failure_kinds():

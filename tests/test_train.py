@@ -80,7 +80,9 @@ def test_end_to_end_and_resume(tmp_path, demos):
             sel = d["selected"][d["episode"] == e]
             assert not np.any(np.diff(sel) < 0)  # never arm -> base
     assert [r.get("arm_latch") for r in map(json.loads, open(run / "eval.jsonl")) if r["tag"] == "latch"] == [True]
+    assert json.load(open(run / "latch_latest.json"))["arm_latch"] is True  # the summary a report reads says so too
     assert main(["eval", f"run={run}", "episodes=1", "tag=final"]) == 2
+    assert main(["eval", f"run={run}", "episodes=0"]) == 2
     # levels that sample in evaluation (Director's: the manager): each episode's draws follow its
     # seed, so the same command gives the same traces; an unknown level is refused
     for tag in ("sampled", "sampled_again"):
@@ -523,4 +525,6 @@ def test_unknown_and_ill_typed_options_are_named():
         override(TrainOptions(), {"beh.horizon": "1.5"})
     with pytest.raises(ConfigError, match="unknown agent"):
         override(TrainOptions(), {"agent": "dreamer9"}).validate()
+    with pytest.raises(ConfigError, match="option 'final_eval_episodes' must be >= 1, got 0"):
+        override(TrainOptions(), {"final_eval_episodes": "0"}).validate()  # not a crash after the whole training
     assert main(["train", "stepz=3"]) == 2

@@ -21,42 +21,77 @@ FAILURE_KINDS = {
 }
 
 
+# ---------------------------------------------------------------------------------- the runs
+def distinct_seeds(runs: list):
+    """(runs, left out): one run per environment, agent, start area and seed. Where a seed stands
+    twice (a copy, or a partial run beside the finished one) the finished one with the most
+    evaluated steps is kept (of equals the first by name); left out: [(run, the run kept)]."""
+    kept, left_out = {}, []
+    rank = lambda r: (r.final is not None, r.budget)  # noqa: E731
+    for r in runs:
+        key = (r.env, r.agent, r.start_area, r.seed)
+        if key not in kept:
+            kept[key] = r
+        elif rank(r) > rank(kept[key]):
+            left_out.append((kept[key], r))
+            kept[key] = r
+        else:
+            left_out.append((r, kept[key]))
+    chosen = set(map(id, kept.values()))
+    return [r for r in runs if id(r) in chosen], left_out
+
+
 # ------------------------------------------------------------------------------------ curves
 def common_budget(runs: list):
-    """(the smallest evaluated env-step budget among runs with evaluations, a sentence saying so
-    and naming the truncated runs); (0, reason) when no run has an evaluation."""
+    """(the env-step budget the curves end at, a sentence saying so and naming the truncated and
+    the left-out runs); (0, reason) when no run has an evaluation. The budget is the smallest
+    one evaluated by the finished runs (by all runs while none has finished), so a run that has
+    just begun does not cut the others: it is left out of the curves until it gets there."""
     with_evals = [r for r in runs if r.curve]
     if not with_evals:
         return 0, "no evaluations yet"
-    budget = min(r.budget for r in with_evals)
-    longer = [r for r in with_evals if r.budget > budget]
-    note = f"curves end at {budget} environment steps, the smallest budget common to all {len(with_evals)} runs"
+    finished = [r for r in with_evals if r.final is not None]
+    budget = min(r.budget for r in finished or with_evals)
+    short = [r for r in with_evals if r.budget < budget]
+    drawn = [r for r in with_evals if r.budget >= budget]
+    longer = [r for r in drawn if r.budget > budget]
+    note = (f"curves end at {budget} environment steps, the smallest budget common to all {len(drawn)} "
+            f"{'finished ' if finished else ''}runs drawn")
     if longer:
-        limits = [r.name for r in with_evals if r.budget == budget]
+        limits = [r.name for r in drawn if r.budget == budget]
         note += (f"; truncated there: {', '.join(f'{r.name} ({r.budget})' for r in longer)}; "
                  f"the budget is set by {', '.join(limits) if len(limits) <= 3 else f'{len(limits)} runs'}")
     else:
         note += " (none was truncated)"
+    if short:
+        note += f"; left out, not there yet: {', '.join(f'{r.name} ({r.budget})' for r in short)}"
     return budget, note
 
 
 def seed_curve(run, budget: int):
     """(steps, success rates) of one run's evaluations up to budget; where two evaluations share a
     step (the last periodic one and the final one) the one with more episodes counts, and of two
-    alike the later (a run resumed before the trainer dropped a killed attempt's rows repeats one)."""
+    alike the later (a run resumed before the trainer dropped a killed attempt's rows repeats one).
+    A run evaluated on both sides of the budget but not at it gets a point there, interpolated
+    between its two evaluations around it (not its last value before the budget held flat)."""
     best = {}
     for row in run.curve:
         s = row["env_steps"]
-        if s <= budget and (s not in best or row.get("episodes", 0) >= best[s].get("episodes", 0)):
+        if s not in best or row.get("episodes", 0) >= best[s].get("episodes", 0):
             best[s] = row
-    steps = sorted(best)
-    return np.array(steps, float), np.array([best[s]["success_rate"] for s in steps], float)
+    steps = np.array(sorted(best), float)
+    values = np.array([best[s]["success_rate"] for s in sorted(best)], float)
+    inside = steps <= budget
+    if inside.any() and not inside.all() and budget not in best:
+        return np.r_[steps[inside], budget], np.r_[values[inside], np.interp(budget, steps, values)]
+    return steps[inside], values[inside]
 
 
 def mean_curve(runs: list, budget: int) -> dict | None:
-    """Mean and spread (min..max) over the runs (seeds) on the union of their evaluation steps,
-    each run linearly interpolated there: {"steps", "mean", "lo", "hi" (S,), "seeds": int}."""
-    curves = [c for c in (seed_curve(r, budget) for r in runs) if len(c[0])]
+    """Mean and spread (min..max) over the runs (seeds) that reach the budget, on the union of
+    their evaluation steps, each run linearly interpolated there: {"steps", "mean", "lo", "hi"
+    (S,), "seeds": int}."""
+    curves = [c for c in (seed_curve(r, budget) for r in runs if r.budget >= budget) if len(c[0])]
     if not curves:
         return None
     grid = np.unique(np.concatenate([s for s, _ in curves]))  # (S,)

@@ -140,6 +140,10 @@ def oracle_bars(path: str, env: str, rows: dict):
     rec = [rows[a]["recall"] for a in agents]
     ax.bar(x - 0.2, np.nan_to_num(prec), 0.4, label="precision")
     ax.bar(x + 0.2, np.nan_to_num(rec), 0.4, label="recall")
+    for i, (p, r) in enumerate(zip(prec, rec)):  # undefined (no arm selection / no reachable pose): not a 0 bar
+        for dx, v in ((-0.2, p), (0.2, r)):
+            if not np.isfinite(v):
+                ax.text(x[i] + dx, 0.02, "n/a", ha="center", va="bottom", fontsize=6, rotation=90)
     ax.set_xticks(x, [f"{AGENT_TITLES.get(a, a)}\n({rows[a]['arm_selections']} arm)" for a in agents], fontsize=7)
     ax.set_ylim(0, 1.05)
     ax.set_title(f"{title(env)}: arm selections vs the oracle (evaluation)", fontsize=9)

@@ -97,12 +97,25 @@ def _title(agent):
 
 
 # ------------------------------------------------------------------------------------ sections
-def runs_section(root, runs, near: float) -> Section:
+EVALUATION_OPTIONS = ("eval_sample", "arm_latch", "select_rollouts", "select_greedy")  # Trainer.evaluation_options
+
+
+def _evaluation(r) -> str:
+    """The evaluation read, with the options of a `mmdirector eval` that changed the policy."""
+    changed = [f"{k}={r.result[k]}" for k in EVALUATION_OPTIONS if r.evaluation == "eval" and k in r.result]
+    return r.evaluation + (f" ({', '.join(changed)})" if changed else "")
+
+
+# options that make runs of one agent in one environment different experiments, not seeds
+COMPARED_OPTIONS = ("steps", "preset", "pretrain_updates", "demos", "probes", "episode_length", "train_ratio")
+
+
+def runs_section(root, runs, near: float, left_out=()) -> Section:
     s = Section("Runs")
     rows = []
     for r in runs:
         st = metrics.selection_stats([r], near) if r.final and r.trace is not None else {}
-        rows.append([r.name, r.env, r.agent, r.seed, r.start_area, r.budget, r.evaluation if r.final else None,
+        rows.append([r.name, r.env, r.agent, r.seed, r.start_area, r.budget, _evaluation(r) if r.final else None,
                      (len(r.trace["success"]) if r.trace is not None else "?") if r.final else "unfinished",
                      r.result.get("success_rate") if r.final else None, st.get("arm_selections"),
                      st.get("arm_near_mean"), st.get("arm_near_share")])
@@ -111,6 +124,16 @@ def runs_section(root, runs, near: float) -> Section:
     unfinished = [r.name for r in runs if r.final is None]
     s.text.append(f"{len(runs)} run folders below {root}; {len(runs) - len(unfinished)} with a final evaluation."
                   + (f" Unfinished (curves only): {', '.join(unfinished)}." if unfinished else ""))
+    for r, kept in left_out:
+        s.text.append(f"Left out: {r.name}, the same environment, agent, start area and seed as {kept.name} "
+                      f"(a seed counts once: the finished run with the most evaluated steps is kept).")
+    for (env, agent, area), rs in sorted(_group(runs, lambda r: (r.env, r.agent, r.start_area)).items()):
+        differ = {k: sorted({json.dumps(r.config.get(k)) for r in rs}) for k in COMPARED_OPTIONS}
+        differ = {k: v for k, v in differ.items() if len(v) > 1}
+        if differ:
+            s.text.append(f"Note: the {env} {agent} runs ({area} start) pooled as seeds differ in "
+                          + "; ".join(f"{k} ({', '.join(v)})" for k, v in differ.items())
+                          + ": their curves and tables mix experiments.")
     if any(r.evaluation == "eval" for r in runs):
         s.text.append("Tables, maps, failures and oracle agreement read each run's latest `mmdirector eval` where "
                       "the evaluation column says eval (other start poses than the final evaluation's), the final "
@@ -196,14 +219,17 @@ def table2_section(out, main, opts) -> Section:
             steps = sorted({r.result.get("env_steps") for r in rs})
             steps_text = str(steps[0]) if len(steps) == 1 else f"{steps[0]}..{steps[-1]}"
             lo, hi = st["success_ci95"]
+            by_seed = [metrics.selection_stats([r], opts.near)["success_rate"] for r in rs]
+            spread = (min(by_seed), max(by_seed)) if len(by_seed) > 1 else (None, None)
             rows.append([plots.title(env), _title(agent), st["runs"], steps_text, st["trajectories"],
                          f"{st['success_rate']:.2f} ({lo:.2f}-{hi:.2f})" if st["trajectories"] else None,
+                         f"{spread[0]:.2f}-{spread[1]:.2f}" if spread[0] is not None else None,
                          st["arm_selections"], f"{st['arm_near_mean']:.3f}{' *' if few else ''}"
                          if st["arm_selections"] else None, p_share,
                          f"{st['arm_near_share']:.3f}" if st["arm_selections"] else None,
                          st["first_arm_trajectories"], st["first_arm_ratio"],
                          f"{p_ratio[0]:.3f} ({p_ratio[1]})" if p_ratio else None])
-            csv_rows.append([env, agent, st["runs"], steps_text, st["trajectories"], st["success_rate"], lo, hi,
+            csv_rows.append([env, agent, st["runs"], steps_text, st["trajectories"], st["success_rate"], lo, hi, *spread,
                              st["arm_selections"], st["arm_near_mean"], st["arm_near"],
                              st["arm_near_share"], p_share, few,
                              st["first_arm_ratio"], st["first_arm_trajectories"],
@@ -211,16 +237,21 @@ def table2_section(out, main, opts) -> Section:
     if not rows:
         s.text.append("No finished run with final-evaluation traces yet.")
         return s
-    table = Table(["env", "agent", "seeds", "env steps", "trajectories", "success rate (95 % interval)", "arm selections",
+    table = Table(["env", "agent", "seeds", "env steps", "trajectories", "success rate (95 % interval)",
+                   "success by seed (min-max)", "arm selections",
                    f"near share (< {opts.near} m)", "paper near share", "pooled near share", "trajectories with arm",
                    "first-arm ratio", "paper first-arm ratio (trajectories)"], rows,
                   csv_header=["env", "agent", "runs", "env_steps", "trajectories", "success_rate", "success_ci95_lo",
-                              "success_ci95_hi", "arm_selections", "arm_near_mean", "arm_near",
+                              "success_ci95_hi", "success_seed_min", "success_seed_max", "arm_selections",
+                              "arm_near_mean", "arm_near",
                               "arm_near_share", "paper_arm_near_share", "few_arm_selections",
                               "first_arm_ratio", "first_arm_trajectories", "paper_first_arm_ratio",
                               "paper_first_arm_trajectories"], csv_rows=csv_rows)
     s.tables.append(table)
     s.text.append(f"Over the pooled evaluation trajectories (the evaluation of the Runs table) of all seeds. "
+                  f"The 95 % interval is Wilson's over those episodes, taken as independent: it leaves out the "
+                  f"spread between seeds (the seeds share their evaluation start poses), which the success by "
+                  f"seed shows. "
                   f"Near share, as the paper's \"average proportion of arm selection near the goal\": in each "
                   f"trajectory that selects the arm, its arm selections with a 2-D base-goal distance below "
                   f"{opts.near} m over its arm selections, averaged over those trajectories (* fewer than "
@@ -245,7 +276,11 @@ def failures_section(out, main) -> Section:
                          f["collisions"]])
     s.text.append("Failed evaluation episodes (the evaluation of the Runs table), each counted once under the "
                   "first cause that applies: " + "; ".join(f"{k}: {v}" for k, v in metrics.FAILURE_KINDS.items())
-                  + ". Reachability is the ground-truth oracle at the base pose of each decision.")
+                  + ". Reachability is the ground-truth oracle at the base pose of each decision: a "
+                  "collision-free arm configuration within 0.1 m of the goal exists (the IK end pose; not whether "
+                  "the arm actions have a free path there, which the reachability map shows in green), so an arm "
+                  "blocked on its way by an obstacle counts as arm_failed. An episode that selects the arm only "
+                  "where unreachable counts as wrong_selection even if its base never reached a reachable pose.")
     p = paper.FAILURES[("mmdirector", "empty")]
     s.text.append(f"Paper (Empty, MMDirector, after 2M steps): {p['failures']} failures, {p['arm_failed']} arm failed "
                   f"after a correct selection, {p['base_failed']} base never reached a suitable position, "
@@ -396,8 +431,11 @@ def write_report(opts: ReportOptions) -> list:
     runs = load_runs(root, opts.evaluation)
     if not runs:
         raise ConfigError(f"option 'dir': no run folders (with config.json) below {root}")
+    runs, left_out = metrics.distinct_seeds(runs)
+    for r, kept in left_out:
+        print(f"report: left out {r.name}: the same environment, agent, start area and seed as {kept.name}")
     main = [r for r in runs if r.start_area == MAIN_AREA]
-    sections = [runs_section(root, runs, opts.near), curves_section(out, main), maps_section(out, main, opts.maps),
+    sections = [runs_section(root, runs, opts.near, left_out), curves_section(out, main), maps_section(out, main, opts.maps),
                 table2_section(out, main, opts), failures_section(out, main), start_areas_section(out, runs),
                 ablations_section(out, main), oracle_section(out, main, opts.near)]
     sections[0].tables[0].write_csv(os.path.join(out, "runs.csv"))

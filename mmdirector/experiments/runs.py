@@ -123,11 +123,18 @@ def _npz(path):
         return None
 
 
-def final_trace_file(folder: str) -> str | None:
-    """The final evaluation's traces with the most environment steps."""
+def final_trace_file(folder: str, final: dict | None = None) -> str | None:
+    """The traces of the final evaluation final_eval.json (`final`) summarises, those of its
+    step; without one (an unfinished run), or where that file is missing, the final traces
+    with the most environment steps. (A finished run trained on to a larger budget and killed
+    before its new final_eval.json holds newer traces that the old summary does not describe.)"""
     d = os.path.join(folder, "eval_traces")
     if not os.path.isdir(d):
         return None
+    if isinstance(final, dict) and isinstance(final.get("env_steps"), int):
+        path = os.path.join(d, f"final_{final['env_steps']:08d}.npz")
+        if os.path.isfile(path):
+            return path
     files = sorted(f for f in os.listdir(d) if f.startswith("final_") and f.endswith(".npz"))
     return os.path.join(d, files[-1]) if files else None
 
@@ -151,7 +158,7 @@ def load_run(root: str, folder: str, evaluation: str = "final") -> RunData | Non
     if not isinstance(cfg, dict):
         return None
     final = _json(os.path.join(folder, "final_eval.json"))
-    result, trace_file, used = final, final_trace_file(folder), "final"
+    result, trace_file, used = final, final_trace_file(folder, final), "final"
     latest = latest_eval(folder, final.get("env_steps", 0)) if evaluation == "eval" and isinstance(final, dict) else None
     if latest:
         (result, trace_file), used = latest, "eval"

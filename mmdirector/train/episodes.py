@@ -136,8 +136,9 @@ def arm_selection_stats(trajectories: list, near: float = NEAR_GOAL_M) -> dict:
     (per decision) and "length".
 
     arm_near_mean: each trajectory's share of arm selections with a base-goal 2-D distance below
-    `near` (the paper's 0.8 m), averaged over the first_arm_trajectories that select the arm: the
-    paper's "average proportion of arm selection near the goal", whose brackets count them.
+    `near` (the paper's 0.8 m), averaged over the first_arm_trajectories that select the arm: our
+    reading of the paper's "average proportion of arm selection near the goal" (its brackets, printed
+    in the first-arm-ratio column, count the trajectories it averages over).
     arm_near_share: the same share pooled over all arm_selections (arm_near of them near), so a
     trajectory that holds the arm far from the goal for many steps weighs by its steps.
     first_arm_ratio: the first arm selection's index over the trajectory length, averaged over

@@ -268,17 +268,11 @@ class Trainer:
         bar = tqdm(seeds, desc=f"eval {tag}", unit="ep", leave=False, disable=episodes < 20)
         # each episode's draws follow its seed; the training's own random stream is left as it was
         results = evaluation_episodes(self.eval_env, self.agent, bar, keep_first_frames=True)
-        sampled = sorted(self.beh_cfg.sampled_in_eval())
         metrics = selection_metrics(results, self.eval_env)
         os.makedirs(os.path.join(self.run, "eval_traces"), exist_ok=True)
         save_traces(os.path.join(self.run, "eval_traces", f"{tag}_{c['env_steps']:08d}.npz"), results)
-        row = {"env_steps": c["env_steps"], "updates": c["updates"], "tag": tag, "episodes": episodes, **metrics}
-        if sampled:
-            row["eval_sample"] = ",".join(sampled)
-        if self.beh_cfg.arm_latch:
-            row["arm_latch"] = True
-        if self.beh_cfg.select_rollouts:
-            row["select_rollouts"], row["select_greedy"] = self.beh_cfg.select_rollouts, self.beh_cfg.select_greedy
+        row = {"env_steps": c["env_steps"], "updates": c["updates"], "tag": tag, "episodes": episodes, **metrics,
+               **self.evaluation_options()}
         with open(os.path.join(self.run, "eval.jsonl"), "a") as f:
             f.write(json.dumps(row) + "\n")
         self.logger.log(c["env_steps"], {k: v for k, v in metrics.items() if isinstance(v, (int, float))}, "eval",
@@ -287,6 +281,18 @@ class Trainer:
         if self.opts.figures:
             figures.write_all(self, results)
         return metrics
+
+    def evaluation_options(self) -> dict:
+        """How the evaluation policy differs from the default one (levels sampled, the arm
+        latched, the selection by rollouts), as the eval.jsonl row and <tag>_latest.json name it."""
+        cfg, out = self.beh_cfg, {}
+        if sampled := sorted(cfg.sampled_in_eval()):
+            out["eval_sample"] = ",".join(sampled)
+        if cfg.arm_latch:
+            out["arm_latch"] = True
+        if cfg.select_rollouts:
+            out["select_rollouts"], out["select_greedy"] = cfg.select_rollouts, cfg.select_greedy
+        return out
 
     # ---------------------------------------------------------------------------- run
     def train(self):
@@ -400,6 +406,8 @@ def eval_command(opts: EvalOptions) -> int:
         raise ConfigError(f"{path}: no such file; is {opts.run!r} a run folder of `mmdirector train`?")
     if not os.path.exists(os.path.join(opts.run, "checkpoint.pt")):
         raise ConfigError(f"{opts.run}: no checkpoint.pt yet")
+    if opts.episodes < 1:
+        raise ConfigError(f"option 'episodes' must be >= 1, got {opts.episodes}")
     if not re.fullmatch(r"[A-Za-z0-9_]+", opts.tag) or opts.tag in CURVE_TAGS:
         raise ConfigError(f"option 'tag' must be letters, digits and _ and not final, pretrained or periodic "
                           f"(the training run's own evaluations), got {opts.tag!r}")
@@ -425,6 +433,6 @@ def eval_command(opts: EvalOptions) -> int:
     metrics = trainer.evaluate(opts.episodes, opts.tag)
     config.write_json(os.path.join(opts.run, f"{opts.tag}_latest.json"), {
         "env_steps": trainer.counters["env_steps"], "updates": trainer.counters["updates"], "episodes": opts.episodes,
-        **metrics})
+        **metrics, **trainer.evaluation_options()})
     print(json.dumps(metrics, indent=2))
     return 0

@@ -82,7 +82,7 @@ class TrainOptions:
         for name in ("steps", "pretrain_updates", "episode_length", "eval_length", "demo_episodes"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"option {name!r} must be >= 0, got {getattr(self, name)}")
-        for name in ("eval_every", "eval_episodes", "stage_goal_every", "log_every", "capacity"):
+        for name in ("eval_every", "eval_episodes", "final_eval_episodes", "stage_goal_every", "log_every", "capacity"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"option {name!r} must be >= 1, got {getattr(self, name)}")
         if not 0.0 <= self.demo_share <= 1.0:
