@@ -55,8 +55,10 @@ def common_budget(runs: list):
     short = [r for r in with_evals if r.budget < budget]
     drawn = [r for r in with_evals if r.budget >= budget]
     longer = [r for r in drawn if r.budget > budget]
-    note = (f"curves end at {budget} environment steps, the smallest budget common to all {len(drawn)} "
-            f"{'finished ' if finished else ''}runs drawn")
+    note = (f"curves end at {budget} environment steps, the smallest budget the finished runs reached, common to "
+            f"all {len(drawn)} runs drawn" if finished else
+            f"curves end at {budget} environment steps, the smallest budget common to all {len(drawn)} runs "
+            f"(none has finished)")
     if longer:
         limits = [r.name for r in drawn if r.budget == budget]
         note += (f"; truncated there: {', '.join(f'{r.name} ({r.budget})' for r in longer)}; "
