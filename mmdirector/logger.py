@@ -25,7 +25,7 @@ class Logger:
         self.path = os.path.join(directory, "metrics.jsonl")
         if resume_step is not None:
             filter_jsonl(self.path, lambda row: row["step"] <= resume_step and not (stale and stale(row)))
-        self.writer, self._writer_class, self._boards = None, None, {}
+        self.writer, self._boards = None, {}
         self._board_resume = dict(board_resume or {})
         if tensorboard:
             try:
@@ -34,7 +34,7 @@ class Logger:
                 print("logger: tensorboard is not installed; writing metrics.jsonl only")
             else:
                 purge = None if resume_step is None else resume_step + 1
-                self.writer, self._writer_class = SummaryWriter(directory, purge_step=purge), SummaryWriter
+                self.writer = SummaryWriter(directory, purge_step=purge)
 
     def log(self, step: int, metrics: dict, prefix: str = "", tag: str | None = None, board: tuple | None = None):
         """Write scalars {name: number} for `step`; names get `prefix/` when given. `tag` goes into
@@ -58,8 +58,8 @@ class Logger:
             return None
         if name not in self._boards:
             resume = self._board_resume.get(name)
-            self._boards[name] = self._writer_class(os.path.join(self.directory, name),
-                                                    purge_step=None if resume is None else resume + 1)
+            self._boards[name] = type(self.writer)(os.path.join(self.directory, name),
+                                                   purge_step=None if resume is None else resume + 1)
         return self._boards[name]
 
     def image(self, step: int, name: str, image):
@@ -67,15 +67,16 @@ class Logger:
         if self.writer is not None:
             self.writer.add_image(name, image, step, dataformats="HWC")
 
+    def _writers(self):
+        return [self.writer, *self._boards.values()] if self.writer is not None else []
+
     def flush(self):
-        for writer in (self.writer, *self._boards.values()):
-            if writer is not None:
-                writer.flush()
+        for writer in self._writers():
+            writer.flush()
 
     def close(self):
-        for writer in (self.writer, *self._boards.values()):
-            if writer is not None:
-                writer.close()
+        for writer in self._writers():
+            writer.close()
 
 
 def filter_jsonl(path: str, keep):

@@ -81,8 +81,8 @@ def seed_curve(run, budget: int):
         s = row["env_steps"]
         if s not in best or row.get("episodes", 0) >= best[s].get("episodes", 0):
             best[s] = row
-    steps = np.array(sorted(best), float)
-    values = np.array([best[s]["success_rate"] for s in sorted(best)], float)
+    order = sorted(best)
+    steps, values = np.array(order, float), np.array([best[s]["success_rate"] for s in order], float)
     inside = steps <= budget
     if inside.any() and not inside.all() and budget not in best:
         return np.r_[steps[inside], budget], np.r_[values[inside], np.interp(budget, steps, values)]
