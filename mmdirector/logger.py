@@ -19,7 +19,9 @@ class Logger:
     def __init__(self, directory: str, tensorboard: bool = True, resume_step: int | None = None, stale=None,
                  board_resume: dict | None = None):
         """board_resume {name: step}: the resume step of each TensorBoard sub-run that `log`'s
-        `board` writes to (their own x axis; -1: drop all an earlier attempt wrote there)."""
+        `board` writes to (their own x axis; -1: drop all an earlier attempt wrote there); the name
+        "." is the main run, whose resume step is otherwise resume_step (the trainer's: -1 where
+        the pretrained evaluation at step 0 is made again)."""
         os.makedirs(directory, exist_ok=True)
         self.directory = directory
         self.path = os.path.join(directory, "metrics.jsonl")
@@ -33,8 +35,8 @@ class Logger:
             except ImportError:
                 print("logger: tensorboard is not installed; writing metrics.jsonl only")
             else:
-                purge = None if resume_step is None else resume_step + 1
-                self.writer = SummaryWriter(directory, purge_step=purge)
+                main = self._board_resume.get(".", resume_step)
+                self.writer = SummaryWriter(directory, purge_step=None if main is None else main + 1)
 
     def log(self, step: int, metrics: dict, prefix: str = "", tag: str | None = None, board: tuple | None = None):
         """Write scalars {name: number} for `step`; names get `prefix/` when given. `tag` goes into

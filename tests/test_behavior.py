@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from mmdirector.behavior.actor_critic import ActorCritic
-from mmdirector.behavior.config import BehaviorConfig
+from mmdirector.behavior.config import EVALUATION_OPTIONS, BehaviorConfig
 from mmdirector.behavior.hierarchy import Hierarchy, abstract_rewards, worker_windows
 from mmdirector.behavior.rewards import (bootstrap_base, cosine_max, lambda_return, predictive_reachability,
                                          reachability_reward, selector_mu)
@@ -256,6 +256,15 @@ def test_config_validation():
         dataclasses.replace(BehaviorConfig(), horizon=17).validate()
     with pytest.raises(ConfigError, match="manager_reward"):
         dataclasses.replace(BehaviorConfig(), manager_reward="curiosity").validate()
+
+
+def test_evaluation_options_name_what_changed_the_evaluation_policy():
+    """The options the eval.jsonl row and <tag>_latest.json carry (and the report names): none for
+    the default policy, each changed one by a key the report knows."""
+    assert BehaviorConfig().evaluation_options() == {}
+    changed = BehaviorConfig(eval_sample="worker, selector", arm_latch=True, select_rollouts=4).evaluation_options()
+    assert changed == {"eval_sample": "selector,worker", "arm_latch": True, "select_rollouts": 4, "select_greedy": False}
+    assert set(changed) == set(EVALUATION_OPTIONS)
 
 
 def test_goal_autoencoder_adapts_its_kl_scale_and_loads_old_checkpoints():

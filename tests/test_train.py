@@ -430,6 +430,30 @@ def test_pre_training_is_drawn_over_its_updates_in_tensorboard(tmp_path, demos):
     assert [e.step for e in acc.Scalars("train/wm/loss")] == [1, 2, 3]  # not all at environment step 0
 
 
+def test_a_pretrained_evaluation_made_again_is_drawn_once_in_tensorboard(tmp_path, demos, monkeypatch):
+    """Killed after the pretrained evaluation was logged but before the checkpoint after it, a
+    run evaluates again at step 0 on resume; TensorBoard's main run then holds that point once."""
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    kw = dict(steps=0, pretrain_updates=2, tensorboard=True)
+    real = loop.Trainer.save
+
+    def dying(self):
+        if self.counters["next_eval"] > 0:  # the checkpoint after the pretrained evaluation
+            raise KeyboardInterrupt
+        real(self)
+    monkeypatch.setattr(loop.Trainer, "save", dying)
+    with pytest.raises(KeyboardInterrupt):
+        loop.Trainer(_opts(tmp_path, demos, **kw)).train()
+    monkeypatch.setattr(loop.Trainer, "save", real)
+    loop.Trainer(_opts(tmp_path, demos, **kw)).train()
+    acc = EventAccumulator(str(tmp_path / "run"))
+    acc.Reload()
+    assert [e.step for e in acc.Scalars("eval/success_rate")] == [0, 0]  # the made-again pretrained one, the final one
+    rows = [r for r in map(json.loads, open(tmp_path / "run" / "metrics.jsonl")) if "eval/success_rate" in r]
+    assert [r.get("tag") for r in rows] == ["pretrained", "final"]
+
+
 def test_resume_with_other_options_is_an_error(tmp_path, demos):
     loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))
     with pytest.raises(ConfigError, match="seed"):

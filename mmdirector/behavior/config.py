@@ -7,6 +7,8 @@ from dataclasses import dataclass
 from mmdirector.config import ConfigError, option
 
 EVAL_LEVELS = ("selector", "manager", "worker")
+# the options by which an evaluation policy can differ from the default one (BehaviorConfig.evaluation_options)
+EVALUATION_OPTIONS = ("eval_sample", "arm_latch", "select_rollouts", "select_greedy")
 
 
 @dataclass(frozen=True)
@@ -86,6 +88,19 @@ class BehaviorConfig:
             raise ConfigError(f"option 'eval_sample' names {', '.join(map(repr, unknown))}; valid levels are "
                               f"{', '.join(EVAL_LEVELS)} (a comma list, '' for none)")
         return levels
+
+    def evaluation_options(self) -> dict:
+        """How the evaluation policy differs from the default one (levels sampled, the arm latched,
+        the selection by rollouts), as the eval.jsonl row and <tag>_latest.json name it; its keys
+        are among EVALUATION_OPTIONS."""
+        out = {}
+        if sampled := sorted(self.sampled_in_eval()):
+            out["eval_sample"] = ",".join(sampled)
+        if self.arm_latch:
+            out["arm_latch"] = True
+        if self.select_rollouts:
+            out["select_rollouts"], out["select_greedy"] = self.select_rollouts, self.select_greedy
+        return out
 
     def validate(self):
         self.sampled_in_eval()

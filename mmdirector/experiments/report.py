@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mmdirector.behavior.config import EVALUATION_OPTIONS
 from mmdirector.config import ConfigError
 from mmdirector.experiments import metrics, paper, plots
 from mmdirector.experiments.runs import export_runs, load_runs
@@ -97,9 +98,6 @@ def _title(agent):
 
 
 # ------------------------------------------------------------------------------------ sections
-EVALUATION_OPTIONS = ("eval_sample", "arm_latch", "select_rollouts", "select_greedy")  # Trainer.evaluation_options
-
-
 def _evaluation(r) -> str:
     """The evaluation read, with the options of a `mmdirector eval` that changed the policy."""
     changed = [f"{k}={r.result[k]}" for k in EVALUATION_OPTIONS if r.evaluation == "eval" and k in r.result]
@@ -422,7 +420,6 @@ def write_html(path, root, sections):
 
 def write_report(opts: ReportOptions) -> list:
     """Write every file of the report; returns the sections."""
-    from mmdirector.config import ConfigError
     root = opts.dir
     if not os.path.isdir(root):
         raise ConfigError(f"option 'dir': no folder {root}")

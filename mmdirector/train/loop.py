@@ -150,7 +150,8 @@ class Trainer:
                                  step=row["step"], updates=row.get("train/updates", 0),
                                  pretrained=row["step"] == 0 and any(k.startswith("eval/") for k in row),
                                  final=row.get("tag") == "final"),
-                             board_resume={"pretraining": self.counters["pretrain_updates"] if resumed else -1})
+                             board_resume={"pretraining": self.counters["pretrain_updates"] if resumed else -1}
+                             | ({".": -1} if resumed and not evaluation and self._after_checkpoint(pretrained=True) else {}))
         self.last_save = time.time()
         if resumed:
             print(f"train: resumed {self.run} at {self.counters['env_steps']} env steps, "
@@ -272,7 +273,7 @@ class Trainer:
         os.makedirs(os.path.join(self.run, "eval_traces"), exist_ok=True)
         save_traces(os.path.join(self.run, "eval_traces", f"{tag}_{c['env_steps']:08d}.npz"), results)
         row = {"env_steps": c["env_steps"], "updates": c["updates"], "tag": tag, "episodes": episodes, **metrics,
-               **self.evaluation_options()}
+               **self.beh_cfg.evaluation_options()}
         with open(os.path.join(self.run, "eval.jsonl"), "a") as f:
             f.write(json.dumps(row) + "\n")
         self.logger.log(c["env_steps"], {k: v for k, v in metrics.items() if isinstance(v, (int, float))}, "eval",
@@ -281,18 +282,6 @@ class Trainer:
         if self.opts.figures:
             figures.write_all(self, results)
         return metrics
-
-    def evaluation_options(self) -> dict:
-        """How the evaluation policy differs from the default one (levels sampled, the arm
-        latched, the selection by rollouts), as the eval.jsonl row and <tag>_latest.json name it."""
-        cfg, out = self.beh_cfg, {}
-        if sampled := sorted(cfg.sampled_in_eval()):
-            out["eval_sample"] = ",".join(sampled)
-        if cfg.arm_latch:
-            out["arm_latch"] = True
-        if cfg.select_rollouts:
-            out["select_rollouts"], out["select_greedy"] = cfg.select_rollouts, cfg.select_greedy
-        return out
 
     # ---------------------------------------------------------------------------- run
     def train(self):
@@ -433,6 +422,6 @@ def eval_command(opts: EvalOptions) -> int:
     metrics = trainer.evaluate(opts.episodes, opts.tag)
     config.write_json(os.path.join(opts.run, f"{opts.tag}_latest.json"), {
         "env_steps": trainer.counters["env_steps"], "updates": trainer.counters["updates"], "episodes": opts.episodes,
-        **metrics, **trainer.evaluation_options()})
+        **metrics, **trainer.beh_cfg.evaluation_options()})
     print(json.dumps(metrics, indent=2))
     return 0
