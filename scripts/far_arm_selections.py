@@ -12,7 +12,7 @@ import numpy as np
 from mmdirector.experiments.paper import NEAR_GOAL_M
 from mmdirector.experiments.runs import episodes
 from mmdirector.sim.actions import ARM
-from mmdirector.train.episodes import arm_selection_stats
+from mmdirector.experiments.metrics import arm_selection_stats
 
 
 def far_selections(path: str) -> dict:

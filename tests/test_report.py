@@ -14,7 +14,7 @@ from mmdirector.experiments import metrics
 from mmdirector.experiments.report import ReportOptions, write_report
 from mmdirector.experiments.runs import episodes, load_runs
 from mmdirector.sim.actions import NAMES
-from mmdirector.train.episodes import arm_selection_stats
+from mmdirector.experiments.metrics import arm_selection_stats
 from scripts_loader import load_script
 
 
@@ -452,7 +452,7 @@ def test_hold_subgoal_keeps_a_subgoal_for_hold_calls():
 
 
 def test_wilson_interval_on_known_values():
-    from mmdirector.train.episodes import wilson_interval
+    from mmdirector.experiments.metrics import wilson_interval
     assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)  # upper z^2/(n+z^2)
     assert wilson_interval(10, 10) == pytest.approx((0.7225, 1.0), abs=1e-4)
     assert wilson_interval(37, 50) == pytest.approx((0.6045, 0.8413), abs=1e-4)

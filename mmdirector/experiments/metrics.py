@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mmdirector.train.episodes import arm_selection_stats, wilson_interval
+from mmdirector.experiments.paper import NEAR_GOAL_M
 
 # Failed final-evaluation episodes, in this order of precedence (each failure counted once):
 FAILURE_KINDS = {
@@ -22,6 +22,41 @@ FAILURE_KINDS = {
 
 
 # ---------------------------------------------------------------------------------- the runs
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple:
+    """Wilson score interval (95 % for z = 1.96) of a success rate from n Bernoulli episodes:
+    50 episodes at 0.74 give about (0.60, 0.84), so targets like 0.8 need a few hundred."""
+    if n == 0:
+        return (float("nan"), float("nan"))
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
+
+
+def arm_selection_stats(trajectories: list, near: float = NEAR_GOAL_M) -> dict:
+    """Table II's arm-selection numbers over trajectories, each {"selected", "goal_distance_2d"}
+    (per decision) and "length".
+
+    arm_near_mean: each trajectory's share of arm selections with a base-goal 2-D distance below
+    `near` (the paper's 0.8 m), averaged over the first_arm_trajectories that select the arm: our
+    reading of the paper's "average proportion of arm selection near the goal" (its brackets, printed
+    in the first-arm-ratio column, count the trajectories it averages over).
+    arm_near_share: the same share pooled over all arm_selections (arm_near of them near), so a
+    trajectory that holds the arm far from the goal for many steps weighs by its steps.
+    first_arm_ratio: the first arm selection's index over the trajectory length, averaged over
+    the same trajectories."""
+    nan = float("nan")
+    arm = [np.asarray(t["selected"]) == 1 for t in trajectories]
+    near_ = [np.asarray(t["goal_distance_2d"]) < near for t in trajectories]
+    used = [i for i, a in enumerate(arm) if a.any()]
+    n_arm = int(sum(a.sum() for a in arm))
+    n_near = int(sum((a & d).sum() for a, d in zip(arm, near_)))
+    ratios = [int(np.argmax(arm[i])) / trajectories[i]["length"] for i in used]
+    return {"arm_selections": n_arm, "arm_near": n_near, "arm_near_share": n_near / n_arm if n_arm else nan,
+            "arm_near_mean": float(np.mean([near_[i][arm[i]].mean() for i in used])) if used else nan,
+            "first_arm_ratio": float(np.mean(ratios)) if ratios else nan, "first_arm_trajectories": len(ratios)}
+
+
 def distinct_seeds(runs: list):
     """(runs, left out): one run per environment, agent, start area and seed. Where a seed stands
     twice (a copy, or a partial run beside the finished one) the finished one with the most
@@ -107,7 +142,7 @@ def _pooled(runs: list) -> list:
 
 
 def selection_stats(runs: list, near: float) -> dict:
-    """Table II over the pooled evaluation trajectories of runs (train.episodes.arm_selection_stats:
+    """Table II over the pooled evaluation trajectories of runs (arm_selection_stats:
     the near share averaged over trajectories as the paper, and pooled over arm selections; the
     first-arm ratio), with the success rate and the counts behind them."""
     eps = _pooled(runs)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from mmdirector.experiments.metrics import arm_selection_stats, wilson_interval
 from mmdirector.experiments.paper import NEAR_GOAL_M
 from mmdirector.sim import actions as action_table
 
@@ -13,17 +14,6 @@ A = action_table.NUM_ACTIONS
 # (1, 2) selection masks that force one embodiment (agent.decide's and agent.act's mask)
 BASE_MASK = torch.eye(2)[[action_table.BASE]]
 ARM_MASK = torch.eye(2)[[action_table.ARM]]
-
-
-def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple:
-    """Wilson score interval (95 % for z = 1.96) of a success rate from n Bernoulli episodes:
-    50 episodes at 0.74 give about (0.60, 0.84), so targets like 0.8 need a few hundred."""
-    if n == 0:
-        return (float("nan"), float("nan"))
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (float(max(0.0, centre - half)), float(min(1.0, centre + half)))
 
 
 def run_episode(env, agent, seed: int, greedy: bool, keep_frames: bool = False, on_step=None) -> dict:
@@ -129,30 +119,6 @@ def oracle_handover_episode(agent, env, seed: int, on_step=None) -> dict:
         if terminated or truncated:
             break
     return {"success": bool(info["success"]), "oracle_reachable_at": t_arm, "length": t + 1}
-
-
-def arm_selection_stats(trajectories: list, near: float = NEAR_GOAL_M) -> dict:
-    """Table II's arm-selection numbers over trajectories, each {"selected", "goal_distance_2d"}
-    (per decision) and "length".
-
-    arm_near_mean: each trajectory's share of arm selections with a base-goal 2-D distance below
-    `near` (the paper's 0.8 m), averaged over the first_arm_trajectories that select the arm: our
-    reading of the paper's "average proportion of arm selection near the goal" (its brackets, printed
-    in the first-arm-ratio column, count the trajectories it averages over).
-    arm_near_share: the same share pooled over all arm_selections (arm_near of them near), so a
-    trajectory that holds the arm far from the goal for many steps weighs by its steps.
-    first_arm_ratio: the first arm selection's index over the trajectory length, averaged over
-    the same trajectories."""
-    nan = float("nan")
-    arm = [np.asarray(t["selected"]) == 1 for t in trajectories]
-    near_ = [np.asarray(t["goal_distance_2d"]) < near for t in trajectories]
-    used = [i for i, a in enumerate(arm) if a.any()]
-    n_arm = int(sum(a.sum() for a in arm))
-    n_near = int(sum((a & d).sum() for a, d in zip(arm, near_)))
-    ratios = [int(np.argmax(arm[i])) / trajectories[i]["length"] for i in used]
-    return {"arm_selections": n_arm, "arm_near": n_near, "arm_near_share": n_near / n_arm if n_arm else nan,
-            "arm_near_mean": float(np.mean([near_[i][arm[i]].mean() for i in used])) if used else nan,
-            "first_arm_ratio": float(np.mean(ratios)) if ratios else nan, "first_arm_trajectories": len(ratios)}
 
 
 def selection_metrics(episodes: list, env=None, near: float = NEAR_GOAL_M) -> dict:
