@@ -1,5 +1,7 @@
 """The report's numbers, from run folders (runs.RunData): success curves over seeds on a common
 step budget, the Table II selection statistics, the failure breakdown and the oracle agreement.
+The statistics of a set of trajectories (arm_selection_stats, wilson_interval) are numpy only:
+the trainer's evaluations use them too, and the report runs without torch.
 
 Everything pools the evaluations read (the final ones, or `mmdirector eval`'s with
 evaluation=eval) of a group of runs (one agent in one environment, all its seeds): counts add
