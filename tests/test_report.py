@@ -703,3 +703,10 @@ def test_near_misses_script_replays_a_failed_arm_stage(tmp_path):
     np.savez(path, **arrays, success=np.array([False, False]), collision=np.zeros(2, bool), length=np.array([5, 2]))
     with pytest.raises(SystemExit, match="no start seeds"):
         mod.replay(str(path))
+
+
+def test_the_report_runs_without_importing_torch():
+    """`mmdirector report` reads numpy traces only; importing torch would cost it seconds per
+    report (most of a small report's time on 2 cores)."""
+    code = "import sys, mmdirector.experiments.report; assert 'torch' not in sys.modules, 'torch imported'"
+    subprocess.run([sys.executable, "-c", code], check=True)
