@@ -421,6 +421,23 @@ def test_a_final_evaluation_made_again_leaves_one_final_row(tmp_path, demos):
     assert [(r["step"], r.get("tag")) for r in rows] == [(0, "pretrained"), (30, "periodic"), (30, "final")]
 
 
+def test_the_final_evaluation_is_drawn_once_in_its_own_tensorboard_run(tmp_path, demos):
+    """TensorBoard: the final evaluation in the sub-run RUN/final (the main run holds the periodic
+    one at that step), once even when it is made again."""
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    def steps(folder):
+        acc = EventAccumulator(str(folder))
+        acc.Reload()
+        return [e.step for e in acc.Scalars("eval/success_rate")]
+    kw = dict(steps=30, pretrain_updates=0, eval_every=30, tensorboard=True)
+    loop.Trainer(_opts(tmp_path, demos, **kw)).train()
+    (tmp_path / "run" / "final_eval.json").unlink()  # as if killed before it was written
+    loop.Trainer(_opts(tmp_path, demos, **kw)).train()
+    assert steps(tmp_path / "run") == [0, 30] and steps(tmp_path / "run" / "final") == [30]
+
+
 def test_pre_training_is_drawn_over_its_updates_in_tensorboard(tmp_path, demos):
     pytest.importorskip("tensorboard")
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -449,7 +466,7 @@ def test_a_pretrained_evaluation_made_again_is_drawn_once_in_tensorboard(tmp_pat
     loop.Trainer(_opts(tmp_path, demos, **kw)).train()
     acc = EventAccumulator(str(tmp_path / "run"))
     acc.Reload()
-    assert [e.step for e in acc.Scalars("eval/success_rate")] == [0, 0]  # the made-again pretrained one, the final one
+    assert [e.step for e in acc.Scalars("eval/success_rate")] == [0]  # the made-again pretrained one (the final: RUN/final)
     rows = [r for r in map(json.loads, open(tmp_path / "run" / "metrics.jsonl")) if "eval/success_rate" in r]
     assert [r.get("tag") for r in rows] == ["pretrained", "final"]
 

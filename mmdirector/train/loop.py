@@ -150,7 +150,9 @@ class Trainer:
                                  step=row["step"], updates=row.get("train/updates", 0),
                                  pretrained=row["step"] == 0 and any(k.startswith("eval/") for k in row),
                                  final=row.get("tag") == "final"),
-                             board_resume={"pretraining": self.counters["pretrain_updates"] if resumed else -1}
+                             board_resume={"pretraining": self.counters["pretrain_updates"] if resumed else -1,
+                                           "final": self.counters["env_steps"] - self._after_checkpoint(
+                                               step=self.counters["env_steps"], final=True) if resumed else -1}
                              | ({".": -1} if resumed and not evaluation and self._after_checkpoint(pretrained=True) else {}))
         self.last_save = time.time()
         if resumed:
@@ -276,8 +278,10 @@ class Trainer:
                **self.beh_cfg.evaluation_options()}
         with open(os.path.join(self.run, "eval.jsonl"), "a") as f:
             f.write(json.dumps(row) + "\n")
+        # the final evaluation is drawn in TensorBoard's sub-run RUN/final: at the last step the
+        # main run already holds the periodic evaluation under the same names
         self.logger.log(c["env_steps"], {k: v for k, v in metrics.items() if isinstance(v, (int, float))}, "eval",
-                        tag=tag)
+                        tag=tag, board=("final", c["env_steps"]) if tag == "final" else None)
         self.logger.flush()
         if self.opts.figures:
             figures.write_all(self, results)
