@@ -150,10 +150,7 @@ class Trainer:
                                  step=row["step"], updates=row.get("train/updates", 0),
                                  pretrained=row["step"] == 0 and any(k.startswith("eval/") for k in row),
                                  final=row.get("tag") == "final"),
-                             board_resume={"pretraining": self.counters["pretrain_updates"] if resumed else -1,
-                                           "final": self.counters["env_steps"] - self._after_checkpoint(
-                                               step=self.counters["env_steps"], final=True) if resumed else -1}
-                             | ({".": -1} if resumed and not evaluation and self._after_checkpoint(pretrained=True) else {}))
+                             board_resume=self._board_resume(resumed and not evaluation))
         self.last_save = time.time()
         if resumed:
             print(f"train: resumed {self.run} at {self.counters['env_steps']} env steps, "
@@ -199,6 +196,18 @@ class Trainer:
         c = self.counters
         return (step > c["env_steps"] or updates > c["updates"] or (pretrained and c["next_eval"] == 0)
                 or (final and step == c["env_steps"] >= self.opts.steps))
+
+    def _board_resume(self, resumed: bool) -> dict:
+        """The resume step of each TensorBoard sub-run (Logger's board_resume; "." the main run),
+        so that what a resume makes again (_after_checkpoint) is drawn once: the pre-training
+        updates after the checkpoint, a final evaluation made again and, where the pretrained
+        evaluation is made again, the whole main run (it then holds only that)."""
+        c = self.counters
+        if not resumed:
+            return {"pretraining": -1, "final": -1}
+        redo_final = self._after_checkpoint(step=c["env_steps"], final=True)
+        return {"pretraining": c["pretrain_updates"], "final": c["env_steps"] - 1 if redo_final else c["env_steps"],
+                **({".": -1} if self._after_checkpoint(pretrained=True) else {})}
 
     def _prune_evaluations(self):
         """Drop the training's own evaluations (eval.jsonl rows and traces) made after the
