@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from mmdirector.config import ConfigError
 from mmdirector.cli import main
 from mmdirector.experiments import metrics
 from mmdirector.experiments.report import ReportOptions, write_report
@@ -626,6 +627,24 @@ def test_base_progress_script(tmp_path):
                                                        "end_m": 2.95, "reached_reachable_pose": 1}
     with pytest.raises(SystemExit, match="no training episodes"):
         mod.training_successes(str(tmp_path / "missing"))
+
+
+def test_metric_means_script_averages_the_last_steps(tmp_path):
+    """scripts/metric_means.py: the mean of each key over the rows within --last env steps of the
+    run's last row holding them all; rows without a key (evaluations) are left out; a run folder
+    without metrics, or with none of the keys, names the file."""
+    mod = load_script("metric_means")
+    keys = ("a", "b")
+    rows = [{"step": 0, "a": 100.0, "b": 0.0}, {"step": 5000, "a": 2.0, "b": 1.0},
+            {"step": 8000, "a": 4.0, "b": 3.0}, {"step": 9000, "eval/success_rate": 1.0}]
+    (tmp_path / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    m = mod.means(str(tmp_path), keys, last=5000)
+    assert m == {"rows": 2, "steps": (5000, 8000), "a": 3.0, "b": 2.0}
+    assert mod.means(str(tmp_path), keys, last=10000)["a"] == pytest.approx(106 / 3)
+    with pytest.raises(ConfigError, match="no row holds all of a, c"):
+        mod.means(str(tmp_path), ("a", "c"))
+    with pytest.raises(ConfigError, match="missing/metrics.jsonl: no such file"):
+        mod.means(str(tmp_path / "missing"))
 
 
 def test_scripts_print_their_usage_on_bad_command_lines(tmp_path):
