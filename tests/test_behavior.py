@@ -144,6 +144,25 @@ def test_masked_worker_never_emits_the_other_embodiment():
             assert np.all(actions.GROUP[a.numpy()] == m)
 
 
+def test_update_reports_each_critics_share_of_the_advantage():
+    """The actor's advantage is the sum over critics of scale * (return - value) / normaliser; the
+    update reports each critic's normaliser and the std of its weighted share, so that how the
+    critics weigh against each other (e.g. beh.worker_task_scale) can be read from the metrics:
+    two critics with the same rewards and the same networks differ in share by their scale."""
+    T, N, I = 6, 64, 8
+    torch.manual_seed(0)
+    ac = ActorCritic(I, 1, 4, {"task": 10.0, "goal": 1.0}, CFG, 1e-3)
+    ac.critics["goal"].load_state_dict(ac.critics["task"].state_dict())  # the same value network
+    ac.slow["goal"].load_state_dict(ac.slow["task"].state_dict())
+    inputs = torch.randn(T + 1, N, I)
+    acts = torch.nn.functional.one_hot(torch.randint(0, 4, (T, N)), 4).float()[:, :, None]
+    reward = torch.rand(T, N) * 5
+    m = ac.update(inputs, acts, {"task": reward, "goal": reward.clone()})
+    assert m["task_return_scale"] == pytest.approx(m["goal_return_scale"]) and m["task_return_scale"] >= CFG.return_norm_floor
+    assert m["task_advantage_std"] == pytest.approx(10 * m["goal_advantage_std"], rel=1e-5)
+    assert m["advantage_std"] == pytest.approx(11 * m["goal_advantage_std"], rel=1e-5)  # the two shares add
+
+
 def _world_model(num_rays=0):
     torch.manual_seed(0)
     return WorldModel(resolve("tiny"), num_rays)

@@ -114,11 +114,16 @@ class ActorCritic(nn.Module):
                                        self.cfg.lam)  # (T, N)
                 self.norms[name].update(target)
                 base = self.value(name, inputs[:-1])  # (T, N)
-                advantage = advantage + scale * (target - base) / self.norms[name].scale()
+                part = scale * (target - base) / self.norms[name].scale()  # this critic's share of the advantage
+                advantage = advantage + part
             value = self.value(name, inputs[:-1])  # (T, N)
             critic_loss = critic_loss + 0.5 * (value - target).square().mean()
             metrics[f"{name}_return"] = target.mean().item()
             metrics[f"{name}_reward"] = rewards[name].mean().item()
+            # what the actor sees of this critic: its return normaliser and its weighted,
+            # normalised advantage (how the critics weigh against each other, beyond their returns)
+            metrics[f"{name}_return_scale"] = self.norms[name].scale().item()
+            metrics[f"{name}_advantage_std"] = float(part.std()) if part.numel() > 1 else 0.0
         self._step_critic(critic_loss)
         logits = self.logits(inputs[:-1], mask)  # (T, N, G, C)
         logp = (logits * actions).sum((-2, -1))  # (T, N)
