@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Collects the MMDirector ObstacleBase runs at the default worker task scale (x1) with per-seed initial
+# weights (seeds 0 and 1; README.md has the commands) into s0/ and s1/, each with its runs/, reports,
+# the paired comparisons with MMDirector of that seed at x1 with the weights all seeds shared and with
+# Director (scripts/finalize_common.sh's variant), and with the x10 run of that seed, which has per-seed
+# weights too (paired_x10.txt). Run from the repository root; rerun once more of it has finished.
+set -euo pipefail
+source scripts/finalize_common.sh
+f=results/sweep_obase30k_init
+for s in 0 1; do
+  variant $f/s$s runs/sweep_obase30k_init_s$s mmdirector "x1, per-seed initial weights (here)" \
+    "MMDirector (x1, shared initial weights)" $s
+  u=$f/s$s/runs/obstacle_base_mmdirector_s$s/eval_traces x=results/sweep_obase30k_wts10_s$s/runs/obstacle_base_mmdirector_s$s/eval_traces
+  [ -d "$u" ] || continue
+  {
+    for e in final eval; do
+      if [ -f "$u/${e}_00030000.npz" ] && [ -f "$x/${e}_00030000.npz" ]; then
+        paired "seed $s: x1 (here) against x10, both per-seed initial weights, $e (the same start poses)" \
+          "$u/${e}_00030000.npz" "$x/${e}_00030000.npz"
+      fi
+    done
+  } > $f/s$s/paired_x10.txt
+done
