@@ -428,6 +428,8 @@ def test_compare_runs_script(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "first: 0:0.00 50:0.30 100:0.60 100:1.00" in printed and f"{b}: 0:0.00 100:0.90 100:0.00" in printed
     assert os.path.getsize(out) > 0
+    mod.main(out, [f"{a}=first"], pool=(50, 100))  # the periodic evaluations only, not the final
+    assert "periodic evaluations at steps 50-100: 9 of 20 episodes succeed (2 evaluations)" in capsys.readouterr().out
     with pytest.raises(SystemExit, match="not a run folder"):
         mod.main(out, [str(tmp_path / "missing")])
 
