@@ -47,6 +47,6 @@ for f in sweep_obase30k_far_s2 sweep_obase30k_far_s2_director sweep_empty30k_de 
          sweep_obase30k_far_s2_r78 sweep_empty30k_no sweep_obase30k_far_s2_r60 \
          sweep_obase30k_far_r60 sweep_obase30k_noise30 sweep_obase30k_noise30_wts0 sweep_obase30k_sd90 \
          sweep_obase30k_mod_s0 sweep_obase30k_ae6 sweep_obase30k_de_s0 sweep_obase30k_dir_s1 \
-         sweep_obase30k_dv2_s1 sweep_obase30k_dv2_s0 sweep_obase30k_wts10_s1 sweep_obase30k_wts10_s0 obase30k_far_seeds012; do
+         sweep_obase30k_dv2_s1 sweep_obase30k_dv2_s0 sweep_obase30k_wts10_s1 sweep_obase30k_wts10_s0 obase30k_far_seeds012 sweep_obase30k_init; do
   bash results/$f/finalize.sh
 done
