@@ -9,7 +9,7 @@ source scripts/finalize_common.sh
 f=results/sweep_obase30k_init
 for s in 0 1; do
   a=runs/sweep_obase30k_init_s$s/obstacle_base_mmdirector_s$s
-  if [ -f $a/config.json ] && [ ! -f $a/final_eval.json ]; then
+  if [ -f $a/eval.jsonl ] && [ ! -f $a/final_eval.json ]; then
     # not finished (the machine's time ran out): its own evaluations so far, against the two runs of
     # this seed it is the control for, on one plot and pooled over the periodic evaluations they share
     mkdir -p $f/s$s/partial && cp $a/config.json $a/eval.jsonl $a/metrics.jsonl $f/s$s/partial/
