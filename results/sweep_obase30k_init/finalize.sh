@@ -19,7 +19,7 @@ for s in 0 1; do
   mkdir -p $o
   "$PY" scripts/compare_runs.py --pool=7500-$last $o/success_curves.png \
     $a="x1, per-seed initial weights ($lab)" \
-    results/sweep_obase30k_far/runs/obstacle_base_mmdirector_s$s="x1, shared initial weights" \
+    "$(dirname ${DEFAULT_TRACES[$s]})"="x1, shared initial weights" \
     results/sweep_obase30k_wts10_s$s/runs/obstacle_base_mmdirector_s$s="x10, per-seed initial weights" \
     2>&1 | grep -v "argv\[0\]" > $o/periodic.txt
   [ -f $a/final_eval.json ] || continue
