@@ -9,6 +9,7 @@ source scripts/finalize_common.sh
 f=results/sweep_obase30k_init
 for s in 0 1; do
   a=runs/sweep_obase30k_init_s$s/obstacle_base_mmdirector_s$s
+  [ -f $a/eval.jsonl ] || a=$f/s$s/runs/obstacle_base_mmdirector_s$s  # not on this machine: the committed copy
   [ -f $a/eval.jsonl ] || { echo "$f/s$s: no evaluation yet"; continue; }
   # its periodic evaluations against the two runs of this seed it is the control for, on one plot and
   # pooled from 7500 steps on (all three are at 0 before); while it is not finished (the machine's
