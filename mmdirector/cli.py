@@ -2,6 +2,8 @@
 
 Every command takes its options as key=value pairs (nested options with dots), parsed into the
 command's typed options dataclass; `mmdirector COMMAND --help` lists them with their defaults.
+A command in POSITIONAL also takes one bare word first, the value of the option it names
+(`mmdirector analyze selection run=...` is `mmdirector analyze what=selection run=...`).
 Commands are imported lazily so that `mmdirector --help` does not import torch.
 """
 from __future__ import annotations
@@ -29,7 +31,11 @@ COMMANDS = {
               "a grid of agents x envs x seeds of train runs (local processes or Ray); skips finished, resumes"),
     "report": ("mmdirector.experiments.report", "ReportOptions", "report_command",
                "curves, arm-selection maps, Table II, failures, ablations of a sweep folder -> report/index.html"),
+    "analyze": ("mmdirector.experiments.selection", "AnalyzeOptions", "analyze_command",
+                "analyze selection run=RUN: the agent's arm selection at fixed base poses against the oracle"),
 }
+# command -> the option a bare first word after it sets
+POSITIONAL = {"analyze": "what"}
 
 
 def _load(name):
@@ -55,9 +61,12 @@ def main(argv=None) -> int:
     if name not in COMMANDS:
         print(f"mmdirector: unknown command {name!r}\n\n{usage()}", file=sys.stderr)
         return 2
+    if name in POSITIONAL and rest and "=" not in rest[0] and not rest[0].startswith("-"):
+        rest = [f"{POSITIONAL[name]}={rest[0]}", *rest[1:]]
     opts_cls, fn = _load(name)
     if any(a in ("-h", "--help") for a in rest):
-        print(f"usage: mmdirector {name} [key=value ...]\n\n{COMMANDS[name][3]}\n\noptions:")
+        word = f" [{POSITIONAL[name].upper()}]" if name in POSITIONAL else ""
+        print(f"usage: mmdirector {name}{word} [key=value ...]\n\n{COMMANDS[name][3]}\n\noptions:")
         print("\n".join(describe(opts_cls)))
         return 0
     try:

@@ -11,7 +11,7 @@ reach the goal. Per shape (and for the successes) it also prints the first arm a
 base-goal distance at the first arm selection: an arm worker that plays one motion whatever the
 distance shows there.
 
-  python scripts/selection_sequences.py runs/empty_mmdirector_cpu_s0 [--all] [--trace=FILE]
+  python scripts/selection_sequences.py runs/empty_mmdirector_cpu_assisted_s0 [--all] [--trace=FILE]
 """
 from _args import arguments
 import collections

@@ -41,14 +41,16 @@ def write_trace(path, eps):
              length=np.array(n), seed=np.arange(len(eps)))
 
 
-def fake_run(root, name, env, agent, seed, area="far", curve=((0, 0.0), (50, 0.5), (100, 1.0)), eps=None, rmap=True):
+def fake_run(root, name, env, agent, seed, area="far", curve=((0, 0.0), (50, 0.5), (100, 1.0)), eps=None, rmap=True,
+             recipe="assisted"):
     """A run folder as train writes it: config, eval rows (steps, success), final evaluation and its
     traces from `eps` (per decision: selected 0/1, 2-D goal distance, oracle reachable)."""
     eps = eps or [episode([0, 1], [1.0, 0.5], [0, 1], True)]
     run = os.path.join(root, name)
     os.makedirs(os.path.join(run, "eval_traces"))
     with open(os.path.join(run, "config.json"), "w") as f:
-        json.dump({"env": env, "agent": agent, "seed": seed, "start_area": area, "steps": curve[-1][0]}, f)
+        json.dump({"env": env, "agent": agent, "seed": seed, "start_area": area, "steps": curve[-1][0],
+                   **({"recipe": recipe} if recipe else {})}, f)
     with open(os.path.join(run, "eval.jsonl"), "w") as f:
         for i, (steps, rate) in enumerate(curve):
             tag = "pretrained" if i == 0 else "periodic"
@@ -118,7 +120,7 @@ def test_every_file_and_the_page(sweep):
     page = open(os.path.join(out, "index.html")).read()
     images = re.findall(r'<img src="([^"]+)"', page)
     assert len(images) == 6 and all(os.path.exists(os.path.join(out, i)) for i in images)  # relative, present
-    assert page.count("<table>") == 5 and "0.843 (300)" in page and "empty_dg_s0 FAILED" in page
+    assert page.count("<table>") == 6 and "0.843 (300)" in page and "empty_dg_s0 FAILED" in page
 
 
 def test_table2_carries_the_numbers_it_was_given(sweep):
@@ -143,8 +145,8 @@ def test_table2_carries_the_numbers_it_was_given(sweep):
     assert (per_run["arm selections"], float(per_run["near share"]), float(per_run["pooled near share"])) == ("5", 0.625, 0.4)
     assert rows["modified"]["runs"] == "1"  # only its far run: the main tables are the far start area
     md = open(os.path.join(sweep, "report", "table2.md")).read()
-    assert "| Empty | MMDirector | 2 | 100 | 4 | 0.50 (0.15-0.85) | 0.50-0.50 | 6 | 0.667 * | 1.000 | 0.667 | 3 | 0.450 | 0.843 (300) |" in md
-    assert "| Empty | Dreamer | 1 | 100 | 2 | 0.50 (0.09-0.91) | – | 5 | 0.625 * | 0.696 | 0.400 | 2 | 0.250 | 0.802 (300) |" in md
+    assert "| Empty | MMDirector | assisted | 2 | 100 | 4 | 0.50 (0.15-0.85) | 0.50-0.50 | 6 | 0.667 * | 1.000 | 0.667 | 3 | 0.450 | 0.843 (300) |" in md
+    assert "| Empty | Dreamer | assisted | 1 | 100 | 2 | 0.50 (0.09-0.91) | – | 5 | 0.625 * | 0.696 | 0.400 | 2 | 0.250 | 0.802 (300) |" in md
 
 
 def test_near_share_is_averaged_over_trajectories_as_the_paper_and_pooled():
@@ -309,7 +311,7 @@ def test_a_seed_found_twice_counts_once(tmp_path):
     assert table["mmdirector"]["runs"] == "2"
     fake_run(root, "sweep/empty_mmdirector_s2", "empty", "mmdirector", 2, curve=((0, 0.0), (200, 0.5)))
     write_report(ReportOptions(dir=root, out=str(tmp_path / "out"), maps=False))
-    assert "Note: the empty mmdirector runs (far start) pooled as seeds differ in steps (100, 200)" in \
+    assert "Note: the empty mmdirector runs (assisted recipe, far start) pooled as seeds differ in steps (100, 200)" in \
         open(tmp_path / "out" / "report.md").read()
 
 
@@ -336,7 +338,7 @@ def test_missing_sections_are_said_not_failed(tmp_path):
     fake_run(str(tmp_path), "empty_director_s0", "empty", "director", 0, rmap=False)
     os.makedirs(tmp_path / "empty_director_s1")  # unfinished: only its config
     with open(tmp_path / "empty_director_s1" / "config.json", "w") as f:
-        json.dump({"env": "empty", "agent": "director", "seed": 1}, f)
+        json.dump({"env": "empty", "agent": "director", "seed": 1, "recipe": "assisted"}, f)
     assert main(["report", f"dir={tmp_path}", "maps=false"]) == 0
     md = open(tmp_path / "report" / "report.md").read()
     assert "No runs of the modified model" in md and "needs runs of mmdirector and explore" in md
@@ -731,3 +733,34 @@ def test_the_report_runs_without_importing_torch():
     report (most of a small report's time on 2 cores)."""
     code = "import sys, mmdirector.experiments.report; assert 'torch' not in sys.modules, 'torch imported'"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_recipes_are_reported_apart(tmp_path):
+    """Runs of two recipes (and an old folder without recipe=, inferred from its behavior.json)
+    are different experiments: each recipe gets its own sections and folder, Table II at the top
+    holds every recipe's rows, and the paper recipe's section lists the (ours) choices it makes."""
+    root = str(tmp_path)
+    fake_run(root, "empty_mmdirector_assisted_s0", "empty", "mmdirector", 0)
+    fake_run(root, "empty_mmdirector_paper_s0", "empty", "mmdirector", 0, recipe="paper")
+    old = fake_run(root, "old_director_s0", "empty", "director", 0, recipe=None)  # before recipe=: no imitation
+    with open(os.path.join(old, "behavior.json"), "w") as f:
+        json.dump({"worker_imitation": 0.0, "mu_predefined": 0.25}, f)
+    sections = write_report(ReportOptions(dir=root, maps=False))
+    out = os.path.join(root, "report")
+    rows = _csv(os.path.join(out, "table2.csv"))
+    assert sorted((r["agent"], r["recipe"]) for r in rows) == [("director", "paper"), ("mmdirector", "assisted"),
+                                                                ("mmdirector", "paper")]
+    for recipe in ("paper", "assisted"):
+        assert os.path.isfile(os.path.join(out, f"recipe_{recipe}", "table2.csv"))
+        assert os.path.isfile(os.path.join(out, f"recipe_{recipe}", "success_empty.png"))
+    runs = {r["run"]: r["recipe"] for r in _csv(os.path.join(out, "runs.csv"))}
+    assert runs == {"empty_mmdirector_assisted_s0": "assisted", "empty_mmdirector_paper_s0": "paper",
+                    "old_director_s0": "paper"}
+    paper_section = next(s for s in sections if s.title.startswith("Recipe: paper"))
+    ours = {row[0]: row[1] for row in paper_section.tables[0].rows}
+    # the old folder's behavior.json lacks selector_actor: BehaviorConfig's (ours) default stands for it;
+    # the new paper run, at the paper's actor, makes no choice there
+    assert ours["mu_predefined"] == "0.25, 0.3" and ours["selector_actor"] == '"boltzmann"'
+    assert "arm_latch" not in ours
+    page = open(os.path.join(out, "index.html")).read()
+    assert all(os.path.exists(os.path.join(out, i)) for i in re.findall(r'<img src="([^"]+)"', page))

@@ -569,3 +569,13 @@ def test_unknown_and_ill_typed_options_are_named():
     with pytest.raises(ConfigError, match="option 'final_eval_episodes' must be >= 1, got 0"):
         override(TrainOptions(), {"final_eval_episodes": "0"}).validate()  # not a crash after the whole training
     assert main(["train", "stepz=3"]) == 2
+
+
+def test_de_trains_without_stage_goals(tmp_path, demos):
+    """de (demos as experience, not as goals): the loop never computes stg1 / stg2, so they stay
+    zero; mmdirector's are the demos' stage ends."""
+    for agent, computed in (("de", False), ("mmdirector", True)):
+        t = loop.Trainer(_opts(tmp_path / agent, demos, agent=agent, steps=30, pretrain_updates=2))
+        t.train()
+        stg = torch.cat([t.agent.beh.stg1, t.agent.beh.stg2])
+        assert bool(stg.abs().sum() > 0) == computed, agent

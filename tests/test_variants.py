@@ -49,7 +49,7 @@ def test_every_configuration_trains_and_acts(name):
     assert any(k.startswith("manager/") for k in metrics) == beh.manager
     if beh.worker_imitation:
         assert any("imitation_loss" in k for k in metrics if k.startswith("worker/"))
-    if beh.manager_imitation:
+    if beh.manager_imitation and beh.manager:
         assert any("imitation_loss" in k for k in metrics if k.startswith("manager/"))
     obs, _ = env.reset(seed=0)
     carry = None
@@ -325,3 +325,89 @@ def test_evaluation_episodes_replay_from_their_seeds_and_leave_the_stream():
         draws.append(trace(run_episode(env, agent, 6, greedy=True)))
     assert draws[0] != draws[1]
     env.close()
+
+
+@pytest.mark.parametrize("name, uses_goals", [("de", False), ("no", False), ("mmdirector", True)])
+def test_stage_goals_reach_the_policies_only_with_demos_as_goals(name, uses_goals):
+    """de and no (demos_as_goals=false): changing stg1 / stg2 changes no output of any level, nor
+    the manager's imitation; mmdirector's selector and manager see them."""
+    torch.manual_seed(0)
+    beh = dataclasses.replace(resolve_behavior(TrainOptions(env="empty", agent=name, preset="tiny")), manager_imitation=1.0)
+    assert beh.demos_as_goals == uses_goals
+    agent = Agent(resolve("tiny"), beh, 0)
+    h = agent.beh
+    with torch.no_grad():  # output layers start at zero: random weights make every input count
+        for p in h.parameters():
+            p.normal_(0, 0.3)
+    feat = torch.randn(8, agent.wm.rssm.feat_dim)
+    mask = torch.tensor([[1.0, 0.0], [0.0, 1.0]]).repeat(4, 1)
+
+    def outputs():
+        code_in = torch.cat([feat, h.manager_goal(mask), mask], -1)
+        return (h.selector.logits(h.selector_inputs(feat)), h.selector.value("reach", h.selector_inputs(feat)),
+                h.manager.logits(code_in))
+
+    before = outputs()
+    h.stg1.normal_()
+    h.stg2.normal_()
+    after = outputs()
+    same = [torch.allclose(a, b) for a, b in zip(before, after)]
+    assert same == [not uses_goals] * 3
+
+
+
+def test_recipes_pick_the_loss_terms_and_the_preset_the_sizes():
+    paper = resolve_behavior(TrainOptions(agent="mmdirector", preset="cpu", recipe="paper"))
+    assisted = resolve_behavior(TrainOptions(agent="mmdirector", preset="cpu", recipe="assisted"))
+    # sizes and the optimiser settings that go with them: the preset's, under either recipe
+    for k in ("units", "layers", "starts", "goal_units", "goal_layers", "goal_kl_target", "slow_every"):
+        assert getattr(paper, k) == getattr(assisted, k), k
+    # the paper's losses: no imitation in Empty, its selector actor, collisions over the whole rollout
+    assert (paper.manager_imitation, paper.worker_imitation, paper.actor_lr) == (0.0, 0.0, 1e-4)
+    assert paper.selector_actor == "paper" and not paper.collision_until_success and paper.collision_coef == -0.1
+    assert (assisted.manager_imitation, assisted.worker_imitation, assisted.worker_imitation_on, assisted.actor_lr) == \
+        (1.0, 1.0, "all", 3e-4)
+    # imitation only where the paper uses it: the manager in ObstacleBase, the modified model's arm actions
+    ob = {a: resolve_behavior(TrainOptions(env="obstacle_base", agent=a, preset="cpu", recipe="paper"))
+          for a in ("mmdirector", "director", "de", "dreamerv2", "dreamerv2_relaxed")}
+    assert [ob[a].manager_imitation for a in ob] == [1.0, 1.0, 1.0, 0.0, 0.0] and ob["dreamerv2_relaxed"].collision_coef == -0.01
+    modified = resolve_behavior(TrainOptions(agent="modified", preset="cpu", recipe="paper"))
+    assert modified.worker_imitation == 1.0 and modified.worker_imitation_on == "arm" and modified.separate_networks
+    assert modified.stage_goal_by_selection and modified.manager_imitation == 0.0
+    # the default recipe and the run folder carry it
+    assert TrainOptions().recipe == "assisted"
+    assert TrainOptions(recipe="paper").run_dir == "runs/empty_mmdirector_cpu_paper_s0"
+    with pytest.raises(ConfigError, match="recipe.*'bogus'"):
+        TrainOptions(recipe="bogus").validate()
+
+
+def test_old_run_folders_get_the_recipe_their_imitation_shows(tmp_path):
+    """A run folder made before recipe= existed: assisted where the worker imitated all demo
+    actions (behavior.json), paper otherwise or without a behavior.json."""
+    import json
+    from mmdirector import config
+    from mmdirector.experiments.runs import load_run
+    from mmdirector.train.options import load_run_options
+    from mmdirector.train.variants import infer_recipe, ours_choices
+    for name, behavior, expected in (("a", {"worker_imitation": 1.0, "worker_imitation_on": "all"}, "assisted"),
+                                     ("p", {"worker_imitation": 0.0, "worker_imitation_on": "all"}, "paper"),
+                                     ("m", {"worker_imitation": 1.0, "worker_imitation_on": "arm"}, "paper"),
+                                     ("n", None, "paper")):
+        folder = tmp_path / name
+        folder.mkdir()
+        given = config.to_dict(TrainOptions(run=str(folder)))
+        del given["recipe"]
+        (folder / "config.json").write_text(json.dumps(given))
+        if behavior is not None:
+            (folder / "behavior.json").write_text(json.dumps(behavior))
+        assert load_run_options(str(folder)).recipe == expected, name
+        assert load_run(str(tmp_path), str(folder)).recipe == expected, name
+        assert infer_recipe(behavior) == expected
+    # a folder that names its recipe keeps it
+    (tmp_path / "n" / "config.json").write_text(json.dumps(config.to_dict(TrainOptions(recipe="assisted"))))
+    assert load_run_options(str(tmp_path / "n")).recipe == "assisted"
+    ours = {name for name, _, _ in ours_choices(resolve_behavior(TrainOptions(recipe="paper")))}
+    assert {"mu_predefined", "epsilon_worker", "return_norm_floor"} <= ours
+    assert not ours & {"selector_actor", "collision_until_success", "select_rollouts"}  # the paper's rule there
+    assisted = {name for name, _, _ in ours_choices(resolve_behavior(TrainOptions(recipe="assisted")))}
+    assert {"selector_actor", "collision_until_success"} <= assisted

@@ -17,7 +17,7 @@ class BehaviorConfig:
     selector: bool = option(True, "three levels with the selector; false = no embodiment selection (Director, DreamerV2)")
     manager: bool = option(True, "manager + worker; false = flat worker conditioned on the final goal stg2")
     manager_reward: str = option("progress", "progress (paper) or explore (Director's exploration reward)")
-    demos_as_goals: bool = option(True, "stage goals stg1/stg2 from the demos as policy inputs and progress reward")
+    demos_as_goals: bool = option(True, "stage goals stg1/stg2 from the demos as policy inputs and progress reward; false (de, no): no stage goal enters any policy input, the manager's goal or its imitation, and none is computed")
     # the paper's modified MMDirector (and its ObstacleBase protocol)
     stage_goal_by_selection: bool = option(False, "modified: the manager's stage goal is stg1 while the base is selected, stg2 for the arm")
     separate_networks: bool = option(False, "modified: fully separate base and arm networks at manager and worker level")
@@ -143,6 +143,9 @@ class BehaviorConfig:
             raise ConfigError("options 'worker_imitation' and 'manager_imitation' must be >= 0")
         if self.stage_goal_by_selection and not (self.selector and self.demos_as_goals):
             raise ConfigError("stage_goal_by_selection=true needs selector=true and demos_as_goals=true")
+        if not self.manager and not self.demos_as_goals:
+            raise ConfigError("manager=false needs demos_as_goals=true (without a manager the worker's goal is "
+                              "the final stage goal stg2)")
         if self.manager_reward == "progress" and not self.demos_as_goals:
             raise ConfigError("manager_reward=progress needs demos_as_goals=true (the progress reward is "
                               "the similarity to the final goal stg2); use manager_reward=explore")

@@ -44,12 +44,15 @@ class Hierarchy(nn.Module):
         self.cfg = cfg
         A = action_table.NUM_ACTIONS
         D, F_ = deter_dim, feat_dim
+        # the stage goals' width in the policies' inputs: without demos as goals (de, no) no stage
+        # goal enters any policy, so the selector sees the state alone and the manager the state and mask
+        G = D if cfg.demos_as_goals else 0
         self.goal_ae = GoalAutoencoder(D, cfg.code_groups, cfg.code_classes, cfg.goal_units or cfg.units,
                                        cfg.goal_layers or cfg.layers, cfg.goal_lr, cfg.goal_kl_scale, cfg.goal_kl_target)
-        self.selector = ActorCritic(F_ + 2 * D, 1, M, {"reach": 1.0}, cfg, cfg.entropy_selector, mode="q",
+        self.selector = ActorCritic(F_ + 2 * G, 1, M, {"reach": 1.0}, cfg, cfg.entropy_selector, mode="q",
                                     slow_every=cfg.selector_slow_every)
         second = "progress" if cfg.manager_reward == "progress" else "explore"
-        make_manager = lambda: ActorCritic(F_ + D + M, cfg.code_groups, cfg.code_classes, {
+        make_manager = lambda: ActorCritic(F_ + G + M, cfg.code_groups, cfg.code_classes, {
             "task": cfg.task_scale, "collision": cfg.collision_coef, second: cfg.progress_scale}, cfg, cfg.entropy_manager)
         make_worker = lambda: ActorCritic(F_ + D + M, 1, A, {
             "task": cfg.worker_task_scale, "collision": cfg.collision_coef, "goal": cfg.goal_scale}, cfg, cfg.entropy_worker)
@@ -67,8 +70,12 @@ class Hierarchy(nn.Module):
         return self.stg1.expand(n, -1), self.stg2.expand(n, -1)
 
     def selector_inputs(self, feat):
+        """(N, F) -> (N, F + 2D): the state and the stage goals stg1, stg2; the state alone (N, F)
+        without demos as goals."""
+        if not self.cfg.demos_as_goals:
+            return feat
         stg1, stg2 = self._goals(feat.shape[0], feat.device)
-        return torch.cat([feat, stg1, stg2], -1)  # (N, F + 2D)
+        return torch.cat([feat, stg1, stg2], -1)
 
     def allowed(self, mask):
         """Embodiment one-hot (N, M) -> allowed actions (N, A); an all-ones mask allows every action."""
@@ -82,7 +89,10 @@ class Hierarchy(nn.Module):
 
     def manager_goal(self, mask):
         """The manager's stage goal (..., D): stg2 (paper), or with stage_goal_by_selection stg1
-        while the base is selected and stg2 for the arm (the modified MMDirector)."""
+        while the base is selected and stg2 for the arm (the modified MMDirector); without demos
+        as goals none (..., 0)."""
+        if not self.cfg.demos_as_goals:
+            return mask.new_zeros(*mask.shape[:-1], 0)
         if self.cfg.stage_goal_by_selection:
             return mask[..., :1] * self.stg1 + mask[..., 1:] * self.stg2
         return self.stg2.expand(*mask.shape[:-1], -1)

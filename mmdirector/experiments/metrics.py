@@ -60,13 +60,13 @@ def arm_selection_stats(trajectories: list, near: float = NEAR_GOAL_M) -> dict:
 
 
 def distinct_seeds(runs: list):
-    """(runs, left out): one run per environment, agent, start area and seed. Where a seed stands
+    """(runs, left out): one run per environment, agent, recipe, start area and seed. Where a seed stands
     twice (a copy, or a partial run beside the finished one) the finished one with the most
     evaluated steps is kept (of equals the first by name); left out: [(run, the run kept)]."""
     kept, left_out = {}, []
     rank = lambda r: (r.final is not None, r.budget)  # noqa: E731
     for r in runs:
-        key = (r.env, r.agent, r.start_area, r.seed)
+        key = (r.env, r.agent, getattr(r, "recipe", None), r.start_area, r.seed)
         if key not in kept:
             kept[key] = r
         elif rank(r) > rank(kept[key]):
@@ -194,16 +194,41 @@ def first_arm_distances(runs: list) -> dict:
     return out
 
 
+def agreement(arm, reachable) -> dict:
+    """Precision and recall of "arm selected" against an oracle's labels, per decision: arm (N,)
+    and reachable (N,) bool. precision = both / arm_selections, recall = both / reachable (nan
+    where the count under it is 0), with the counts behind them (decisions, arm_selections,
+    reachable, both)."""
+    arm, reach = np.asarray(arm, bool).ravel(), np.asarray(reachable, bool).ravel()
+    if arm.shape != reach.shape:
+        raise ValueError(f"agreement: {arm.size} selections against {reach.size} oracle labels")
+    both, n_arm, n_reach = int((arm & reach).sum()), int(arm.sum()), int(reach.sum())
+    return {"decisions": int(arm.size), "arm_selections": n_arm, "reachable": n_reach, "both": both,
+            "precision": both / n_arm if n_arm else float("nan"), "recall": both / n_reach if n_reach else float("nan")}
+
+
+def distance_curve(distance, values: dict, width: float = 0.1) -> dict:
+    """Means of per-decision values in bins of the base-goal 2-D distance [m] of width `width`
+    (the first bin starts at 0; bins without a decision are left out): distance (N,), values
+    {name: (N,) numbers or bools} -> {"lo", "hi", "decisions", name...}, each a list over the
+    bins (K,)."""
+    distance = np.asarray(distance, float).ravel()
+    if width <= 0:
+        raise ValueError(f"distance_curve: bin width must be > 0, got {width}")
+    index = np.floor(distance / width + 1e-9).astype(np.int64)  # 0.7 m is in [0.7, 0.8), not [0.6, 0.7)
+    bins = np.unique(index)
+    out = {"lo": [round(float(b * width), 6) for b in bins], "hi": [round(float((b + 1) * width), 6) for b in bins],
+           "decisions": [int((index == b).sum()) for b in bins]}
+    for name, v in values.items():
+        v = np.asarray(v, float).ravel()
+        out[name] = [float(v[index == b].mean()) for b in bins]
+    return out
+
+
 def oracle_agreement(runs: list) -> dict:
     """Precision and recall of "arm selected" against the oracle's reachability over the pooled
-    final-evaluation decisions, with the counts behind them."""
+    final-evaluation decisions, with the counts behind them (agreement)."""
     eps = [e for e in _pooled(runs) if e["reachable"] is not None]
     if not eps:
-        return {"decisions": 0, "arm_selections": 0, "reachable": 0, "both": 0,
-                "precision": float("nan"), "recall": float("nan")}
-    arm = np.concatenate([e["selected"] == 1 for e in eps])
-    reach = np.concatenate([e["reachable"] for e in eps])
-    both = int((arm & reach).sum())
-    return {"decisions": int(arm.size), "arm_selections": int(arm.sum()), "reachable": int(reach.sum()), "both": both,
-            "precision": both / arm.sum() if arm.any() else float("nan"),
-            "recall": both / reach.sum() if reach.any() else float("nan")}
+        return agreement(np.zeros(0, bool), np.zeros(0, bool))
+    return agreement(np.concatenate([e["selected"] == 1 for e in eps]), np.concatenate([e["reachable"] for e in eps]))

@@ -4,7 +4,7 @@ Writes into SWEEP_DIR/report/ (or out=):
 
   index.html                  everything below on one page (images relative, tables inline)
   report.md                   the same text and tables in markdown
-  runs.csv                    every run folder found: env, agent, seed, start area, budget, evaluation, success
+  runs.csv                    every run folder found: env, agent, recipe, seed, start area, budget, evaluation, success
   success_<env>.png           success-rate curves, one line per agent, all cut to the smallest common budget
   arm_selections_<env>.png    base placements of the arm selections (successful evaluation trajectories)
   table2.md, table2.csv       Table II with the counts behind each value and the paper's numbers beside ours
@@ -12,6 +12,11 @@ Writes into SWEEP_DIR/report/ (or out=):
   start_areas.md, .csv        an agent across start areas (the modified model), start_areas_<env>_<agent>.png
   ablation_<env>.png          progress vs exploration reward, hierarchical vs flat
   oracle.md, oracle.csv       precision / recall of the arm selections against the oracle, oracle_<env>.png
+
+Runs of different recipes (train's recipe=) are different experiments: with more than one in the
+folder, each recipe's sections (from the curves on) are written into recipe_<name>/, titled with the
+recipe, and table2.md/.csv at the top hold every recipe's rows. Each recipe's first section lists
+the choices of this implementation (BehaviorConfig's (ours) options) its runs make.
 
 With export=DEST it also copies each run folder's small files (runs.export_runs) into DEST: the
 report of DEST is the same, and DEST copied into a sweep folder on another machine makes the
@@ -36,6 +41,7 @@ from mmdirector.config import ConfigError
 from mmdirector.experiments import metrics, paper, plots
 from mmdirector.experiments.runs import export_runs, load_runs
 from mmdirector.experiments.tables import Table
+from mmdirector.train.variants import RECIPES, ours_choices
 
 MAIN_AREA = "far"
 AGENT_ORDER = ("mmdirector", "director", "director_relaxed", "dreamerv2", "dreamerv2_relaxed", "de", "dg", "no", "flat",
@@ -113,11 +119,11 @@ def runs_section(root, runs, near: float, left_out=()) -> Section:
     rows = []
     for r in runs:
         st = metrics.selection_stats([r], near) if r.final and r.trace is not None else {}
-        rows.append([r.name, r.env, r.agent, r.seed, r.start_area, r.budget, _evaluation(r) if r.final else None,
+        rows.append([r.name, r.env, r.agent, r.recipe, r.seed, r.start_area, r.budget, _evaluation(r) if r.final else None,
                      (len(r.trace["success"]) if r.trace is not None else "?") if r.final else "unfinished",
                      r.result.get("success_rate") if r.final else None, st.get("arm_selections"),
                      st.get("arm_near_mean"), st.get("arm_near_share")])
-    s.tables.append(Table(["run", "env", "agent", "seed", "start area", "evaluated steps", "evaluation",
+    s.tables.append(Table(["run", "env", "agent", "recipe", "seed", "start area", "evaluated steps", "evaluation",
                            "episodes", "success", "arm selections", "near share", "pooled near share"], rows))
     unfinished = [r.name for r in runs if r.final is None]
     s.text.append(f"{len(runs)} run folders below {root}; {len(runs) - len(unfinished)} with a final evaluation."
@@ -125,11 +131,11 @@ def runs_section(root, runs, near: float, left_out=()) -> Section:
     for r, kept in left_out:
         s.text.append(f"Left out: {r.name}, the same environment, agent, start area and seed as {kept.name} "
                       f"(a seed counts once: the finished run with the most evaluated steps is kept).")
-    for (env, agent, area), rs in sorted(_group(runs, lambda r: (r.env, r.agent, r.start_area)).items()):
+    for (env, agent, recipe, area), rs in sorted(_group(runs, lambda r: (r.env, r.agent, r.recipe, r.start_area)).items()):
         differ = {k: sorted({json.dumps(r.config.get(k)) for r in rs}) for k in COMPARED_OPTIONS}
         differ = {k: v for k, v in differ.items() if len(v) > 1}
         if differ:
-            s.text.append(f"Note: the {env} {agent} runs ({area} start) pooled as seeds differ in "
+            s.text.append(f"Note: the {env} {agent} runs ({recipe} recipe, {area} start) pooled as seeds differ in "
                           + "; ".join(f"{k} ({', '.join(v)})" for k, v in differ.items())
                           + ": their curves and tables mix experiments.")
     if any(r.evaluation == "eval" for r in runs):
@@ -147,6 +153,31 @@ def runs_section(root, runs, near: float, left_out=()) -> Section:
             s.text.append(f"Sweep status: pending {', '.join(status['pending'])}.")
     except (OSError, ValueError):
         pass
+    return s
+
+
+def recipe_section(recipe: str, runs) -> Section:
+    """What the recipe trains with, and the choices of this implementation (BehaviorConfig's
+    options marked (ours)) the runs still make, with their values."""
+    s = Section(f"Recipe: {recipe}")
+    s.text.append(f"recipe={recipe}: " + {
+        "paper": "the paper's loss terms wherever the paper specifies them (imitation only where the paper uses it, "
+                 "the selector actor -ln pi(m|s) sg(q(s, m)) - eta H, collisions over the whole imagined rollout).",
+        "assisted": "(ours) the 2-core recipe: imitation of the demos' subgoal codes (manager) and of all their "
+                    "actions (worker), actor learning rate 3e-4, on top of the defaults below."}.get(recipe, "unknown."))
+    if recipe in RECIPES:
+        s.text.append("Set by the recipe: " + ", ".join(f"{k}={v}" for k, v in RECIPES[recipe].items()) + ".")
+    missing = sum(1 for r in runs if not r.behavior)
+    s.text.append("Choices of this implementation (marked (ours) in BehaviorConfig) that these runs make where the paper "
+                  "is silent or differs; the values are those of the runs' behavior.json"
+                  + (f" ({missing} of {len(runs)} runs have none: BehaviorConfig's defaults with the recipe's "
+                     "settings stand for them)" if missing else "") + ".")
+    rows = {}
+    for r in runs:
+        for name, value, text in ours_choices(r.behavior or RECIPES.get(recipe, {})):
+            rows.setdefault(name, [name, set(), text.removeprefix("(ours)").strip(" ;")])[1].add(json.dumps(value))
+    rows = [[name, ", ".join(sorted(values)), text] for name, values, text in rows.values()]
+    s.tables.append(Table(["option", "value in these runs", "what it does"], rows))
     return s
 
 
@@ -219,7 +250,7 @@ def table2_section(out, main, opts) -> Section:
             lo, hi = st["success_ci95"]
             by_seed = [metrics.selection_stats([r], opts.near)["success_rate"] for r in rs]
             spread = (min(by_seed), max(by_seed)) if len(by_seed) > 1 else (None, None)
-            rows.append([plots.title(env), _title(agent), st["runs"], steps_text, st["trajectories"],
+            rows.append([plots.title(env), _title(agent), rs[0].recipe, st["runs"], steps_text, st["trajectories"],
                          f"{st['success_rate']:.2f} ({lo:.2f}-{hi:.2f})" if st["trajectories"] else None,
                          f"{spread[0]:.2f}-{spread[1]:.2f}" if spread[0] is not None else None,
                          st["arm_selections"], f"{st['arm_near_mean']:.3f}{' *' if few else ''}"
@@ -227,7 +258,7 @@ def table2_section(out, main, opts) -> Section:
                          f"{st['arm_near_share']:.3f}" if st["arm_selections"] else None,
                          st["first_arm_trajectories"], st["first_arm_ratio"],
                          f"{p_ratio[0]:.3f} ({p_ratio[1]})" if p_ratio else None])
-            csv_rows.append([env, agent, st["runs"], steps_text, st["trajectories"], st["success_rate"], lo, hi, *spread,
+            csv_rows.append([env, agent, rs[0].recipe, st["runs"], steps_text, st["trajectories"], st["success_rate"], lo, hi, *spread,
                              st["arm_selections"], st["arm_near_mean"], st["arm_near"],
                              st["arm_near_share"], p_share, few,
                              st["first_arm_ratio"], st["first_arm_trajectories"],
@@ -235,11 +266,11 @@ def table2_section(out, main, opts) -> Section:
     if not rows:
         s.text.append("No finished run with final-evaluation traces yet.")
         return s
-    table = Table(["env", "agent", "seeds", "env steps", "trajectories", "success rate (95 % interval)",
+    table = Table(["env", "agent", "recipe", "seeds", "env steps", "trajectories", "success rate (95 % interval)",
                    "success by seed (min-max)", "arm selections",
                    f"near share (< {opts.near} m)", "paper near share", "pooled near share", "trajectories with arm",
                    "first-arm ratio", "paper first-arm ratio (trajectories)"], rows,
-                  csv_header=["env", "agent", "runs", "env_steps", "trajectories", "success_rate", "success_ci95_lo",
+                  csv_header=["env", "agent", "recipe", "runs", "env_steps", "trajectories", "success_rate", "success_ci95_lo",
                               "success_ci95_hi", "success_seed_min", "success_seed_max", "arm_selections",
                               "arm_near_mean", "arm_near",
                               "arm_near_share", "paper_arm_near_share", "few_arm_selections",
@@ -431,10 +462,32 @@ def write_report(opts: ReportOptions) -> list:
     runs, left_out = metrics.distinct_seeds(runs)
     for r, kept in left_out:
         print(f"report: left out {r.name}: the same environment, agent, start area and seed as {kept.name}")
-    main = [r for r in runs if r.start_area == MAIN_AREA]
-    sections = [runs_section(root, runs, opts.near, left_out), curves_section(out, main), maps_section(out, main, opts.maps),
-                table2_section(out, main, opts), failures_section(out, main), start_areas_section(out, runs),
-                ablations_section(out, main), oracle_section(out, main, opts.near)]
+    sections = [runs_section(root, runs, opts.near, left_out)]
+    recipes = sorted({r.recipe for r in runs}, key=lambda x: (list(RECIPES).index(x) if x in RECIPES else len(RECIPES), x))
+    table2_rows, table2 = [], None
+    for recipe in recipes:
+        # one set of sections per recipe (a paper run and an assisted run are different experiments);
+        # with several, each set's files go to <out>/recipe_<name>/ and its titles name the recipe
+        these = [r for r in runs if r.recipe == recipe]
+        sub = out if len(recipes) == 1 else os.path.join(out, f"recipe_{recipe}")
+        os.makedirs(sub, exist_ok=True)
+        main = [r for r in these if r.start_area == MAIN_AREA]
+        part = [recipe_section(recipe, these), curves_section(sub, main), maps_section(sub, main, opts.maps),
+                table2_section(sub, main, opts), failures_section(sub, main), start_areas_section(sub, these),
+                ablations_section(sub, main), oracle_section(sub, main, opts.near)]
+        if part[3].tables:
+            table2 = part[3].tables[0]
+            table2_rows.append(table2)
+        if len(recipes) > 1:
+            for s in part:
+                s.title = f"{s.title} (recipe {recipe})"
+                s.images = [f"recipe_{recipe}/{img}" for img in s.images]
+        sections += part
+    if len(recipes) > 1 and table2_rows:  # agent x recipe x environment in one table
+        both = Table(table2.header, [row for t in table2_rows for row in t.rows], table2.csv_header,
+                     [row for t in table2_rows for row in t.csv_rows])
+        both.write_csv(os.path.join(out, "table2.csv"))
+        _write_md(os.path.join(out, "table2.md"), Section("Table II: selection of arm motion, every recipe", tables=[both]))
     sections[0].tables[0].write_csv(os.path.join(out, "runs.csv"))
     with open(os.path.join(out, "report.md"), "w") as f:
         f.write(f"# MMDirector report: {os.path.abspath(root)}\n\n" + "\n".join(_markdown(s) for s in sections))

@@ -26,6 +26,7 @@ import numpy as np
 
 from mmdirector.config import ConfigError
 from mmdirector.sim.scenes import is_scene_file, scene_name
+from mmdirector.train.variants import infer_recipe
 
 SKIP_DIRS = {"report", "demos", "episodes", "eval_traces"}
 # What `export_runs` copies of a run folder: what a report reads, what a sweep needs to skip the
@@ -49,6 +50,13 @@ class RunData:
     rmap: dict | None = field(default=None, repr=False)
     result: dict | None = None  # the metrics of the evaluation read: final_eval.json or eval_latest.json
     evaluation: str = "final"   # which one: "final" or "eval"
+    behavior: dict | None = None  # behavior.json: the resolved behaviour options
+
+    @property
+    def recipe(self) -> str:
+        """train's recipe= (the loss terms); for a folder made before it existed, inferred from
+        behavior.json (train/variants.py infer_recipe)."""
+        return self.config.get("recipe") or infer_recipe(self.behavior)
 
     @property
     def env(self) -> str:
@@ -165,7 +173,8 @@ def load_run(root: str, folder: str, evaluation: str = "final") -> RunData | Non
     return RunData(name=os.path.relpath(folder, root), folder=folder, config=cfg,
                    evals=_jsonl(os.path.join(folder, "eval.jsonl")), final=final,
                    trace=_npz(trace_file) if trace_file else None, trace_file=trace_file,
-                   rmap=_npz(os.path.join(folder, "reachability_map.npz")), result=result, evaluation=used)
+                   rmap=_npz(os.path.join(folder, "reachability_map.npz")), result=result, evaluation=used,
+                   behavior=_json(os.path.join(folder, "behavior.json")))
 
 
 def load_runs(root: str, evaluation: str = "final") -> list:

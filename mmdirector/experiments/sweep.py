@@ -6,7 +6,7 @@
   mmdirector sweep ... only=empty_director_s1                          # one run alone (e.g. a failed one)
 
 Every train option is `train.<option>` (train.steps, train.wm.deter, ...) and reaches each run's
-TrainOptions; the grid sets env, agent, seed, start_area, preset and the run folder. The sweep
+TrainOptions; the grid sets env, agent, recipe, seed, start_area, preset and the run folder. The sweep
 folder:
 
   <out>/sweep.json                    the options of the last invocation
@@ -17,7 +17,8 @@ folder:
   <out>/<run>/                        the train run folder (see train/loop.py) and its train.log
   <out>/.sweep.lock                   held by the sweep running in the folder (one at a time)
 
-Run names are <env>_<agent>_s<seed>, with _<area> before _s<seed> for start areas other than far.
+Run names are <env>_<agent>_<recipe>_s<seed>, with _<area> before _s<seed> for start areas other
+than far.
 Rerunning the same command skips the finished runs (final_eval.json at the requested steps) and
 starts the others again, which resumes them from their checkpoints (the train command's resume).
 A finished run is skipped only if its config.json matches the grid's options (execution keys and
@@ -40,11 +41,11 @@ from mmdirector.checkpoint import FolderBusyError, lock_folder
 from mmdirector.config import ConfigError, option
 from mmdirector.experiments.runners import Job, LocalRunner, RayRunner
 from mmdirector.experiments.tables import count
-from mmdirector.train.variants import protocol_agents
+from mmdirector.train.variants import DEFAULT_RECIPE, check_recipe, protocol_agents
 
 # TrainOptions fields that the sweep sets per run (and the sweep option that sets each)
 GRID_KEYS = {"env": "envs", "agent": "agents", "seed": "seeds", "start_area": "start_areas", "preset": "preset",
-             "run": "out"}
+             "recipe": "recipes", "run": "out"}
 MAIN_AREA = "far"  # the paper's main experiments; other areas are marked in the run name
 
 
@@ -74,6 +75,8 @@ class SweepOptions:
     seeds: tuple[int, ...] = option((0, 1, 2), "seeds, comma-separated")
     start_areas: tuple[str, ...] = option((MAIN_AREA,), "start areas (near, mid, far), comma-separated")
     preset: str = option("cpu", "size preset of every run")
+    recipes: tuple[str, ...] = option((DEFAULT_RECIPE,), "recipes (train's recipe=: the loss terms; paper, assisted), "
+                                                       "comma-separated")
     out: str = option("runs/sweep", "sweep folder (run folders, demonstrations, status.json)")
     only: tuple[str, ...] = option((), "run only these runs (names as in status.json); empty = the whole grid")
     parallel: int = option(1, "local runs at once; each gets threads = cores // parallel unless train.threads is set")
@@ -87,12 +90,14 @@ class SweepOptions:
     train: RunOverrides = field(default_factory=RunOverrides, metadata={"help": "options of every run"})
 
     def validate(self):
-        for name in ("agents", "envs", "seeds", "start_areas"):
+        for name in ("agents", "envs", "seeds", "start_areas", "recipes"):
             values = getattr(self, name)
             if not values:
                 raise ConfigError(f"option {name!r} is empty")
             if len(set(values)) != len(values):
                 raise ConfigError(f"option {name!r} repeats a value: {','.join(map(str, values))}")
+        for recipe in self.recipes:
+            check_recipe(recipe, "recipes")
         if self.parallel < 1 or self.cores < 0:
             raise ConfigError(f"options 'parallel' must be >= 1 and 'cores' >= 0, got {self.parallel}, {self.cores}")
         if self.num_cpus <= 0 or self.num_gpus < 0:
@@ -111,8 +116,8 @@ def _arg(value) -> str:
     return repr(value) if isinstance(value, float) else str(value)
 
 
-def run_name(env: str, agent: str, seed: int, area: str) -> str:
-    return f"{env}_{agent}_s{seed}" if area == MAIN_AREA else f"{env}_{agent}_{area}_s{seed}"
+def run_name(env: str, agent: str, seed: int, area: str, recipe: str = DEFAULT_RECIPE) -> str:
+    return f"{env}_{agent}_{recipe}_s{seed}" if area == MAIN_AREA else f"{env}_{agent}_{recipe}_{area}_s{seed}"
 
 
 def _cores(opts) -> int:
@@ -161,18 +166,19 @@ def plan(opts: SweepOptions):
                                   f"{', '.join(scene.start_areas)}")
             key = scene.name if area == MAIN_AREA else f"{scene.name}_{area}"
             demo_dir = os.path.abspath(opts.train.demos) if opts.train.demos else os.path.join(out, "demos", key)
-            for agent in protocol_agents(env, opts.agents) if opts.protocol else opts.agents:
+            for recipe, agent in ((r, a) for r in opts.recipes
+                                  for a in (protocol_agents(env, opts.agents) if opts.protocol else opts.agents)):
                 for seed in opts.seeds:
-                    name = run_name(scene.name, agent, seed, area)
+                    name = run_name(scene.name, agent, seed, area, recipe)
                     values = {**given, "env": env_arg, "agent": agent, "seed": seed, "start_area": area,
-                              "preset": opts.preset, "run": os.path.join(out, name), "demos": demo_dir,
+                              "preset": opts.preset, "recipe": recipe, "run": os.path.join(out, name), "demos": demo_dir,
                               "threads": threads, **({"probes": os.path.abspath(opts.train.probes)} if opts.train.probes else {})}
                     args = [f"{k}={_arg(v)}" for k, v in values.items()]
                     try:
                         train = config.override(TrainOptions(), config.parse_args(args))
                     except ConfigError as e:
                         raise ConfigError(f"run {name}: {e}") from None
-                    runs.append({"name": name, "env": env, "agent": agent, "seed": seed, "start_area": area,
+                    runs.append({"name": name, "env": env, "agent": agent, "seed": seed, "start_area": area, "recipe": recipe,
                                  "folder": values["run"], "steps": train.steps, "demos": key, "options": train,
                                  "command": ["train", *args]})
             if key in demos:
@@ -270,7 +276,7 @@ def run_sweep(opts: SweepOptions) -> dict:
     for r in runs:  # states from the folders: a "running" left by a killed sweep is pending now
         e = status.entry(r["name"])
         state = "finished" if r["name"] in done else ("failed" if e.get("state") == "failed" else "pending")
-        status.set(r["name"], state, env=r["env"], agent=r["agent"], seed=r["seed"], start_area=r["start_area"],
+        status.set(r["name"], state, env=r["env"], agent=r["agent"], recipe=r["recipe"], seed=r["seed"], start_area=r["start_area"],
                    folder=r["folder"], log=os.path.join(r["folder"], "train.log"))
     skipped = [r["name"] for r in selected if r["name"] in done]
     check_adopted([r for r in selected if r["name"] in done])

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from mmdirector.experiments.metrics import arm_selection_stats, wilson_interval
+from mmdirector.experiments.metrics import agreement, arm_selection_stats, wilson_interval
 from mmdirector.experiments.paper import NEAR_GOAL_M
 from mmdirector.sim import actions as action_table
 
@@ -137,10 +137,9 @@ def selection_metrics(episodes: list, env=None, near: float = NEAR_GOAL_M) -> di
         ends = np.cumsum([len(e["trace"]["base_pose"]) for e in episodes])
         for e, part in zip(episodes, np.split(reach, ends[:-1])):  # for the traces file and the failure breakdown
             e["trace"]["reachable"] = part
-        tp = float((arm & reach).sum())
-        out["oracle_precision"] = tp / arm.sum() if arm.any() else float("nan")
-        out["oracle_recall"] = tp / reach.sum() if reach.any() else float("nan")
-        out["reachable_decisions"] = int(reach.sum())
+        agree = agreement(arm, reach)
+        out["oracle_precision"], out["oracle_recall"] = agree["precision"], agree["recall"]
+        out["reachable_decisions"] = agree["reachable"]
     return out
 
 

@@ -38,8 +38,8 @@ from mmdirector.experiments.runs import CURVE_TAGS
 from mmdirector.logger import Logger, filter_jsonl
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.train.episodes import evaluation_episodes, run_episode, save_traces, selection_metrics
-from mmdirector.train.options import (TrainOptions, as_trained, option_differences, resolve_behavior,
-                                      with_legacy_behavior, write_option_files)
+from mmdirector.train.options import (TrainOptions, as_trained, load_run_options, option_differences,
+                                      resolve_behavior, with_legacy_behavior, write_option_files)
 from mmdirector.train.variants import get_variant
 from mmdirector.worldmodel.presets import resolve
 
@@ -247,7 +247,7 @@ class Trainer:
     # ---------------------------------------------------------------------- updates
     def update(self, pretrain: bool):
         c = self.counters
-        if c["updates"] % self.opts.stage_goal_every == 0:
+        if c["updates"] % self.opts.stage_goal_every == 0 and self.beh_cfg.demos_as_goals:  # de, no: no stage goals
             self.agent.update_stage_goals(self.demos)
         if pretrain:
             batch = self._demo_batch()
@@ -391,7 +391,7 @@ def trainer_on_copy(src: str) -> Trainer:
     tmp = tempfile.mkdtemp()
     dst = os.path.join(tmp, "run")
     shutil.copytree(src, dst, ignore=shutil.ignore_patterns("episodes", "events*", "eval_traces", "*.png", "*.gif"))
-    opts = config.load_json(TrainOptions, os.path.join(dst, "config.json"))
+    opts = load_run_options(dst)
     opts = dataclasses.replace(opts, run=dst, figures=False, tensorboard=False)
     trainer = Trainer(as_trained(dst, opts), evaluation=True)
     weakref.finalize(trainer, shutil.rmtree, tmp, True)
@@ -402,7 +402,7 @@ def eval_command(opts: EvalOptions) -> int:
     """Evaluate the latest checkpoint of a run; writes eval.jsonl (tag eval), eval_traces/, figures,
     and prints the metrics."""
     if not opts.run:
-        raise ConfigError("option 'run' is required, e.g. mmdirector eval run=runs/empty_mmdirector_cpu_s0")
+        raise ConfigError("option 'run' is required, e.g. mmdirector eval run=runs/empty_mmdirector_cpu_assisted_s0")
     path = os.path.join(opts.run, "config.json")
     if not os.path.exists(path):
         raise ConfigError(f"{path}: no such file; is {opts.run!r} a run folder of `mmdirector train`?")
@@ -413,7 +413,7 @@ def eval_command(opts: EvalOptions) -> int:
     if not re.fullmatch(r"[A-Za-z0-9_]+", opts.tag) or opts.tag in CURVE_TAGS:
         raise ConfigError(f"option 'tag' must be letters, digits and _ and not final, pretrained or periodic "
                           f"(the training run's own evaluations), got {opts.tag!r}")
-    train_opts = config.load_json(TrainOptions, path)
+    train_opts = load_run_options(opts.run)
     import dataclasses
     train_opts = dataclasses.replace(train_opts, run=opts.run, figures=opts.figures,
                                      threads=opts.threads or train_opts.threads)

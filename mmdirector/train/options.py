@@ -10,25 +10,26 @@ from mmdirector.behavior.config import BehaviorConfig
 from mmdirector import config
 from mmdirector.config import ConfigError, option
 from mmdirector.sim.scenes import is_scene_file, scene_name, scene_option
+from mmdirector.train.variants import DEFAULT_RECIPE, RECIPES, check_recipe, infer_recipe
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, _optional_fields, resolve
 
 BehaviorOverrides = _optional_fields(BehaviorConfig, "BehaviorOverrides")
 BehaviorOverrides.__module__ = __name__
 
-# Policy sizes per preset (Director: 4 x 512 MLPs; cpu and tiny: sized for 2 cores and for tests).
+# Policy sizes per preset, and the optimiser settings that go with them (Director: 4 x 512 MLPs;
+# cpu and tiny: sized for 2 cores and for tests). A preset sets sizes (units, layers, goal_*),
+# imagination starts and the slow-critic period; the world-model presets (worldmodel/presets.py)
+# set the world model's sizes, batch shape and learning rate. Which loss terms train the policies
+# (imitation, the selector's actor objective, the collision rule, the actor learning rate) is the
+# recipe's (`recipe=`, RECIPES in train/variants.py), not the preset's.
 BEHAVIOR_PRESETS = {
     # paper, cpu: Director's goal autoencoder (4 x 512 MLPs, KL weight adapted towards 10 nats).
     # With the policies' 2 x 256 its relative reconstruction error of demo states was 0.5 and the
     # worker, imitating through it, played the demos' arm action at 43 % of the arm steps; with
     # Director's shape 0.3 and 99 % (results/sweep_empty30k_v2/README.md).
     "paper": {"units": 512, "layers": 4, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
-    # cpu: half of the 16 x 32 posterior states as imagination starts (halves imagination), and the
-    # "cpu protocol" (ours, docs/behavior.md): imitation of the demos' subgoal codes (manager) and
-    # of all their actions (worker) with a 3x higher actor learning rate, because a 2-core run has
-    # ~2k updates where the paper has 2M environment steps; without them the base does not learn
-    # to approach the goal within that budget (results/empty_mmdirector_default/).
-    "cpu": {"units": 256, "layers": 2, "starts": 256, "manager_imitation": 1.0, "worker_imitation": 1.0,
-            "worker_imitation_on": "all", "actor_lr": 3e-4, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
+    # cpu: half of the 16 x 32 posterior states as imagination starts (halves imagination).
+    "cpu": {"units": 256, "layers": 2, "starts": 256, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
     "tiny": {"units": 32, "layers": 1, "slow_every": 10},
 }
 
@@ -44,8 +45,11 @@ class TrainOptions:
     agent: str = option("mmdirector", "agent configuration: mmdirector, director, dreamerv2, de, dg, no, flat, "
                                      "explore, modified, director_relaxed, dreamerv2_relaxed")
     seed: int = option(0, "seed of the model, the replay sampling and the episodes")
-    preset: str = option("cpu", f"size preset: {', '.join(PRESETS)}")
-    run: str = option("", "run folder; default runs/<env>_<agent>_<preset>_s<seed>; rerunning resumes")
+    preset: str = option("cpu", f"size preset (sizes and the optimiser settings that go with them): {', '.join(PRESETS)}")
+    recipe: str = option(DEFAULT_RECIPE, "the loss terms: paper (the paper's wherever it specifies them) or assisted "
+                                         "(ours: imitation of the demos' subgoals and of all their actions, actor lr 3e-4; "
+                                         "what learns in a 2-core budget); see docs/behavior.md")
+    run: str = option("", "run folder; default runs/<env>_<agent>_<preset>_<recipe>_s<seed>; rerunning resumes")
     demos: str = option("", "demonstration folder; default data/demos/<env> (generated when missing)")
     demo_episodes: int = option(100, "episodes to generate when the demo folder is missing")
     start_area: str = option("far", "start area of training and evaluation episodes: near, mid, far")
@@ -77,6 +81,7 @@ class TrainOptions:
         from mmdirector.train.variants import get_variant
         scene_option(self.env)
         get_variant(self.agent)
+        check_recipe(self.recipe)
         if self.preset not in PRESETS:
             raise ConfigError(f"option 'preset': unknown {self.preset!r}; valid: {', '.join(PRESETS)}")
         for name in ("steps", "pretrain_updates", "episode_length", "eval_length", "demo_episodes"):
@@ -92,7 +97,7 @@ class TrainOptions:
 
     @property
     def run_dir(self) -> str:
-        return self.run or f"runs/{scene_name(self.env)}_{self.agent}_{self.preset}_s{self.seed}"
+        return self.run or f"runs/{scene_name(self.env)}_{self.agent}_{self.preset}_{self.recipe}_s{self.seed}"
 
     @property
     def demo_dir(self) -> str:
@@ -100,9 +105,11 @@ class TrainOptions:
 
 
 def resolve_behavior(opts: TrainOptions) -> BehaviorConfig:
-    """Preset sizes, then the agent variant's settings, then the user's beh.* overrides."""
+    """Preset sizes, then the recipe's loss terms, then the agent variant's settings (with the
+    environment's protocol), then the user's beh.* overrides."""
     from mmdirector.train.variants import get_variant
     cfg = dataclasses.replace(BehaviorConfig(), **BEHAVIOR_PRESETS[opts.preset])
+    cfg = dataclasses.replace(cfg, **RECIPES[check_recipe(opts.recipe)])
     cfg = dataclasses.replace(cfg, **get_variant(opts.agent, opts.env)["behavior"])
     user = {k: v for k, v in dataclasses.asdict(opts.beh).items() if v is not None}
     cfg = dataclasses.replace(cfg, **user)
@@ -113,6 +120,26 @@ def resolve_behavior(opts: TrainOptions) -> BehaviorConfig:
 # Options that only change how a run executes or how far it goes: they may differ on resume.
 EXECUTION_KEYS = {"run", "steps", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_minutes",
                   "device", "threads", "tensorboard", "figures"}
+
+
+def load_run_options(folder: str) -> TrainOptions:
+    """The TrainOptions of a run folder's config.json. A folder made before `recipe=` existed gets
+    the recipe its behavior.json shows (train/variants.py infer_recipe), not today's default."""
+    path = os.path.join(folder, "config.json")
+    opts = config.load_json(TrainOptions, path)
+    with open(path) as f:
+        given = json.load(f)
+    if "recipe" not in given:
+        opts = dataclasses.replace(opts, recipe=infer_recipe(_behavior_json(folder)))
+    return opts
+
+
+def _behavior_json(folder: str):
+    try:
+        with open(os.path.join(folder, "behavior.json")) as f:
+            return json.load(f)
+    except OSError:
+        return None
 
 
 def with_legacy_behavior(folder: str, opts: TrainOptions) -> TrainOptions:
@@ -171,7 +198,7 @@ def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS, p
     a preset or variant default changed since the run started is not taken over silently, the
     resolved world-model and behaviour options (worldmodel.json, behavior.json) where present.
     Keys a folder predates count with their LEGACY_BEHAVIOR values (with_legacy_behavior)."""
-    old = with_legacy_behavior(folder, config.load_json(TrainOptions, os.path.join(folder, "config.json")))
+    old = with_legacy_behavior(folder, load_run_options(folder))
     opts = with_legacy_behavior(folder, opts)
     old, new = config.flat_dict(config.to_dict(old)), config.flat_dict(config.to_dict(opts))
     def differs(k):

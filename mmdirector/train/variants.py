@@ -46,6 +46,63 @@ ENV_PROTOCOL = {
 PROTOCOL_RUNS = {"obstacle_base": {"director": "director_relaxed", "dreamerv2": "dreamerv2_relaxed"}}
 
 
+# The recipe: which loss terms train the policies, apart from the sizes (`recipe=` of train and
+# sweep; the sizes and the optimiser settings that go with them are the preset's, train/options.py).
+RECIPES = {
+    # The paper's losses wherever the paper specifies them: imitation only where the paper uses it
+    # (the modified model's worker on the demos' arm actions, the manager in ObstacleBase:
+    # VARIANTS / ENV_PROTOCOL), the selector actor -ln pi(m|s) sg(q(s, m)) - eta H, and predictive
+    # reachability counting the collisions of the whole rollout. What remains marked (ours) in
+    # BehaviorConfig is listed by `ours_choices` (and in every report of such runs).
+    "paper": {"selector_actor": "paper", "collision_until_success": False},
+    # (ours) the recipe that learns in a 2-core budget (~2k updates where the paper has 2M
+    # environment steps): the manager imitates the demos' subgoal codes and the worker all of
+    # their actions (base too), with a 3x higher actor learning rate; results/empty_mmdirector_default/.
+    # Selector actor and collision rule stay at BehaviorConfig's (ours) defaults.
+    "assisted": {"manager_imitation": 1.0, "worker_imitation": 1.0, "worker_imitation_on": "all", "actor_lr": 3e-4},
+}
+DEFAULT_RECIPE = "assisted"
+
+
+def check_recipe(name: str, key: str = "recipe") -> str:
+    if name not in RECIPES:
+        raise ConfigError(f"option {key!r}: unknown recipe {name!r}; valid: {', '.join(RECIPES)}")
+    return name
+
+
+def infer_recipe(behavior: dict | None) -> str:
+    """The recipe of a run folder made before `recipe=` existed, from its resolved behaviour
+    options (behavior.json, None where the folder has none): assisted where the worker imitated
+    all demo actions, paper otherwise (such runs kept the other BehaviorConfig defaults: their own
+    behavior.json, not the recipe, says what they trained with)."""
+    if not behavior:
+        return "paper"
+    imitates_all = behavior.get("worker_imitation", 0) > 0 and behavior.get("worker_imitation_on") == "all"
+    return "assisted" if imitates_all else "paper"
+
+
+# Options marked (ours) in BehaviorConfig that have a value which is the paper's rule (their help
+# says so): at that value a run makes no choice of its own there.
+PAPER_VALUES = {"selector_actor": "paper", "collision_until_success": False, "select_rollouts": 0,
+                "arm_explore": 0, "arm_latch": False, "selector_discount": 0.0}
+
+
+def ours_choices(behavior) -> list:
+    """(option, value, help) of every behaviour option marked (ours) in BehaviorConfig whose value
+    in `behavior` (a BehaviorConfig or its dict; BehaviorConfig's default where it lacks the key)
+    is not the paper's rule (PAPER_VALUES): the choices of this implementation that a run still
+    makes where the paper is silent or differs."""
+    import dataclasses
+    from mmdirector.behavior.config import BehaviorConfig
+    values = behavior if isinstance(behavior, dict) else dataclasses.asdict(behavior)
+    out = []
+    for f in dataclasses.fields(BehaviorConfig):
+        value = values.get(f.name, f.default)
+        if f.metadata.get("help", "").startswith("(ours") and PAPER_VALUES.get(f.name, object()) != value:
+            out.append((f.name, value, f.metadata["help"]))
+    return out
+
+
 def protocol_agents(env: str, agents) -> tuple:
     """agents, followed by the second configurations the environment's protocol runs beside them."""
     extra = PROTOCOL_RUNS.get(env, {})
