@@ -498,18 +498,30 @@ def test_each_seed_starts_from_its_own_initial_weights(tmp_path, demos):
 def test_an_interrupted_demo_generation_is_made_again(tmp_path, demos, monkeypatch):
     loop.Trainer(_opts(tmp_path / "first", demos, pretrain_updates=0, steps=0))  # the demos, generated once
     monkeypatch.chdir(tmp_path)
-    default = tmp_path / "data" / "demos" / "empty"  # the folder train generates when no demos= is given
+    default = tmp_path / "data" / "demos" / "empty_16px"  # the folder train generates when no demos= is given
     default.mkdir(parents=True)
     os.symlink(os.path.join(demos, "episode_000000.npz"), default / "episode_000000.npz")  # 1 of 2, no metadata
     opts = _opts(tmp_path, "", pretrain_updates=0, steps=0)
-    assert loop.ensure_demos(opts, 64) == "data/demos/empty"
+    assert opts.demo_dir == "data/demos/empty_16px" and TrainOptions(preset="cpu").demo_dir == "data/demos/empty"
+    assert loop.ensure_demos(opts, 16) == "data/demos/empty_16px"
     assert (default / "metadata.json").exists() and len(list(default.glob("episode_*.npz"))) == 2
     # a folder given as demos= is used as it is, metadata or not
     mine = tmp_path / "mine"
     mine.mkdir()
     os.symlink(os.path.join(demos, "episode_000000.npz"), mine / "episode_000000.npz")
-    assert loop.ensure_demos(_opts(tmp_path, str(mine)), 64) == str(mine)
+    assert loop.ensure_demos(_opts(tmp_path, str(mine)), 16) == str(mine)
     assert not (mine / "metadata.json").exists()
+
+
+def test_demos_of_another_resolution_are_refused_before_training(tmp_path, demos):
+    """16 px demos (preset tiny) under a 32 px world model: a one-line error naming the folder,
+    not a crash at the first RL batch."""
+    loop.Trainer(_opts(tmp_path / "first", demos, pretrain_updates=0, steps=0))  # the demos, generated once
+    with pytest.raises(ConfigError, match=r"holds 16x16 images; preset 'tiny' trains on 32x32.*resolution=32"):
+        loop.Trainer(_opts(tmp_path / "second", demos, pretrain_updates=0, steps=0, wm=override(
+            TrainOptions().wm, {"resolution": "32"})))
+    assert main(["train", *[f"{k}={v}" for k, v in TINY.items()], f"run={tmp_path / 'third'}", f"demos={demos}",
+                 "wm.resolution=32"]) == 2
 
 
 def test_a_run_folder_held_by_another_trainer_is_refused(tmp_path, demos):

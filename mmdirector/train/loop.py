@@ -62,6 +62,21 @@ def _check_resume(run, opts):
                           f"use another run= folder or the same options")
 
 
+def check_demo_resolution(path: str, resolution: int, opts: TrainOptions):
+    """A ConfigError naming the demonstration folder where its images (episode file `path`) are not
+    the world model's resolution x resolution: training on them would crash at the first RL batch."""
+    try:
+        with np.load(path) as d:
+            shape = d["image"].shape[1:3]
+    except (OSError, ValueError, KeyError) as e:
+        raise ConfigError(f"{path}: not a readable demonstration episode ({e})") from None
+    if tuple(shape) != (resolution, resolution):
+        raise ConfigError(f"{os.path.dirname(path)} holds {shape[0]}x{shape[1]} images; preset {opts.preset!r} "
+                          f"trains on {resolution}x{resolution}. Give demos= a folder made with `mmdirector demos "
+                          f"resolution={resolution}`, or leave demos= out (the default folder, "
+                          f"data/demos/<env>[_<R>px], is made at the preset's resolution)")
+
+
 def ensure_demos(opts: TrainOptions, resolution: int) -> str:
     """The demonstration folder, generated with the expert when it is missing. `mmdirector demos`
     writes metadata.json after the last episode, so the default folder (no `demos=` given) with
@@ -75,6 +90,7 @@ def ensure_demos(opts: TrainOptions, resolution: int) -> str:
         found = []
     complete = finished(folder)
     if found and (complete or opts.demos):
+        check_demo_resolution(found[0], resolution, opts)
         if not complete:
             print(f"train: note: {folder} has no metadata.json; its {len(found)} episodes are used as they are "
                   f"(if a generation there was interrupted, delete the folder to make it again)")

@@ -50,7 +50,8 @@ class TrainOptions:
                                          "(ours: imitation of the demos' subgoals and of all their actions, actor lr 3e-4; "
                                          "what learns in a 2-core budget); see docs/behavior.md")
     run: str = option("", "run folder; default runs/<env>_<agent>_<preset>_<recipe>_s<seed>; rerunning resumes")
-    demos: str = option("", "demonstration folder; default data/demos/<env> (generated when missing)")
+    demos: str = option("", "demonstration folder; default data/demos/<env> at 64 px, data/demos/<env>_<R>px at "
+                            "another preset resolution R (generated when missing)")
     demo_episodes: int = option(100, "episodes to generate when the demo folder is missing")
     start_area: str = option("far", "start area of training and evaluation episodes: near, mid, far")
     steps: int = option(30000, "environment steps of the RL phase")
@@ -101,7 +102,12 @@ class TrainOptions:
 
     @property
     def demo_dir(self) -> str:
-        return self.demos or f"data/demos/{scene_name(self.env)}"
+        """demos, or the default folder of the scene at the world model's resolution (64 px: the
+        plain name, so that each preset's demos have their own folder)."""
+        if self.demos:
+            return self.demos
+        res = resolve(self.preset, self.wm).resolution
+        return f"data/demos/{scene_name(self.env)}" + ("" if res == 64 else f"_{res}px")
 
 
 def resolve_behavior(opts: TrainOptions) -> BehaviorConfig:
