@@ -53,7 +53,7 @@ class BehaviorConfig:
     # reward scales of the critics
     task_scale: float = option(1.0, "task-reward critic weight (the manager's; the worker's is worker_task_scale)")
     worker_task_scale: float = option(1.0, "(ours) the worker's task-reward critic weight: the paper gives the worker the task reward without a weight; Director's worker has none (0); see docs/behavior.md")
-    collision_coef: float = option(-0.1, "collision critic weight (issue / paper protocol: -0.1)")
+    collision_coef: float = option(-0.1, "collision critic weight (paper: -0.1; Director and Dreamer in ObstacleBase also -0.01: the *_relaxed agents)")
     progress_scale: float = option(1.0, "manager progress (or exploration) critic weight")
     goal_scale: float = option(1.0, "worker goal-reward critic weight")
     # actor-critic (Director)

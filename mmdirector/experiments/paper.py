@@ -1,5 +1,5 @@
 """The paper's published numbers that the report sets beside ours (Table II and the failure analysis
-of the Evaluation Results, Empty; see REFERENCE.md section 1). None: not evaluated in the paper."""
+of the Evaluation Results, Empty; see docs/reference.md section 1). None: not evaluated in the paper."""
 from __future__ import annotations
 
 ENV_TITLES = {"empty": "Empty", "obstacle_base": "Obstacle for base", "obstacle_arm": "Obstacle for arm",

@@ -1,6 +1,6 @@
 """An HSR-like mobile manipulator built from primitive shapes.
 
-Dimensions and joint limits follow the public HSR-B description (see ../shared/REFERENCE.md §3).
+Dimensions and joint limits follow the public HSR-B description (docs/reference.md section 3).
 The robot is kinematic: a state is a base pose (x, y, yaw) and three arm joints
 (arm_lift, arm_flex, wrist_flex); arm_roll and wrist_roll are fixed at 0.
 

@@ -67,7 +67,7 @@ class WorldModelConfig:
 
 
 PRESETS = {
-    # Director's defaults (REFERENCE.md section 2): 64 px, deter 1024, 32 x 32 latents, CNN depth 64.
+    # Director's defaults (docs/reference.md section 2): 64 px, deter 1024, 32 x 32 latents, CNN depth 64.
     "paper": WorldModelConfig(),
     # The largest model that pre-trains on the Empty demos within 30 minutes on 2 CPU cores
     # (measured: results/wm_update.md).
