@@ -526,3 +526,17 @@ def test_held_out_names_the_missing_split_file(tmp_path):
     from mmdirector.worldmodel.pretrain import held_out
     with pytest.raises(ConfigError, match="split.json: no such file"):
         held_out(str(tmp_path))
+
+
+def test_every_option_has_a_help_text():
+    """`mmdirector train --help` explains every wm.* and beh.* key, not only "the preset's value"."""
+    import dataclasses
+    from mmdirector.behavior.config import BehaviorConfig
+    from mmdirector.train.options import BehaviorOverrides, TrainOptions
+    from mmdirector.worldmodel.presets import WorldModelConfig, WorldModelOverrides
+    for cls in (WorldModelConfig, BehaviorConfig, TrainOptions):
+        missing = [f.name for f in dataclasses.fields(cls) if not f.metadata.get("help")]
+        assert not missing, f"{cls.__name__}: {missing}"
+    for cls, source in ((WorldModelOverrides, WorldModelConfig), (BehaviorOverrides, BehaviorConfig)):
+        for f, g in zip(dataclasses.fields(cls), dataclasses.fields(source)):
+            assert f.metadata["help"].startswith(g.metadata["help"]) and "preset" in f.metadata["help"]

@@ -10,43 +10,43 @@ import dataclasses
 import typing
 from dataclasses import dataclass, field
 
-from mmdirector.config import ConfigError
+from mmdirector.config import ConfigError, option
 
 
 @dataclass(frozen=True)
 class WorldModelConfig:
     # sizes
-    resolution: int = 64  # images are resized to resolution x resolution before the CNN
-    deter: int = 1024
-    stoch: int = 32
-    classes: int = 32
-    hidden: int = 1024
-    cnn_depth: int = 64
-    mlp_layers: int = 4
-    mlp_units: int = 512
-    act: str = "elu"
-    unimix: float = 0.0
+    resolution: int = option(64, "images are resized to resolution x resolution before the CNN")
+    deter: int = option(1024, "RSSM deterministic state size (Director: 1024)")
+    stoch: int = option(32, "RSSM stochastic state: number of categorical variables (Director: 32)")
+    classes: int = option(32, "RSSM stochastic state: classes per variable (Director: 32)")
+    hidden: int = option(1024, "RSSM hidden layer width (Director: 1024)")
+    cnn_depth: int = option(64, "CNN encoder / decoder base channel count (Director: 64)")
+    mlp_layers: int = option(4, "layers of the vector encoder and the prediction heads (Director: 4)")
+    mlp_units: int = option(512, "units of the vector encoder and the prediction heads (Director: 512)")
+    act: str = option("elu", "activation: elu (Director) or silu")
+    unimix: float = option(0.0, "mix of the uniform distribution into the latent categoricals (0 = Director's)")
     # replay batch
-    batch_size: int = 16
-    seq_len: int = 64
+    batch_size: int = option(16, "sequences per batch (Director: 16)")
+    seq_len: int = option(64, "steps per sequence (Director: 64)")
     # loss (paper eq. 2: squared errors + beta * KL)
-    kl_scale: float = 1.0  # beta
-    kl_balance: float = 0.8
-    kl_adaptive: bool = False  # Director: adapt beta multiplicatively towards kl_target
-    kl_target: float = 3.5
-    free_nats: float = 0.0
-    image_scale: float = 1.0
-    vector_scale: float = 1.0
-    reward_scale: float = 1.0
-    collision_scale: float = 1.0
+    kl_scale: float = option(1.0, "beta, the KL weight (paper eq. 2)")
+    kl_balance: float = option(0.8, "KL balance between prior and posterior (Director: 0.8)")
+    kl_adaptive: bool = option(False, "adapt beta multiplicatively towards kl_target (Director)")
+    kl_target: float = option(3.5, "the KL target [nats] of kl_adaptive (Director: 3.5)")
+    free_nats: float = option(0.0, "free nats of the KL (Director: 0)")
+    image_scale: float = option(1.0, "weight of the image reconstruction loss")
+    vector_scale: float = option(1.0, "weight of the proprioception / rays reconstruction loss")
+    reward_scale: float = option(1.0, "weight of the task-reward predictor's squared error")
+    collision_scale: float = option(1.0, "weight of the collision predictor's squared error")
     # optimiser (Director: Adam 1e-4, eps 1e-6, clip 100, decoupled weight decay 1e-2)
-    lr: float = 1e-4
-    eps: float = 1e-6
-    grad_clip: float = 100.0
-    weight_decay: float = 1e-2
+    lr: float = option(1e-4, "world-model Adam learning rate (Director: 1e-4)")
+    eps: float = option(1e-6, "Adam epsilon (Director: 1e-6)")
+    grad_clip: float = option(100.0, "global-norm gradient clip (Director: 100)")
+    weight_decay: float = option(1e-2, "decoupled weight decay (Director: 1e-2)")
     # execution
-    amp: bool = False  # bf16 autocast (CPU and CUDA)
-    compile: bool = False  # torch.compile the per-step networks (slow to start)
+    amp: bool = option(False, "bf16 autocast (CPU and CUDA)")
+    compile: bool = option(False, "torch.compile the per-step networks (slow to start)")
 
     def validate(self):
         positive = ["resolution", "deter", "stoch", "classes", "hidden", "cnn_depth", "mlp_units",
@@ -83,7 +83,8 @@ def _optional_fields(cls, name):
     """A dataclass with the fields of `cls`, each Optional and None by default (= keep the preset's)."""
     hints = typing.get_type_hints(cls)
     fields = [(f.name, typing.Optional[hints[f.name]],
-               field(default=None, metadata={"help": "default: the preset's value"}))
+               field(default=None, metadata={"help": (f.metadata.get("help", "") + "; " if f.metadata.get("help") else "")
+                                                     + "default: the preset's value"}))
               for f in dataclasses.fields(cls)]
     return dataclasses.make_dataclass(name, fields, frozen=True)
 
