@@ -11,7 +11,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-from mmdirector.config import ConfigError, describe, override, parse_args
+from mmdirector.config import ConfigError, check_folder_options, describe, override, parse_args
 
 # name -> (module, options dataclass, function, one-line help)
 COMMANDS = {
@@ -71,15 +71,29 @@ def main(argv=None) -> int:
         return 0
     try:
         opts = override(opts_cls(), parse_args(rest))
+        check_folder_options(opts)
     except ConfigError as e:
         print(f"mmdirector {name}: {e}", file=sys.stderr)
         return 2
     try:
         result = fn(opts)
-    except ConfigError as e:
+    except Exception as e:
+        if not isinstance(e, _input_errors()):
+            raise
         print(f"mmdirector {name}: {e}", file=sys.stderr)
         return 2
     return int(result or 0)
+
+
+def _input_errors() -> tuple:
+    """The errors that mean bad input, each naming its file, key or value (a one-line message and
+    exit 2, no traceback): ConfigError, and a damaged episode file (EpisodeError) or checkpoint
+    (CheckpointError) found while a command reads its input, where the command's module loaded them."""
+    found = [ConfigError]
+    for module, name in (("mmdirector.data.episodes", "EpisodeError"), ("mmdirector.checkpoint", "CheckpointError")):
+        if module in sys.modules:
+            found.append(getattr(sys.modules[module], name))
+    return tuple(found)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
+import re
 import typing
 
 
@@ -21,6 +23,59 @@ def option(default, text: str, **kw):
 
 class ConfigError(ValueError):
     """A bad key or value in a configuration or on the command line."""
+
+
+def check_device(value: str, key: str = "device"):
+    """A ConfigError naming option `key` unless value is auto, cpu, cuda, cuda:N or mps (whether
+    the device is present is the command's to check, when it picks it)."""
+    if not re.fullmatch(r"auto|cpu|mps|cuda(:\d+)?", value):
+        raise ConfigError(f"option {key!r}: unknown device {value!r}; valid: auto, cpu, cuda, cuda:N, mps")
+
+
+def check_seed_threads(opts):
+    """ConfigErrors for a negative seed (numpy takes none) or thread count, where opts has them."""
+    for name, what in (("seed", "a whole number >= 0"), ("threads", ">= 0 (0 = torch's default)")):
+        if hasattr(opts, name) and getattr(opts, name) < 0:
+            raise ConfigError(f"option {name!r} must be {what}, got {getattr(opts, name)}")
+
+
+# Options that name a folder (a command writes into or reads from it): one that is an existing
+# file, or lies under one, is a one-line error before the command starts (mmdirector/cli.py).
+FOLDER_OPTIONS = ("out", "run", "demos", "probes", "dir", "export")
+
+
+def check_folder_options(opts):
+    """A ConfigError naming the option and the file where a FOLDER_OPTIONS value of dataclass opts
+    is a file or lies under one (it cannot be a folder: the command would crash when it makes it)."""
+    for f in dataclasses.fields(opts):
+        value = getattr(opts, f.name)
+        if f.name not in FOLDER_OPTIONS or not isinstance(value, str) or not value:
+            continue
+        path = os.path.normpath(value)
+        while path and path not in (os.sep, "."):
+            if os.path.isfile(path):
+                where = "is a file" if path == os.path.normpath(value) else f"lies under the file {path}"
+                raise ConfigError(f"option {f.name!r}: {value} {where}, not a folder")
+            path = os.path.dirname(path)
+
+
+def _finite_or_none(x):
+    """x with every non-finite float (NaN, inf) replaced by None: JSON has no NaN (null instead)."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite_or_none(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite_or_none(v) for v in x]
+    return x
+
+
+def dumps(data, default=None, **kw) -> str:
+    """json.dumps with NaN and infinities written as null (strict JSON; readers take both: files
+    written before hold bare NaN, which Python's json reads); default as json.dump's."""
+    if default is not None:  # numpy scalars etc. first, so that their NaN becomes null too
+        data = json.loads(json.dumps(data, default=default))
+    return json.dumps(_finite_or_none(data), allow_nan=False, **kw)
 
 
 def parse_args(args) -> dict:
@@ -188,10 +243,11 @@ def from_dict(cls, data: dict, prefix=""):
 
 def write_json(path, data, sort_keys=False, default=None):
     """Write data as JSON atomically (a kill leaves the old file or the new one, never half);
-    default as json.dump's (e.g. float for numpy scalars)."""
+    default as json.dump's (e.g. float for numpy scalars). NaN and infinities are written null."""
     tmp = path + ".tmp"
+    text = dumps(data, default=default, indent=2, sort_keys=sort_keys)  # before the file: no half write on error
     with open(tmp, "w") as f:
-        json.dump(data, f, indent=2, sort_keys=sort_keys, default=default)
+        f.write(text)
     os.replace(tmp, path)
 
 

@@ -49,7 +49,7 @@ class Logger:
         for k, v in metrics.items():
             name = f"{prefix}/{k}" if prefix else k
             v = float(v)
-            row[name] = v if math.isfinite(v) else str(v)
+            row[name] = v if math.isfinite(v) else None  # JSON has no NaN; earlier files hold "nan"
             if writer is not None:
                 writer.add_scalar(name, v, x)
         with open(self.path, "a") as f:
@@ -82,18 +82,28 @@ class Logger:
 
 
 def filter_jsonl(path: str, keep):
-    """Rewrite the JSON-lines file `path` (atomically, if it exists) with the rows keep(row) accepts;
-    a line cut short by a kill, or one keep cannot read, is dropped."""
+    """Rewrite the JSON-lines file `path` (atomically, if it exists) with the rows keep(row) accepts.
+    A line that cannot be read (cut short by a kill, or one keep cannot read) is not kept either,
+    but not lost without a word: a note names the file and line, and the line is appended to
+    `path`.unreadable."""
     if not os.path.exists(path):
         return
-    kept = []
+    kept, bad = [], []
     with open(path) as f:
-        for line in f:
+        for number, line in enumerate(f, 1):
+            if not line.strip():
+                continue
             try:
                 if keep(json.loads(line)):
                     kept.append(line)
-            except (json.JSONDecodeError, KeyError, TypeError):
-                continue
+            except (json.JSONDecodeError, KeyError, TypeError, AttributeError):
+                bad.append((number, line))
+    if bad:
+        with open(path + ".unreadable", "a") as f:
+            f.writelines(line if line.endswith("\n") else line + "\n" for _, line in bad)
+        for number, line in bad:
+            print(f"note: {path} line {number} is not a readable row ({line.strip()[:60]!r}); left out, "
+                  f"kept in {os.path.basename(path)}.unreadable")
     tmp = path + ".tmp"
     with open(tmp, "w") as f:
         f.writelines(kept)
@@ -101,6 +111,7 @@ def filter_jsonl(path: str, keep):
 
 
 def read_metrics(path: str) -> list:
-    """The rows of a metrics.jsonl file."""
+    """The rows of a metrics.jsonl file (a value written null, or "nan" by earlier versions, is
+    kept as it is)."""
     with open(path) as f:
         return [json.loads(line) for line in f if line.strip()]

@@ -591,3 +591,67 @@ def test_de_trains_without_stage_goals(tmp_path, demos):
         t.train()
         stg = torch.cat([t.agent.beh.stg1, t.agent.beh.stg2])
         assert bool(stg.abs().sum() > 0) == computed, agent
+
+
+def test_bad_seed_threads_device_and_checkpoint_minutes_are_refused_before_the_run_folder(tmp_path, capsys):
+    """Each a one-line error (exit 2) naming the option, before the run folder is made (a negative
+    seed crashed numpy after a partial run folder had been written)."""
+    for arg, named in (("seed=-1", "option 'seed' must be a whole number >= 0, got -1"),
+                       ("threads=-1", "option 'threads' must be >= 0"),
+                       ("device=tpu", "option 'device': unknown device 'tpu'"),
+                       ("checkpoint_minutes=-1", "option 'checkpoint_minutes' must be >= 0"),
+                       ("checkpoint_minutes=nan", "option 'checkpoint_minutes' must be >= 0")):
+        assert main(["train", "preset=tiny", f"run={tmp_path / 'run'}", arg]) == 2, arg
+        err = capsys.readouterr().err
+        assert named in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+        assert not (tmp_path / "run").exists()
+    for arg in ("seed=-1", "threads=-1", "device=tpu"):
+        assert main(["pretrain", "preset=tiny", f"run={tmp_path / 'pre'}", arg]) == 2, arg
+    assert main(["eval", f"run={tmp_path / 'run'}", "threads=-1"]) == 2
+
+
+def test_a_folder_option_that_is_a_file_is_a_one_line_error(tmp_path, capsys):
+    file = tmp_path / "a_file"
+    file.write_text("x")
+    for cmd, key in (("train", "run"), ("train", "demos"), ("demos", "out"), ("pretrain", "run"), ("render", "out"),
+                     ("report", "out")):
+        for value, says in ((file, "is a file, not a folder"), (file / "sub", f"lies under the file {file}")):
+            assert main([cmd, f"{key}={value}"]) == 2, (cmd, key)
+            err = capsys.readouterr().err
+            assert err.startswith(f"mmdirector {cmd}: option {key!r}: {value} {says}"), err
+
+
+def test_a_damaged_episode_or_checkpoint_is_a_one_line_error_naming_it(tmp_path, demos, capsys):
+    import shutil
+    loop.Trainer(_opts(tmp_path / "first", demos, pretrain_updates=0, steps=0)).save()  # the demos, a checkpoint
+    first = tmp_path / "first" / "run"
+    bad = tmp_path / "bad_demos"
+    shutil.copytree(demos, bad)
+    (bad / "episode_000009.npz").write_bytes(b"not an episode")
+    args = [f"{k}={v}" for k, v in TINY.items()]
+    assert main(["train", *args, f"run={tmp_path / 'run'}", f"demos={bad}"]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad / 'episode_000009.npz'}: unreadable or truncated episode file" in err and "Traceback" not in err
+    assert main(["pretrain", "preset=tiny", "threads=1", "tensorboard=false", "steps=1", f"demos={bad}",
+                 "probes=none", "holdout=0", f"run={tmp_path / 'pre'}"]) == 2
+    assert "episode_000009.npz: unreadable or truncated episode file" in capsys.readouterr().err
+    # eval of a run with a valid checkpoint says nothing of resuming; a damaged one is named
+    assert main(["eval", f"run={first}", "episodes=1", "figures=false"]) == 0
+    assert "train: resumed" not in capsys.readouterr().out
+    (first / "checkpoint.pt").write_bytes(b"garbage")
+    assert main(["eval", f"run={first}", "episodes=1", "figures=false"]) == 2
+    err = capsys.readouterr().err
+    assert f"{first / 'checkpoint.pt'}: corrupted or unreadable checkpoint" in err and "Traceback" not in err
+
+
+def test_an_unreadable_eval_row_is_not_dropped_on_resume_without_a_word(tmp_path, demos, capsys):
+    loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))
+    path = tmp_path / "run" / "eval.jsonl"
+    path.write_text('{"env_steps": 0, "tag": "eval", "success_rate": 0.5}\n{"env_steps": 6\n'
+                    '{"env_steps": 0, "tag": "eval", "success_rate": null}\n')
+    capsys.readouterr()
+    loop.Trainer(_opts(tmp_path, demos, steps=0, pretrain_updates=0))  # resumes: prunes eval.jsonl
+    out = capsys.readouterr().out
+    assert f"note: {path} line 2 is not a readable row" in out and "eval.jsonl.unreadable" in out
+    assert (tmp_path / "run" / "eval.jsonl.unreadable").read_text() == '{"env_steps": 6\n'
+    assert [json.loads(r)["success_rate"] for r in path.read_text().splitlines()] == [0.5, None]

@@ -168,7 +168,7 @@ class Trainer:
                                  final=row.get("tag") == "final"),
                              board_resume=self._board_resume(resumed and not evaluation))
         self.last_save = time.time()
-        if resumed:
+        if resumed and not evaluation:
             print(f"train: resumed {self.run} at {self.counters['env_steps']} env steps, "
                   f"{self.counters['updates']} updates")
 
@@ -302,7 +302,7 @@ class Trainer:
         row = {"env_steps": c["env_steps"], "updates": c["updates"], "tag": tag, "episodes": episodes, **metrics,
                **self.beh_cfg.evaluation_options()}
         with open(os.path.join(self.run, "eval.jsonl"), "a") as f:
-            f.write(json.dumps(row) + "\n")
+            f.write(config.dumps(row, default=float) + "\n")  # NaN (no arm selection) as null
         # the final evaluation is drawn in TensorBoard's sub-run RUN/final: at the last step the
         # main run already holds the periodic evaluation under the same names
         self.logger.log(c["env_steps"], {k: v for k, v in metrics.items() if isinstance(v, (int, float))}, "eval",
@@ -370,7 +370,7 @@ def train_command(opts: TrainOptions) -> int:
         opts = dataclasses.replace(opts, env=os.path.abspath(opts.env))
     try:
         Trainer(opts).train()
-    except CheckpointError as e:
+    except (CheckpointError, EpisodeError) as e:  # a damaged checkpoint or episode file, named
         raise ConfigError(str(e)) from None
     return 0
 
@@ -426,6 +426,7 @@ def eval_command(opts: EvalOptions) -> int:
         raise ConfigError(f"{opts.run}: no checkpoint.pt yet")
     if opts.episodes < 1:
         raise ConfigError(f"option 'episodes' must be >= 1, got {opts.episodes}")
+    config.check_seed_threads(opts)
     if not re.fullmatch(r"[A-Za-z0-9_]+", opts.tag) or opts.tag in CURVE_TAGS:
         raise ConfigError(f"option 'tag' must be letters, digits and _ and not final, pretrained or periodic "
                           f"(the training run's own evaluations), got {opts.tag!r}")
@@ -433,7 +434,10 @@ def eval_command(opts: EvalOptions) -> int:
     import dataclasses
     train_opts = dataclasses.replace(train_opts, run=opts.run, figures=opts.figures,
                                      threads=opts.threads or train_opts.threads)
-    trainer = Trainer(as_trained(opts.run, train_opts), evaluation=True)
+    try:
+        trainer = Trainer(as_trained(opts.run, train_opts), evaluation=True)
+    except (CheckpointError, EpisodeError) as e:  # a damaged checkpoint or episode file, named
+        raise ConfigError(str(e)) from None
     # evaluation only: the trained networks, another selection rule or other levels sampling
     changes = {}
     if opts.select_rollouts >= 0:

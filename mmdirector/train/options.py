@@ -95,6 +95,13 @@ class TrainOptions:
             raise ConfigError(f"option 'demo_share' must be in [0, 1], got {self.demo_share}")
         if self.train_ratio <= 0:
             raise ConfigError(f"option 'train_ratio' must be positive, got {self.train_ratio}")
+        # before any folder is written: a negative seed or thread count, or an unknown device, crashed
+        # the trainer after it had made the run folder
+        config.check_seed_threads(self)
+        config.check_device(self.device)
+        if not self.checkpoint_minutes >= 0:  # NaN too
+            raise ConfigError(f"option 'checkpoint_minutes' must be >= 0 (0 = after every episode), "
+                              f"got {self.checkpoint_minutes}")
 
     @property
     def run_dir(self) -> str:

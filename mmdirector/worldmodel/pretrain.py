@@ -70,6 +70,8 @@ class PretrainOptions:
         for name in ("steps", "eval_every", "log_every", "save_every"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"option {name!r} must be >= 1, got {getattr(self, name)}")
+        config.check_seed_threads(self)
+        config.check_device(self.device)
 
 
 def pretrain_command(opts: PretrainOptions) -> int:
