@@ -14,3 +14,12 @@ def make_env(name: str, **kwargs):
     """Make an environment by short name (empty, obstacle_base, obstacle_arm, room) or id."""
     from mmdirector.sim.env import MMDirectorEnv
     return MMDirectorEnv(scene=name, **kwargs)
+
+
+def __getattr__(name):
+    """mmdirector.Policy (a trained run acting from one's own code), imported on first use so that
+    importing mmdirector does not import torch."""
+    if name == "Policy":
+        from mmdirector.policy import Policy
+        return Policy
+    raise AttributeError(f"module 'mmdirector' has no attribute {name!r}")

@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from mmdirector.cli import main
+from mmdirector.config import ConfigError
 from mmdirector.experiments import selection
 from mmdirector.experiments.metrics import agreement, distance_curve, oracle_agreement
 from mmdirector.sim import actions
@@ -234,3 +235,52 @@ def test_analyze_errors(run, tmp_path, capsys):
     assert "option 'out'" in capsys.readouterr().err
     assert main(["analyze", "selection", "bin=0"]) == 2
     assert main(["analyze", "--help"]) == 0 and "usage: mmdirector analyze [WHAT]" in capsys.readouterr().out
+
+
+def test_policy_from_run_acts_as_the_evaluation_does(run):
+    """mmdirector.policy.Policy: a trained run driving the env from one's own code takes the
+    actions run_episode's greedy evaluation takes from the same start, and says which embodiment."""
+    from mmdirector.policy import Policy
+    from mmdirector.sim import actions
+    from mmdirector.train.episodes import forked_rng, run_episode
+    policy = Policy.from_run(run)
+    env = policy.make_env()
+    with forked_rng(policy.agent.device):
+        torch.manual_seed(0)
+        ep = run_episode(env, policy.agent, 10_000_000, greedy=True)
+    expected = list(ep["trace"]["action"])
+    obs, _ = env.reset(seed=10_000_000)
+    policy.reset()
+    taken = []
+    with forked_rng(policy.agent.device):
+        torch.manual_seed(0)
+        for _ in expected:
+            a = policy.act(obs)
+            taken.append(a)
+            assert policy.embodiment == ("arm" if actions.GROUP[a] == actions.ARM else "base")
+            obs, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                break
+    assert taken == expected[:len(taken)] and len(taken) == len(expected)
+    env.close()
+
+
+
+def test_policy_from_a_folder_without_a_checkpoint_is_a_clear_error(run, tmp_path):
+    import shutil
+    from mmdirector.policy import Policy
+    shutil.copy(os.path.join(run, "config.json"), tmp_path / "config.json")
+    with pytest.raises(ConfigError, match="no checkpoint.pt yet"):
+        Policy.from_run(str(tmp_path))
+    with pytest.raises(ConfigError, match="no such file"):
+        Policy.from_run(str(tmp_path / "nothing"))
+
+
+def test_python_m_mmdirector_and_the_lazy_policy():
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-m", "mmdirector", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0 and "usage: mmdirector COMMAND" in out.stdout
+    out = subprocess.run([sys.executable, "-c", "import sys, mmdirector; print('torch' in sys.modules); "
+                          "mmdirector.Policy; print('torch' in sys.modules)"], capture_output=True, text=True)
+    assert out.stdout.split() == ["False", "True"]

@@ -249,42 +249,9 @@ def make_paths(env, opts: AnalyzeOptions, env_name: str, start_area: str, demo_d
 # ---------------------------------------------------------------------------------- the agent
 def load_agent(run: str, device: str = "cpu", threads: int = 1):
     """(agent, evaluation environment, TrainOptions as trained, checkpoint counters) of the run's
-    latest checkpoint.pt, built as `mmdirector eval` builds them (train/loop.py: the run's options
-    with load_run_options and as_trained, the resolved world-model and behaviour configurations,
-    the agent's checkpoint state), without the trainer's demonstrations and replay."""
-    from mmdirector.agent import Agent
-    from mmdirector.checkpoint import CheckpointError, load_checkpoint
-    from mmdirector.sim.env import MMDirectorEnv
-    from mmdirector.train.loop import _device
-    from mmdirector.train.options import as_trained, load_run_options, resolve_behavior
-    from mmdirector.worldmodel.presets import resolve
-    if not run:
-        raise ConfigError("option 'run' is required: a run folder of `mmdirector train`, e.g. "
-                          "mmdirector analyze selection run=runs/RUN")
-    if not os.path.exists(os.path.join(run, "config.json")):
-        raise ConfigError(f"option 'run': {os.path.join(run, 'config.json')}: no such file; is {run!r} a run folder "
-                          f"of `mmdirector train`?")
-    ckpt = os.path.join(run, "checkpoint.pt")
-    if not os.path.exists(ckpt):
-        raise ConfigError(f"option 'run': {run}: no checkpoint.pt yet")
-    opts = as_trained(run, dataclasses.replace(load_run_options(run), run=run, device=device, threads=threads))
-    opts.validate()
-    if threads:
-        torch.set_num_threads(threads)
-    dev = _device(device)
-    wm_cfg, beh_cfg = resolve(opts.preset, opts.wm), resolve_behavior(opts)
-    try:  # as Trainer's eval_env
-        env = MMDirectorEnv(opts.env, resolution=wm_cfg.resolution, mode="eval", start_area=opts.start_area,
-                            max_steps=opts.eval_length or None)
-    except ValueError as e:  # a scene file gone since the run trained
-        raise ConfigError(f"option 'run': {run}: its environment: {e}") from None
-    agent = Agent(wm_cfg, beh_cfg, env.num_rays, dev)
-    try:
-        tree = load_checkpoint(ckpt, map_location=dev)
-    except CheckpointError as e:
-        raise ConfigError(f"option 'run': {e}") from None
-    agent.load_checkpoint_state(tree["agent"])
-    return agent, env, opts, {k: int(v) for k, v in tree["counters"].items()}
+    latest checkpoint (mmdirector.policy.load_run)."""
+    from mmdirector.policy import load_run
+    return load_run(run, device, threads)
 
 
 @torch.no_grad()
