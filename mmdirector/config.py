@@ -78,6 +78,24 @@ def dumps(data, default=None, **kw) -> str:
     return json.dumps(_finite_or_none(data), allow_nan=False, **kw)
 
 
+def null_to_nan(x):
+    """x (read from a metrics file: eval.jsonl, final_eval.json, <tag>_latest.json, metrics.jsonl)
+    with every null as NaN, so that a file written with null and one written before with bare NaN
+    (Python's json reads it) read the same."""
+    if x is None:
+        return float("nan")
+    if isinstance(x, dict):
+        return {k: null_to_nan(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [null_to_nan(v) for v in x]
+    return x
+
+
+def loads_metrics(text: str):
+    """json.loads of a metrics row or file (NaN and null both read as NaN; see null_to_nan)."""
+    return null_to_nan(json.loads(text))
+
+
 def parse_args(args) -> dict:
     """['a=1', 'b.c=x'] -> {'a': '1', 'b.c': 'x'}; anything else is an error naming it."""
     out = {}

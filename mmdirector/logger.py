@@ -111,7 +111,7 @@ def filter_jsonl(path: str, keep):
 
 
 def read_metrics(path: str) -> list:
-    """The rows of a metrics.jsonl file (a value written null, or "nan" by earlier versions, is
-    kept as it is)."""
+    """The rows of a metrics.jsonl file; a value written null (non-finite) reads as NaN (earlier
+    versions wrote the string "nan")."""
     with open(path) as f:
-        return [json.loads(line) for line in f if line.strip()]
+        return [{k: float("nan") if v is None else v for k, v in json.loads(line).items()} for line in f if line.strip()]

@@ -72,7 +72,7 @@ def main(run, folder, out=None, seed=0):
             report["collision_probes_only"] = evaluate.detection_report(wm, probes, preds[len(demos):], "collision",
                                                                         evaluate.COLLISION_THRESHOLD)
             report["contacts"] = evaluate.contact_report(probes, preds[len(demos):])
-    text = json.dumps(report, indent=2, default=float)
+    text = config.dumps(report, indent=2, default=float)  # NaN (e.g. no positives) as null
     if out:
         with open(out, "w") as f:
             f.write(text)

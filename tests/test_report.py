@@ -764,3 +764,29 @@ def test_recipes_are_reported_apart(tmp_path):
     assert "arm_latch" not in ours
     page = open(os.path.join(out, "index.html")).read()
     assert all(os.path.exists(os.path.join(out, i)) for i in re.findall(r'<img src="([^"]+)"', page))
+
+
+def test_nan_is_written_null_and_both_read_as_nan(tmp_path):
+    """JSON has no NaN: write_json, eval rows and metrics.jsonl write null; readers take null and
+    the bare NaN of files written before alike."""
+    import math
+    from mmdirector import config
+    from mmdirector.logger import Logger, read_metrics
+    config.write_json(str(tmp_path / "a.json"), {"x": float("nan"), "ci": (0.1, float("inf")), "n": np.float32(1.5)},
+                      default=float)
+    text = (tmp_path / "a.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text and json.loads(text) == {"x": None, "ci": [0.1, None], "n": 1.5}
+    assert config.dumps({"x": np.float64("nan")}) == '{"x": null}'
+    logger = Logger(str(tmp_path), tensorboard=False)
+    logger.log(3, {"a": float("nan"), "b": 1.0})
+    assert '"a": null' in (tmp_path / "metrics.jsonl").read_text() and ": NaN" not in (tmp_path / "metrics.jsonl").read_text()
+    assert math.isnan(read_metrics(str(tmp_path / "metrics.jsonl"))[0]["a"])
+    run = fake_run(str(tmp_path / "sweep"), "r", "empty", "mmdirector", 0)
+    with open(os.path.join(run, "eval.jsonl"), "a") as f:  # a row as train writes it now, one as before
+        f.write('{"env_steps": 100, "tag": "eval", "episodes": 1, "success_rate": 1.0, "oracle_recall": null}\n')
+        f.write('{"env_steps": 100, "tag": "eval", "episodes": 1, "success_rate": 1.0, "oracle_recall": NaN}\n')
+    with open(os.path.join(run, "final_eval.json"), "w") as f:
+        f.write('{"env_steps": 100, "success_rate": 1.0, "precision": null, "success_ci95": [0.2, null]}')
+    (r,) = load_runs(str(tmp_path / "sweep"))
+    assert [math.isnan(row["oracle_recall"]) for row in r.evals[-2:]] == [True, True]
+    assert math.isnan(r.final["precision"]) and math.isnan(r.final["success_ci95"][1])

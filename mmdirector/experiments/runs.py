@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mmdirector.config import ConfigError
+from mmdirector.config import ConfigError, loads_metrics
 from mmdirector.sim.scenes import is_scene_file, scene_name
 from mmdirector.train.variants import infer_recipe
 
@@ -99,10 +99,12 @@ class RunData:
         return episodes(self.trace) if self.trace is not None else []
 
 
-def _json(path):
+def _json(path, metrics=False):
+    """The JSON of path, or None where it is missing or unreadable; metrics: null read as NaN (a
+    metrics file; config files keep their nulls)."""
     try:
         with open(path) as f:
-            return json.load(f)
+            return loads_metrics(f.read()) if metrics else json.load(f)
     except (OSError, ValueError):
         return None
 
@@ -115,7 +117,7 @@ def _jsonl(path):
                 line = line.strip()
                 if line:
                     try:
-                        rows.append(json.loads(line))
+                        rows.append(loads_metrics(line))
                     except ValueError:  # a line cut by a kill
                         pass
     except OSError:
@@ -151,7 +153,7 @@ def latest_eval(folder: str, at_least: int = 0, tag: str = "eval"):
     """The latest `mmdirector eval` of a run under a tag: (<tag>_latest.json, its traces' path), or
     None where either is missing or it evaluated fewer than `at_least` environment steps (an
     earlier checkpoint than the final evaluation's)."""
-    latest = _json(os.path.join(folder, f"{tag}_latest.json"))
+    latest = _json(os.path.join(folder, f"{tag}_latest.json"), metrics=True)
     if not isinstance(latest, dict) or not isinstance(latest.get("env_steps"), int) or latest["env_steps"] < at_least:
         return None
     path = os.path.join(folder, "eval_traces", f"{tag}_{latest['env_steps']:08d}.npz")
@@ -165,7 +167,7 @@ def load_run(root: str, folder: str, evaluation: str = "final") -> RunData | Non
     cfg = _json(os.path.join(folder, "config.json"))
     if not isinstance(cfg, dict):
         return None
-    final = _json(os.path.join(folder, "final_eval.json"))
+    final = _json(os.path.join(folder, "final_eval.json"), metrics=True)
     result, trace_file, used = final, final_trace_file(folder, final), "final"
     latest = latest_eval(folder, final.get("env_steps", 0)) if evaluation == "eval" and isinstance(final, dict) else None
     if latest:

@@ -16,6 +16,7 @@ import os
 import numpy as np
 import torch
 
+from mmdirector import config
 from mmdirector.sim import actions as action_table
 from mmdirector.sim.reachability import aim_yaw
 
@@ -70,7 +71,7 @@ def random_policy_success(trainer, episodes=20):
 
 def success_curve(run, random_rate):
     plt = _plt()
-    rows = [json.loads(line) for line in open(os.path.join(run, "eval.jsonl"))]
+    rows = [config.loads_metrics(line) for line in open(os.path.join(run, "eval.jsonl")) if line.strip()]
     steps = [r["env_steps"] for r in rows]
     fig, ax = plt.subplots(figsize=(5, 3.2))
     ax.plot(steps, [r["success_rate"] for r in rows], "o-", label="MMDirector agent (greedy)")

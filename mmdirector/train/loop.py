@@ -456,5 +456,5 @@ def eval_command(opts: EvalOptions) -> int:
     config.write_json(os.path.join(opts.run, f"{opts.tag}_latest.json"), {
         "env_steps": trainer.counters["env_steps"], "updates": trainer.counters["updates"], "episodes": opts.episodes,
         **metrics, **trainer.beh_cfg.evaluation_options()})
-    print(json.dumps(metrics, indent=2))
+    print(config.dumps(metrics, indent=2, default=float))
     return 0
