@@ -20,7 +20,7 @@ import numpy as np
 
 import mmdirector
 
-TRACE = "results/sweep_obase30k/runs/obstacle_base_mmdirector_s0/eval_traces/eval_00030000.npz"
+TRACE = "studies/sweep_obase30k/runs/obstacle_base_mmdirector_s0/eval_traces/eval_00030000.npz"
 
 
 def timed(fn, repeats):

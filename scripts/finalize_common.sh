@@ -55,8 +55,8 @@ reports() {
 seed2_variant() {
   local f=$1 a=$2 name=$3 what=$4 base=$5 u ev p d
   u=$f/runs/obstacle_base_mmdirector_s2/eval_traces
-  p=results/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces
-  d=results/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces
+  p=studies/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces
+  d=studies/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces
   export_if "$a/obstacle_base_mmdirector_s2/final_eval.json" "$a" "$f/runs"
   ev=$(ls "$u"/eval_*.npz 2>/dev/null | head -1 || true)  # the 200 further episodes, once evaluated
   report_one "$f" "/tmp/$name" "$name" "$f/runs" "$ev"  # this run alone: a report pools one agent's runs as seeds
@@ -79,12 +79,12 @@ seed2_variant() {
 # The ObstacleBase runs at 30000 steps with probes and far misses that a changed-demo run is paired with
 # (the same start poses): MMDirector seed s on the default demos (DEFAULT_TRACES[s]) and Director seed s
 # (DIRECTOR_TRACES[s], seeds 0-2)
-DEFAULT_TRACES=(results/sweep_obase30k_far/runs/obstacle_base_mmdirector_s0/eval_traces
-                results/sweep_obase30k_far2/runs/obstacle_base_mmdirector_s1/eval_traces
-                results/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces)
-DIRECTOR_TRACES=([0]=results/sweep_obase30k_far2/director_s0/obstacle_base_director_s0/eval_traces
-                 [1]=results/sweep_obase30k_dir_s1/runs/obstacle_base_director_s1/eval_traces
-                 [2]=results/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces)
+DEFAULT_TRACES=(studies/sweep_obase30k_far/runs/obstacle_base_mmdirector_s0/eval_traces
+                studies/sweep_obase30k_far2/runs/obstacle_base_mmdirector_s1/eval_traces
+                studies/sweep_obase30k_far_s2/runs/obstacle_base_mmdirector_s2/eval_traces)
+DIRECTOR_TRACES=([0]=studies/sweep_obase30k_far2/director_s0/obstacle_base_director_s0/eval_traces
+                 [1]=studies/sweep_obase30k_dir_s1/runs/obstacle_base_director_s1/eval_traces
+                 [2]=studies/sweep_obase30k_far_s2_director/runs/obstacle_base_director_s2/eval_traces)
 
 # pair_seeds TEMPLATE WHAT [--baseline BASE_TEMPLATE BASE_NAME] SEED...: to stdout, each seed's final 50
 # and 200 further episodes at 30000 steps (TEMPLATE: its eval_traces folder, {s} standing for the seed; a

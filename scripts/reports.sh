@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Rewrites every report under results/ from the run folders committed beside it (final and
 # `mmdirector eval` traces are committed with the runs), e.g. after a change to `mmdirector report`.
-# The commands are the ones in each results/*/README.md; results/sweep_empty/report.md predates
+# The commands are the ones in each results/*/README.md; studies/sweep_empty/report.md predates
 # the exported run folders and is left as it is.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,28 +20,28 @@ done
 for s in sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase_u2 sweep_room20k sweep_oarm30k_s1 sweep_obase30k_far; do
   report dir=results/$s/runs out=results/$s/report_eval200 evaluation=eval
 done
-mkdir /tmp/s0mod && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_mod/runs/empty_modified_s0 /tmp/s0mod/
-report dir=/tmp/s0mod out=results/sweep_empty30k_mod/report_seed0_eval200 evaluation=eval
-mkdir /tmp/both && cp -r results/sweep_empty30k_v2/runs /tmp/both/s0 && cp -r results/sweep_empty30k_v3/runs /tmp/both/s1
-report dir=/tmp/both out=results/sweep_empty30k_v3/report_seeds01
-report dir=/tmp/both out=results/sweep_empty30k_v3/report_seeds01_eval200 evaluation=eval
+mkdir /tmp/s0mod && cp -r studies/sweep_empty30k_v2/runs/empty_* studies/sweep_empty30k_mod/runs/empty_modified_s0 /tmp/s0mod/
+report dir=/tmp/s0mod out=studies/sweep_empty30k_mod/report_seed0_eval200 evaluation=eval
+mkdir /tmp/both && cp -r studies/sweep_empty30k_v2/runs /tmp/both/s0 && cp -r studies/sweep_empty30k_v3/runs /tmp/both/s1
+report dir=/tmp/both out=studies/sweep_empty30k_v3/report_seeds01
+report dir=/tmp/both out=studies/sweep_empty30k_v3/report_seeds01_eval200 evaluation=eval
 # ObstacleBase's 200-episode report: seed 0 only (MMDirector seed 1 has no 200-episode evaluation)
-mkdir /tmp/ob_s0 && cp -r results/sweep_obase30k/runs/obstacle_base_*_s0 results/sweep_obase30k/runs/sweep.json /tmp/ob_s0/
-report dir=/tmp/ob_s0 out=results/sweep_obase30k/report_eval200 evaluation=eval
-mkdir /tmp/abl_all && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_abl/runs/empty_flat_s0 results/sweep_empty30k_abl/runs/empty_explore_s0 /tmp/abl_all/
-report dir=/tmp/abl_all out=results/sweep_empty30k_abl/report
-report dir=/tmp/abl_all out=results/sweep_empty30k_abl/report_eval200 evaluation=eval
-mkdir /tmp/du_all && cp -r results/sweep_empty30k_v2/runs/empty_* results/sweep_empty30k_demouse/runs/empty_dg_s0 /tmp/du_all/
-report dir=/tmp/du_all out=results/sweep_empty30k_demouse/report
-mkdir /tmp/oa01 && cp -r results/sweep_oarm30k_v2/runs /tmp/oa01/s0 && cp -r results/sweep_oarm30k_s1/runs /tmp/oa01/s1
-report dir=/tmp/oa01 out=results/sweep_oarm30k_s1/report_seeds01
-report dir=/tmp/oa01 out=results/sweep_oarm30k_s1/report_seeds01_eval200 evaluation=eval
-mkdir -p /tmp/obfc/base && cp -r results/sweep_obase30k/runs/obstacle_base_{director,director_relaxed,dreamerv2,dreamerv2_relaxed}_s0 \
-  results/sweep_obase30k/runs/sweep.json /tmp/obfc/base/ && cp -r results/sweep_obase30k_far/runs /tmp/obfc/far
-report dir=/tmp/obfc out=results/sweep_obase30k_far/report_vs_baselines
-report dir=/tmp/obfc out=results/sweep_obase30k_far/report_vs_baselines_eval200 evaluation=eval
-# results/sweep_obase30k_far2: seeds 0 and 1 (its finalize.sh, which also writes the comparisons)
-bash results/sweep_obase30k_far2/finalize.sh
+mkdir /tmp/ob_s0 && cp -r studies/sweep_obase30k/runs/obstacle_base_*_s0 studies/sweep_obase30k/runs/sweep.json /tmp/ob_s0/
+report dir=/tmp/ob_s0 out=studies/sweep_obase30k/report_eval200 evaluation=eval
+mkdir /tmp/abl_all && cp -r studies/sweep_empty30k_v2/runs/empty_* studies/sweep_empty30k_abl/runs/empty_flat_s0 studies/sweep_empty30k_abl/runs/empty_explore_s0 /tmp/abl_all/
+report dir=/tmp/abl_all out=studies/sweep_empty30k_abl/report
+report dir=/tmp/abl_all out=studies/sweep_empty30k_abl/report_eval200 evaluation=eval
+mkdir /tmp/du_all && cp -r studies/sweep_empty30k_v2/runs/empty_* studies/sweep_empty30k_demouse/runs/empty_dg_s0 /tmp/du_all/
+report dir=/tmp/du_all out=studies/sweep_empty30k_demouse/report
+mkdir /tmp/oa01 && cp -r studies/sweep_oarm30k_v2/runs /tmp/oa01/s0 && cp -r studies/sweep_oarm30k_s1/runs /tmp/oa01/s1
+report dir=/tmp/oa01 out=studies/sweep_oarm30k_s1/report_seeds01
+report dir=/tmp/oa01 out=studies/sweep_oarm30k_s1/report_seeds01_eval200 evaluation=eval
+mkdir -p /tmp/obfc/base && cp -r studies/sweep_obase30k/runs/obstacle_base_{director,director_relaxed,dreamerv2,dreamerv2_relaxed}_s0 \
+  studies/sweep_obase30k/runs/sweep.json /tmp/obfc/base/ && cp -r studies/sweep_obase30k_far/runs /tmp/obfc/far
+report dir=/tmp/obfc out=studies/sweep_obase30k_far/report_vs_baselines
+report dir=/tmp/obfc out=studies/sweep_obase30k_far/report_vs_baselines_eval200 evaluation=eval
+# studies/sweep_obase30k_far2: seeds 0 and 1 (its finalize.sh, which also writes the comparisons)
+bash studies/sweep_obase30k_far2/finalize.sh
 # later folders with a finalize.sh of their own (reports and comparisons from the committed runs)
 for f in sweep_obase30k_far_s2 sweep_obase30k_far_s2_director sweep_empty30k_de sweep_obase30k_far_s2_mod sweep_obase30k_far_s2_dv2 sweep_obase45k_far_s2 sweep_obase30k_far_s2_u2 \
          sweep_obase30k_far_s2_r78 sweep_empty30k_no sweep_obase30k_far_s2_r60 \

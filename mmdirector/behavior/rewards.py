@@ -22,7 +22,7 @@ def predictive_reachability(reward: torch.Tensor, collision: torch.Tensor, rewar
     Hierarchy.reachable passes it): only the collisions up to and including the first step whose predicted
     reward exceeds r_th count, since an evaluation episode ends at success and what the arm does
     after reaching the goal does not decide whether it can reach it (in ObstacleArm the imagined
-    arm, moving on after the goal, hits the block below it: results/sweep_oarm30k/).
+    arm, moving on after the goal, hits the block below it: studies/sweep_oarm30k/).
 
     reward, collision: (H + 1, N) predictions along each rollout -> (N,) bool, one per start.
     """

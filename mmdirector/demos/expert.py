@@ -39,7 +39,7 @@ from mmdirector.sim.reachability import aim_yaw
 from mmdirector.sim.robot import wrap_angle
 
 # [m] base-goal distances of stop candidates. Plans with margin exist in Empty from every direction
-# up to 0.80 m; a band up to 0.775 m was tried and made things worse (results/sweep_empty30k_r78/:
+# up to 0.80 m; a band up to 0.775 m was tried and made things worse (studies/sweep_empty30k_r78/:
 # 0.57 success on 200 episodes against 0.69, near share 0.67 against 0.97: the selector took the
 # arm from farther out and kept it), so the expert stays inside the arm's band, not at its edge.
 # Another band is a demo option (`mmdirector demos stop_band=0.45,0.775`), recorded in metadata.json.

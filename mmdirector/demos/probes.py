@@ -11,7 +11,7 @@ labels included) but ends without success:
   far_miss      (every scene; not in the default mix, `mmdirector demos probe_kinds=...`) the same
                 with the base stopped well out of reach (1.1-2.2 m from the goal), aimed at it: the
                 arm stretched towards a goal it cannot reach, where an RL world model of
-                ObstacleBase imagined success (results/sweep_obase_u2/).
+                ObstacleBase imagined success (studies/sweep_obase_u2/).
   arm_contact   (scenes with obstacles) the base stops beside an obstacle, the arm's plane aimed at
                 it; the arm moves along a straight lattice path to a configuration inside it and the
                 episode ends at the first step that touches it (collision = 1 at the last step).

@@ -26,7 +26,7 @@ BEHAVIOR_PRESETS = {
     # paper, cpu: Director's goal autoencoder (4 x 512 MLPs, KL weight adapted towards 10 nats).
     # With the policies' 2 x 256 its relative reconstruction error of demo states was 0.5 and the
     # worker, imitating through it, played the demos' arm action at 43 % of the arm steps; with
-    # Director's shape 0.3 and 99 % (results/sweep_empty30k_v2/README.md).
+    # Director's shape 0.3 and 99 % (studies/sweep_empty30k_v2/README.md).
     "paper": {"units": 512, "layers": 4, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
     # cpu: half of the 16 x 32 posterior states as imagination starts (halves imagination).
     "cpu": {"units": 256, "layers": 2, "starts": 256, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},

@@ -57,7 +57,7 @@ RECIPES = {
     "paper": {"selector_actor": "paper", "collision_until_success": False},
     # (ours) the recipe that learns in a 2-core budget (~2k updates where the paper has 2M
     # environment steps): the manager imitates the demos' subgoal codes and the worker all of
-    # their actions (base too), with a 3x higher actor learning rate; results/empty_mmdirector_default/.
+    # their actions (base too), with a 3x higher actor learning rate; studies/empty_mmdirector_default/.
     # Selector actor and collision rule stay at BehaviorConfig's (ours) defaults.
     "assisted": {"manager_imitation": 1.0, "worker_imitation": 1.0, "worker_imitation_on": "all", "actor_lr": 3e-4},
 }

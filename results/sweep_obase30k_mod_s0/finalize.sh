@@ -1,8 +1,0 @@
-#!/usr/bin/env bash
-# Collects the `modified` ObstacleBase seed 0 run (README.md has the commands) into runs/ and writes its
-# reports, the paired comparisons with MMDirector and Director seed 0 (the same start poses), the failure
-# counts, the far arm selections, the first-arm distances and, once evaluated, the near misses.
-# Run from the repository root; rerun once more of it has finished.
-set -euo pipefail
-source scripts/finalize_common.sh
-variant results/sweep_obase30k_mod_s0 runs/sweep_obase30k_mod_s0 modified "modified (here)" "MMDirector" 0
