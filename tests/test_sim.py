@@ -445,3 +445,39 @@ def test_reachability_map_is_a_disk_in_empty(envs):
     X, Y = np.meshgrid(m["xs"], m["ys"])
     d = np.hypot(X - env.goal[0], Y - env.goal[1])
     assert m["reachable"][(d > 0.15) & (d < 0.6)].all() and not m["reachable"][d > 0.9].any()
+
+
+def test_reset_options_and_base_poses_are_checked(envs):
+    env = envs["empty"]
+    with pytest.raises(ValueError, match=r"reset: unknown option\(s\) 'bogus'; valid: base_pose"):
+        env.reset(options={"bogus": 1})
+    for pose, message in (([float("nan"), 0.0, 0.0], r"\[nan, 0.0, 0.0\] is not finite"),
+                          ([50.0, 50.0, 0.0], r"\[50.0, 50.0, 0.0\] lies outside empty's floor area"),
+                          ([-2.0, 0.0], r"must be three numbers \(x, y, yaw\), got \[-2.0, 0.0\]"),
+                          ("here", r"must be three numbers")):
+        with pytest.raises(ValueError, match=message):
+            env.reset(options={"base_pose": pose})
+    _, info = env.reset(options={"base_pose": [-2.0, 0.1, 0.2]})
+    assert np.allclose(info["base_pose"], [-2.0, 0.1, 0.2])
+
+
+@pytest.mark.parametrize("resolution", [0, 4, -1, 7.5])
+def test_a_resolution_below_8_is_refused(resolution):
+    with pytest.raises(ValueError, match=f"resolution must be a whole number of pixels >= 8, got {resolution}"):
+        mmdirector.make_env("empty", resolution=resolution)
+
+
+def test_stepping_after_truncation_warns_once():
+    import warnings
+    env = mmdirector.make_env("empty", mode="train", resolution=16, max_steps=2)
+    env.reset(seed=0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert env.step(0)[3] is False and env.step(0)[3] is True and not caught
+        env.step(0)
+        env.step(0)
+        assert len(caught) == 1 and "already returned terminated = True or truncated = True" in str(caught[0].message)
+        env.reset(seed=0)
+        env.step(0)
+        assert len(caught) == 1
+    env.close()

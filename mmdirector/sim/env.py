@@ -14,13 +14,16 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
+from gymnasium import logger, spaces
 
 from mmdirector.sim import actions, robot
 from mmdirector.sim.scenes import get_scene
 from mmdirector.sim.world import World
 
 SUCCESS_RADIUS = 0.1
+MIN_RESOLUTION = 8  # smaller camera images hold nothing to learn from (and 0 gave (0, 0, 3) images)
+RESET_OPTIONS = ("base_pose",)  # what reset(options=...) takes
+POSE_MARGIN = 1.0  # [m] how far outside the scene's bounds a base_pose given to reset may lie
 ARM_SUBSTEPS = 3  # collision checks along an arm step, so the hand cannot tunnel through the stick
 BASE_SUBSTEPS = 2
 
@@ -36,6 +39,8 @@ class MMDirectorEnv(gym.Env):
                              f"{', '.join(self.scene.start_areas)}")
         if mode not in ("train", "eval"):
             raise ValueError(f"mode must be 'train' or 'eval', got {mode!r}")
+        if isinstance(resolution, bool) or int(resolution) != resolution or resolution < MIN_RESOLUTION:
+            raise ValueError(f"resolution must be a whole number of pixels >= {MIN_RESOLUTION}, got {resolution!r}")
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be 'rgb_array' or None, got {render_mode!r}")
         self.mode = mode
@@ -62,14 +67,19 @@ class MMDirectorEnv(gym.Env):
         self.q = robot.STOWED.copy()
         self.prev_action = None
         self.steps = 0
+        self._ended = self._warned = False  # the episode has terminated or been truncated; step after it said
 
     # ------------------------------------------------------------------------------- gym API
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         lo, hi = (np.asarray(v, dtype=np.float64) for v in self.scene.start_areas[self.start_area])
         pose = None
+        unknown = sorted(map(str, set(options or {}) - set(RESET_OPTIONS)))
+        if unknown:
+            raise ValueError(f"reset: unknown option(s) {', '.join(map(repr, unknown))}; valid: "
+                             f"{', '.join(RESET_OPTIONS)}")
         if options and "base_pose" in options:
-            pose = np.asarray(options["base_pose"], dtype=np.float64)
+            pose = self._check_pose(options["base_pose"])
             if self.world.collides(pose, robot.STOWED):
                 raise ValueError(f"options['base_pose'] {pose.tolist()} collides with the scene")
         for _ in range(100):
@@ -84,9 +94,33 @@ class MMDirectorEnv(gym.Env):
         self.q = robot.STOWED.copy()
         self.prev_action = None
         self.steps = 0
+        self._ended = self._warned = False
         return self._obs(), self._info(collision=False, embodiment=None)
 
+    def _check_pose(self, value) -> np.ndarray:
+        """options['base_pose'] as an (x, y, yaw) array, or a ValueError naming it: three finite
+        numbers, (x, y) within POSE_MARGIN of the scene's bounds."""
+        try:
+            pose = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"options['base_pose'] must be three numbers (x, y, yaw), got {value!r}") from None
+        if pose.shape != (3,):
+            raise ValueError(f"options['base_pose'] must be three numbers (x, y, yaw), got {value!r}")
+        if not np.isfinite(pose).all():
+            raise ValueError(f"options['base_pose'] {pose.tolist()} is not finite")
+        (x0, x1), (y0, y1) = self.scene.bounds
+        m = POSE_MARGIN
+        if not (x0 - m <= pose[0] <= x1 + m and y0 - m <= pose[1] <= y1 + m):
+            raise ValueError(f"options['base_pose'] {pose.tolist()} lies outside {self.scene.name}'s floor area "
+                             f"(x {x0 - m:g} to {x1 + m:g}, y {y0 - m:g} to {y1 + m:g}: its bounds and {m:g} m)")
+        return pose
+
     def step(self, action):
+        if self._ended and not self._warned:  # as gymnasium's own envs: allowed, but said (once an episode)
+            logger.warn("You are calling 'step()' even though this environment has already returned terminated = "
+                        "True or truncated = True. You should always call 'reset()' once you receive "
+                        "'terminated = True' or 'truncated = True' -- any further steps are undefined behavior.")
+            self._warned = True
         index = actions.check_index(action)
         delta = actions.TABLE[index]
         embodiment = int(actions.GROUP[index])
@@ -100,6 +134,7 @@ class MMDirectorEnv(gym.Env):
         reward = 1.0 if info["success"] else 0.0
         terminated = self.mode == "eval" and (info["success"] or collision)
         truncated = self.steps >= self.max_steps and not terminated
+        self._ended = self._ended or terminated or truncated
         return self._obs(), reward, terminated, truncated, info
 
     def render(self):
