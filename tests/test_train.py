@@ -59,22 +59,22 @@ def test_end_to_end_and_resume(tmp_path, demos):
     assert main(["eval", f"run={tmp_path / 'nothing'}"]) == 2
     # another selection rule under its own tag: the tag's traces carry the imagined arm values,
     # and the run's own evaluation (eval_latest.json, eval traces) stays as it was
-    assert main(["eval", f"run={run}", "episodes=1", "figures=false", "select_rollouts=4", "tag=imagined"]) == 0
+    assert main(["eval", f"run={run}", "episodes=1", "figures=false", "beh.select_rollouts=4", "tag=imagined"]) == 0
     assert json.load(open(run / "eval_latest.json")) == latest
     with np.load(run / "eval_traces" / "imagined_00000090.npz") as d:
         assert len(d["arm_value"]) == len(d["selected"]) and set(np.unique(d["arm_value"])) <= {-1.0, -0.25, 0.5, 1.25, 2.0}
         assert np.all(d["selected"] == (d["arm_value"] > 0))  # the arm exactly where the imagined value beats the base's 0
     assert json.load(open(run / "imagined_latest.json"))["episodes"] == 1
     # the same rollouts with the arm's modes (beh.select_greedy); the rule and the draws are logged
-    assert main(["eval", f"run={run}", "episodes=1", "figures=false", "select_rollouts=4", "select_greedy=true",
+    assert main(["eval", f"run={run}", "episodes=1", "figures=false", "beh.select_rollouts=4", "beh.select_greedy=true",
                  "tag=imagined_greedy"]) == 0
     rows = [json.loads(line) for line in open(run / "eval.jsonl")]
     assert [(r["select_rollouts"], r["select_greedy"]) for r in rows if r["tag"].startswith("imagined")] == [(4, False), (4, True)]
     with np.load(run / "eval_traces" / "imagined_greedy_00000090.npz") as d:
         assert np.all(d["selected"] == (d["arm_value"] > 0))
-    assert main(["eval", f"run={run}", "episodes=1", "select_greedy=true"]) == 2  # without select_rollouts: refused
+    assert main(["eval", f"run={run}", "episodes=1", "beh.select_greedy=true"]) == 2  # without select_rollouts: refused
     # the first arm selection held (beh.arm_latch): no base selection after an arm one, and the rule is logged
-    assert main(["eval", f"run={run}", "episodes=2", "figures=false", "arm_latch=true", "tag=latch"]) == 0
+    assert main(["eval", f"run={run}", "episodes=2", "figures=false", "beh.arm_latch=true", "tag=latch"]) == 0
     with np.load(run / "eval_traces" / "latch_00000090.npz") as d:
         for e in range(2):
             sel = d["selected"][d["episode"] == e]
@@ -86,12 +86,12 @@ def test_end_to_end_and_resume(tmp_path, demos):
     # levels that sample in evaluation (Director's: the manager): each episode's draws follow its
     # seed, so the same command gives the same traces; an unknown level is refused
     for tag in ("sampled", "sampled_again"):
-        assert main(["eval", f"run={run}", "episodes=2", "figures=false", "sample=manager", f"tag={tag}"]) == 0
+        assert main(["eval", f"run={run}", "episodes=2", "figures=false", "beh.eval_sample=manager", f"tag={tag}"]) == 0
     with np.load(run / "eval_traces" / "sampled_00000090.npz") as a, \
             np.load(run / "eval_traces" / "sampled_again_00000090.npz") as b:
         assert all(np.array_equal(a[k], b[k]) for k in a.files)
     assert json.loads(next(line for line in open(run / "eval.jsonl") if '"sampled"' in line))["eval_sample"] == "manager"
-    assert main(["eval", f"run={run}", "episodes=1", "sample=critic"]) == 2
+    assert main(["eval", f"run={run}", "episodes=1", "beh.eval_sample=critic"]) == 2
     # a preset value changed since the run trained (here: its resolved file edited): eval uses the
     # run's value and leaves its option files as they are (training would refuse, see below)
     path = run / "worldmodel.json"

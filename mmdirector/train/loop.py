@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from mmdirector import config
 from mmdirector.agent import Agent
+from mmdirector.behavior.config import EVALUATION_OPTIONS, BehaviorConfig
 from mmdirector.checkpoint import (CheckpointError, FolderBusyError, load_checkpoint, lock_folder, save_checkpoint,
                                    set_torch_rng_state, torch_rng_state)
 from mmdirector.config import ConfigError
@@ -41,7 +42,7 @@ from mmdirector.train.episodes import evaluation_episodes, run_episode, save_tra
 from mmdirector.train.options import (TrainOptions, as_trained, load_run_options, option_differences,
                                       resolve_behavior, with_legacy_behavior, write_option_files)
 from mmdirector.train.variants import get_variant
-from mmdirector.worldmodel.presets import resolve
+from mmdirector.worldmodel.presets import _optional_fields, resolve
 
 def _device(name):
     if name == "auto":
@@ -375,23 +376,21 @@ def train_command(opts: TrainOptions) -> int:
     return 0
 
 
+# `mmdirector eval beh.<option>=...`: the behaviour options by which an evaluation policy may differ
+# from the run's (EVALUATION_OPTIONS), each None = the run's own value
+EvalBehavior = _optional_fields(BehaviorConfig, "EvalBehavior", only=EVALUATION_OPTIONS, note="default: the run's own value")
+EvalBehavior.__module__ = __name__
+
+
 @dataclass(frozen=True)
 class EvalOptions:
     run: str = field(default="", metadata={"help": "run folder of `mmdirector train` (required)"})
     episodes: int = field(default=50, metadata={"help": "evaluation episodes (greedy, end at success or collision)"})
     figures: bool = field(default=True, metadata={"help": "regenerate the figures"})
     threads: int = field(default=0, metadata={"help": "torch CPU threads (0 = the run's own setting)"})
-    select_rollouts: int = field(default=-1, metadata={"help": "(ours) -1: the run's own beh.select_rollouts; 0: the "
-                                                              "selector's policy chooses the embodiment (paper); N > 0: "
-                                                              "N imagined arm rollouts choose it (docs/behavior.md)"})
-    select_greedy: bool = field(default=False, metadata={"help": "(ours) with select_rollouts: the arm rollouts' manager "
-                                                                "and worker take their modes, as the arm acts here "
-                                                                "(false: the run's own beh.select_greedy)"})
-    arm_latch: bool = field(default=False, metadata={"help": "(ours) once the selector picks the arm it stays selected "
-                                                            "to the episode's end (false: the run's own beh.arm_latch)"})
-    sample: str = field(default="run", metadata={"help": "(ours) run: the run's own beh.eval_sample; none: every level "
-                                                        "takes its mode; or a comma list of the levels that sample "
-                                                        "(selector, manager, worker; Director's evaluation: manager)"})
+    beh: EvalBehavior = field(default_factory=lambda: EvalBehavior(), metadata={
+        "help": "the evaluation policy's options, unset = the run's own: beh.select_rollouts, beh.select_greedy, "
+                "beh.arm_latch, beh.eval_sample (docs/behavior.md)"})
     tag: str = field(default="eval", metadata={"help": "name of this evaluation: eval_traces/<tag>_<steps>.npz, its "
                                                        "eval.jsonl rows and <tag>_latest.json (reports read tag eval)"})
 
@@ -439,15 +438,7 @@ def eval_command(opts: EvalOptions) -> int:
     except (CheckpointError, EpisodeError) as e:  # a damaged checkpoint or episode file, named
         raise ConfigError(str(e)) from None
     # evaluation only: the trained networks, another selection rule or other levels sampling
-    changes = {}
-    if opts.select_rollouts >= 0:
-        changes["select_rollouts"] = opts.select_rollouts
-    if opts.select_greedy:
-        changes["select_greedy"] = True
-    if opts.arm_latch:
-        changes["arm_latch"] = True
-    if opts.sample != "run":
-        changes["eval_sample"] = "" if opts.sample == "none" else opts.sample
+    changes = {k: v for k, v in dataclasses.asdict(opts.beh).items() if v is not None}
     if changes:
         cfg = dataclasses.replace(trainer.beh_cfg, **changes)
         cfg.validate()

@@ -79,13 +79,14 @@ PRESETS = {
 }
 
 
-def _optional_fields(cls, name):
-    """A dataclass with the fields of `cls`, each Optional and None by default (= keep the preset's)."""
+def _optional_fields(cls, name, only=None, note="default: the preset's value"):
+    """A dataclass with the fields of `cls` (those named in `only`, if given), each Optional and
+    None by default (= keep the preset's, or what `note` says), with the field's help and the note."""
     hints = typing.get_type_hints(cls)
     fields = [(f.name, typing.Optional[hints[f.name]],
                field(default=None, metadata={"help": (f.metadata.get("help", "") + "; " if f.metadata.get("help") else "")
-                                                     + "default: the preset's value"}))
-              for f in dataclasses.fields(cls)]
+                                                     + note}))
+              for f in dataclasses.fields(cls) if only is None or f.name in only]
     return dataclasses.make_dataclass(name, fields, frozen=True)
 
 
