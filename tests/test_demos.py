@@ -133,7 +133,7 @@ def test_another_stop_band_moves_the_hand_over(tmp_path):
         assert ep["reward"][-1] > 0
     from mmdirector.demos.collect import check_stop_band
     assert "0.75-0.775 m" in check_stop_band(str(out))
-    with pytest.raises(RuntimeError, match=r"empty: no admissible stop position.*1.5-1.6 m.*stop_band"):
+    with pytest.raises(ConfigError, match=r"empty: no admissible stop position.*1.5-1.6 m.*stop_band"):
         collect(_options(tmp_path / "far", env="empty", episodes=1, probes=0, stop_band="1.5,1.6"), progress=False)
 
 

@@ -481,3 +481,45 @@ def test_stepping_after_truncation_warns_once():
         env.step(0)
         assert len(caught) == 1
     env.close()
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"goal": [float("nan"), 0.3, 0.92]}, r"'goal' must be finite numbers, got \[nan, 0.3, 0.92\]"),
+    ({"goal": [50, 50, 0.92]}, r"'goal' \[50.0, 50.0, 0.92\] lies outside the floor area 'bounds'"),
+    ({"goal": [0.0, 0.3, 2.5]}, r"'goal' \[0.0, 0.3, 2.5\]: its height must be above the floor and within the hand's"),
+    ({"goal": [0.4, 0.3, 0.3]}, r"'goal' \[0.4, 0.3, 0.3\] lies inside obstacles\[0\] \(box at \[0.4, 0.3, 0.36\]\)"),
+    ({"goal": [0.4, 0.3, 0.75]}, r"'goal' \[0.4, 0.3, 0.75\] is 0.030 m from obstacles\[0\] .* less than the hand's radius"),
+    ({"goal": [-0.9, -0.7, 0.5]}, r"lies inside obstacles\[2\] \(cylinder"),
+    ({"bounds": [[1, -1], [-1, 1]]}, r"'bounds' .* with low < high"),
+    ({"start_areas": {"far": [[-10, -0.5, 0], [-9, 0.5, 0]]}}, r"start_areas.far .* lies outside the floor area"),
+    ({"obstacles": [{"kind": "box", "size": [1, 1, 1], "position": [500, 0, 1], "rgba": [1, 1, 1, 1]}]},
+     r"obstacles\[0\].position \[500.0, 0.0, 1.0\] lies off the floor"),
+    ({"obstacles": [{"kind": "box", "size": [0.6, 0.9, 0.3], "position": [-3.1, 0, 0.3], "rgba": [1, 1, 1, 1]}]},
+     r"start_areas.far .*: the robot collides with an obstacle at every pose"),
+])
+def test_scene_files_with_impossible_geometry_are_refused(tmp_path, change, message):
+    """One clear error naming the file and the key, when the file is loaded: render, demos and
+    train share it (a NaN or far-away goal rendered, an enclosed goal crashed only demos)."""
+    import json
+    from mmdirector.cli import main
+    from mmdirector.sim.scenes import SCENES, check_geometry, get_scene
+    spec = json.loads(open(KITCHEN).read()) | change
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(spec))
+    with pytest.raises(ValueError, match=message) as e:
+        get_scene(str(path))
+    assert str(e.value).startswith(f"{path}: ")
+    assert main(["render", f"env={path}", f"out={tmp_path / 'out'}", "reachability=false"]) == 2
+    assert not (tmp_path / "out").exists() or not os.listdir(tmp_path / "out")
+    for scene in SCENES.values():  # the built-in scenes pass
+        check_geometry(scene)
+
+
+def test_demos_without_an_admissible_stop_position_is_a_one_line_error(tmp_path, capsys):
+    from mmdirector.cli import main
+    assert main(["demos", f"env={KITCHEN}", "episodes=1", "probes=0", "workers=1", "resolution=16",
+                 "stop_band=2.5,2.6", f"out={tmp_path / 'd'}"]) == 2
+    err = capsys.readouterr().err
+    assert (f"mmdirector demos: env {os.path.abspath(KITCHEN)}: kitchen: no admissible stop position around the goal "
+            f"at 2.5-2.6 m") in err
+    assert "Traceback" not in err

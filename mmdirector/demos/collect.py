@@ -31,7 +31,7 @@ import mmdirector
 from mmdirector.config import ConfigError, to_dict, write_json
 from mmdirector.data.episodes import SUBGOAL_K, save_episode
 from mmdirector.demos import planner
-from mmdirector.demos.expert import STOP_BAND, demo_episode, stop_candidates
+from mmdirector.demos.expert import STOP_BAND, NoStopPosition, demo_episode, stop_candidates
 from mmdirector.demos.probes import check_probe_kinds, probe_episode, probe_kinds
 from mmdirector.demos.rollout import ExpertFailure, Rollout
 from mmdirector.sim import actions, robot
@@ -128,7 +128,10 @@ def _rollout(env_name, resolution, start_area, band):
                                   max_steps=MAX_STEPS)
         _STATE[key] = Rollout(env, planner.ClearanceGrid(env.unwrapped.scene))
     if key + (band,) not in _CANDIDATES:
-        _CANDIDATES[key + (band,)] = stop_candidates(_STATE[key], band)
+        try:
+            _CANDIDATES[key + (band,)] = stop_candidates(_STATE[key], band)
+        except NoStopPosition as e:  # a ConfigError: travels from a worker, one line; named by the env given
+            raise NoStopPosition(f"env {env_name}: {e}" if is_scene_file(env_name) else str(e)) from None
     return _STATE[key], _CANDIDATES[key + (band,)]
 
 

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mmdirector.config import ConfigError
 from mmdirector.demos.rollout import (BACKWARD, FORWARD, YAW_LEFT, YAW_RIGHT, ExpertFailure, Rollout, predict,
                                       robot_clearance)
 from mmdirector.sim import actions, robot
@@ -62,6 +63,11 @@ def stop_radii(band=STOP_BAND):
     return np.arange(band[0], band[1] + 1e-9, STOP_STEP)
 
 
+class NoStopPosition(ConfigError):
+    """No admissible stop position in the stop band: the expert cannot make a demonstration of
+    the scene (a one-line error of `mmdirector demos`, naming the scene)."""
+
+
 def stop_candidates(rollout: Rollout, band=STOP_BAND):
     """Admissible stop positions (C, 2) around the goal at base-goal distances in `band` [m]
     (see the module docstring)."""
@@ -77,8 +83,10 @@ def stop_candidates(rollout: Rollout, band=STOP_BAND):
                     and all(oracle.plan_arm(pp, margin=ARM_MARGIN if i == 0 else 0.0) is not None
                             for i, pp in enumerate(poses)))
     if not any(keep):
-        raise RuntimeError(f"{rollout.env.scene.name}: no admissible stop position around the goal at "
-                           f"{band[0]}-{band[1]} m (the demo option stop_band)")
+        raise NoStopPosition(f"{rollout.env.scene.name}: no admissible stop position around the goal at "
+                             f"{band[0]}-{band[1]} m (the demo option stop_band): no free base pose at those "
+                             f"distances from which the arm reaches the goal collision-free; move the goal or "
+                             f"the obstacles near it, or give another stop_band")
     return pos[np.array(keep)]
 
 

@@ -146,6 +146,8 @@ def _numbers(path, key, value, length=None) -> tuple:
         raise ValueError(f"{path}: {key!r} must be a list of numbers, got {value!r}") from None
     if length is not None and len(out) != length:
         raise ValueError(f"{path}: {key!r} must have {length} numbers, got {len(out)}")
+    if not all(np.isfinite(out)):
+        raise ValueError(f"{path}: {key!r} must be finite numbers, got {list(out)}")
     return out
 
 
@@ -230,8 +232,90 @@ def load_scene(path: str) -> Scene:
         if key in spec:
             values[key] = _numbers(path, key, spec[key], n)
     scene = Scene(**values)
+    check_geometry(scene, path)
     _LOADED[full] = (mtime, scene)
     return scene
+
+
+FLOOR_HALF = 100.0  # [m] the floor plane (pybullet_data's plane100: 200 m x 200 m about the origin)
+HAND_RADIUS = 0.05  # [m] half the palm's width: a goal closer than this to an obstacle cannot be reached
+START_SAMPLES = 5  # per axis of a start area: the grid of poses of which at least one must be free
+
+
+def check_geometry(scene: Scene, path: str = None):
+    """ValueError naming the file (path, else the scene's name) and the key where the scene's
+    geometry is impossible: bounds empty; a goal or a start area outside the bounds (the floor area
+    of the reachability map and the planner), a goal below the floor or above the hand's reach;
+    an obstacle off the floor; a goal inside an obstacle or within HAND_RADIUS of one; a start area
+    where no pose of a START_SAMPLES grid over it is collision-free with the arm stowed. Every
+    scene file passes it when loaded (`render`, `demos`, `train`, ... share it)."""
+    from mmdirector.sim import robot
+    where = path or scene.name
+    (x0, x1), (y0, y1) = scene.bounds
+    if not (x0 < x1 and y0 < y1):
+        raise ValueError(f"{where}: 'bounds' {[list(b) for b in scene.bounds]} must be [[x low, x high], "
+                         "[y low, y high]] with low < high")
+
+    def inside(x, y):
+        return x0 <= x <= x1 and y0 <= y <= y1
+    gx, gy, gz = scene.goal
+    if not inside(gx, gy):
+        raise ValueError(f"{where}: 'goal' {list(scene.goal)} lies outside the floor area 'bounds' "
+                         f"(x {x0:g} to {x1:g}, y {y0:g} to {y1:g})")
+    top = robot.LIFT_Z + robot.JOINT_HIGH[0] + np.linalg.norm(robot.UPPER_ARM) + np.linalg.norm(robot.HAND) + 0.1
+    if not 0.0 < gz <= top:
+        raise ValueError(f"{where}: 'goal' {list(scene.goal)}: its height must be above the floor and within "
+                         f"the hand's reach (0 < z <= {top:.2f} m)")
+    for area, (low, high) in scene.start_areas.items():
+        if not (inside(*low[:2]) and inside(*high[:2])):
+            raise ValueError(f"{where}: start_areas.{area} {[list(low), list(high)]} lies outside the floor area "
+                             f"'bounds' (x {x0:g} to {x1:g}, y {y0:g} to {y1:g})")
+    for i, o in enumerate(scene.obstacles):
+        if max(abs(o.position[0]), abs(o.position[1])) > FLOOR_HALF:
+            raise ValueError(f"{where}: obstacles[{i}].position {list(o.position)} lies off the floor "
+                             f"(|x|, |y| <= {FLOOR_HALF:g} m)")
+        if np.linalg.norm(o.quaternion) < 1e-9:
+            raise ValueError(f"{where}: obstacles[{i}].quaternion {list(o.quaternion)} is zero (no rotation: 0, 0, 0, 1)")
+        gap = _distance_to(o, scene.goal)
+        if gap <= 0.0:
+            raise ValueError(f"{where}: 'goal' {list(scene.goal)} lies inside obstacles[{i}] ({o.kind} at "
+                             f"{list(o.position)}): no hand can reach it")
+        if gap < HAND_RADIUS:
+            raise ValueError(f"{where}: 'goal' {list(scene.goal)} is {gap:.3f} m from obstacles[{i}] ({o.kind} at "
+                             f"{list(o.position)}), less than the hand's radius {HAND_RADIUS} m: no hand can reach it")
+    if scene.obstacles:
+        _check_start_areas(scene, where)
+
+
+def _distance_to(o: Obstacle, point) -> float:
+    """The distance [m] from point to obstacle o's surface; <= 0 inside it."""
+    x, y, z, w = np.asarray(o.quaternion, float) / np.linalg.norm(o.quaternion)
+    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                    [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                    [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    local = rot.T @ (np.asarray(point, float) - np.asarray(o.position, float))
+    if o.kind == "box":
+        out = np.abs(local) - np.asarray(o.size, float)
+    else:  # cylinder along its local z: (radius, length)
+        out = np.array([np.hypot(local[0], local[1]) - o.size[0], abs(local[2]) - o.size[1] / 2])
+    outside = np.linalg.norm(np.maximum(out, 0.0))
+    return float(outside if outside > 0 else out.max())
+
+
+def _check_start_areas(scene: Scene, where: str):
+    """ValueError naming start_areas.<area> where no pose of a grid over the area is free."""
+    from mmdirector.sim import robot
+    from mmdirector.sim.world import World
+    world = World(scene, resolution=8)
+    try:
+        for area, (low, high) in scene.start_areas.items():
+            axes = [np.linspace(lo, hi, START_SAMPLES if hi > lo else 1) for lo, hi in zip(low, high)]
+            grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+            if all(world.collides(pose, robot.STOWED) for pose in grid):
+                raise ValueError(f"{where}: start_areas.{area} {[list(low), list(high)]}: the robot collides with an "
+                                 f"obstacle at every pose of a {START_SAMPLES}^3 grid over it (no collision-free start)")
+    finally:
+        world.close()
 
 
 def is_scene_file(name: str) -> bool:
