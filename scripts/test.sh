@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The test suite: sets up .venv on first use, then runs pytest (a few minutes on 2 cores).
+# The test suite: sets up .venv on first use, lints (ruff), then runs pytest (a few minutes on 2 cores).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+.venv/bin/ruff check .   # lint (pyproject.toml [tool.ruff])
 exec .venv/bin/python -m pytest tests "$@"

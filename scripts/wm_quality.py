@@ -13,7 +13,6 @@ Where the probes hold contacts (scenes with obstacles), also the collision predi
 split into base and arm contacts (evaluate.contact_report).
 """
 from _args import arguments, integer
-import json
 import os
 
 import torch

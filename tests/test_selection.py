@@ -1,7 +1,6 @@
 """`mmdirector analyze selection`: the scoring against known answers, the agent's P(arm) as its
 episodes see it, and the command on a tiny run (files, counts, several runs)."""
 import csv
-import dataclasses
 import json
 import os
 

@@ -33,7 +33,6 @@ Shapes: T poses of a path; N poses of all paths together.
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
 import math
 import os
@@ -397,7 +396,7 @@ def figure(path: str, results: list, title: str = ""):
         oracles.setdefault(r["env"], (mid, c["path_reachable"]))
     for j, (env, (mid, rate)) in enumerate(oracles.items()):
         ax.plot(mid, rate, "--", color="0.4" if j == 0 else f"C{7 + j}", lw=1.2,
-                label=f"oracle path_reachable rate" + (f" ({env})" if len(oracles) > 1 else ""))
+                label="oracle path_reachable rate" + (f" ({env})" if len(oracles) > 1 else ""))
     ax.axvline(NEAR_GOAL_M, color="0.7", lw=0.8)
     ax.set_xlabel("base-goal 2-D distance [m]")
     ax.set_ylabel("P(arm) / rate")
