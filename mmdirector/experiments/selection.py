@@ -413,6 +413,7 @@ def analyze_run(run: str, opts: AnalyzeOptions, out: str = "", progress: bool = 
     .png and returns the json's content."""
     out = out or os.path.join(run, "analysis", "selection")
     agent, env, train_opts, counters = load_agent(run, opts.device, opts.threads)
+    env.unwrapped.max_steps = max(env.unwrapped.max_steps, collect.MAX_STEPS)  # a path is no episode: never truncate it
     try:
         paths = make_paths(env, opts, train_opts.env, train_opts.start_area, train_opts.demo_dir, progress)
         rows, scores = score_paths(paths, agent_policy(agent, opts.seed), NEAR_GOAL_M, opts.bin, progress)
