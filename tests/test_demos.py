@@ -381,3 +381,22 @@ def test_far_miss_probes_on_request(tmp_path):
         DemoOptions(env="empty", probe_kinds="near_miss,arm_contact").validate()
     with pytest.raises(ConfigError, match="probe_kinds.*'far'"):
         DemoOptions(env="empty", probe_kinds="far").validate()
+
+
+def test_show_demos_names_episodes_it_does_not_show(dataset, tmp_path, capsys):
+    """A folder of episodes without metadata.json: show-demos says so and what it shows instead
+    (its probes/ once showed silently), or, with nothing to show, a one-line error saying why."""
+    from mmdirector.cli import main
+    from mmdirector.demos.show import dataset_folders
+    folder = tmp_path / "empty"
+    shutil.copytree(os.path.join(dataset[0], "empty"), folder)
+    os.remove(folder / "metadata.json")
+    assert dataset_folders(str(folder)) == [str(folder / "probes")]
+    out = capsys.readouterr().out
+    n = len(list_episodes(str(folder)))
+    assert (f"show-demos: note: {folder} holds {n} episode files but no metadata.json" in out
+            and f"they are not shown; shown instead: {folder / 'probes'}" in out)
+    shutil.rmtree(folder / "probes")
+    assert main(["show-demos", f"dir={folder}"]) == 2
+    err = capsys.readouterr().err
+    assert "no dataset (metadata.json) here or in its sub-folders; 1 folder(s) of episodes without one" in err

@@ -790,3 +790,26 @@ def test_nan_is_written_null_and_both_read_as_nan(tmp_path):
     (r,) = load_runs(str(tmp_path / "sweep"))
     assert [math.isnan(row["oracle_recall"]) for row in r.evals[-2:]] == [True, True]
     assert math.isnan(r.final["precision"]) and math.isnan(r.final["success_ci95"][1])
+
+
+def test_the_report_lists_what_it_skipped_or_read_in_part(tmp_path, capsys):
+    """An unreadable config.json, unreadable eval.jsonl lines and a corrupt final_eval.json are
+    named, with why, in the output and in the Runs section (not dropped, nor shown "unfinished")."""
+    root = tmp_path / "sweep"
+    for seed in range(4):
+        fake_run(str(root), f"r{seed}", "empty", "mmdirector", seed)
+    (root / "r1" / "config.json").write_text('{"env": "empty", "agent"')
+    with open(root / "r2" / "eval.jsonl", "a") as f:
+        f.write('{"env_steps": 1\nnot json\n')
+    (root / "r3" / "final_eval.json").write_text("{")
+    write_report(ReportOptions(dir=str(root), maps=False))
+    out = capsys.readouterr().out
+    assert "report: skipped r1: config.json unreadable (JSONDecodeError" in out
+    assert "report: partly read r2: eval.jsonl: 2 unreadable lines left out (lines 5, 6)" in out
+    assert "report: partly read r3: final_eval.json is corrupt (JSONDecodeError" in out
+    page = (root / "report" / "report.md").read_text()
+    assert "4 run folders below" in page and "Skipped (not read at all): 1" in page
+    assert "Skipped: r1: config.json unreadable" in page and "Partly read: r2: eval.jsonl: 2 unreadable lines" in page
+    assert "With a corrupt final_eval.json (curves only): r3" in page and "corrupt final_eval.json |" in page
+    assert "Unfinished" not in page
+    assert "Partly read: r3" in (root / "report" / "index.html").read_text()

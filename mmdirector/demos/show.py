@@ -35,15 +35,27 @@ class ShowDemosOptions:
             raise ConfigError(f"gif_episodes must be >= 1 and size >= 32, got {self.gif_episodes}, {self.size}")
 
 
-def dataset_folders(directory):
-    """[directory] if it is a dataset, else its sub-folders that are (sorted); error if none."""
+def dataset_folders(directory, say=print):
+    """[directory] if it is a dataset, else its sub-folders that are (sorted); error if none. A
+    folder of episodes without metadata.json (a generation not finished, or a dataset of one's
+    own) is not shown: `say` names each such folder, and what is shown instead."""
+    def episodes_in(d):
+        return sorted(f for f in os.listdir(d) if f.startswith("episode_") and f.endswith(".npz"))
+
     if os.path.isfile(os.path.join(directory, "metadata.json")):
         return [directory]
     subs = sorted(os.path.join(directory, d) for d in os.listdir(directory)) if os.path.isdir(directory) else []
-    subs = [d for d in subs if os.path.isfile(os.path.join(d, "metadata.json"))]
-    if not subs:
-        raise ConfigError(f"{directory}: no dataset (metadata.json) here or in its sub-folders")
-    return subs
+    subs = [d for d in subs if os.path.isdir(d)]
+    found = [d for d in subs if os.path.isfile(os.path.join(d, "metadata.json"))]
+    ignored = [d for d in [directory] + subs if os.path.isdir(d) and d not in found and episodes_in(d)]
+    for d in ignored:
+        say(f"show-demos: note: {d} holds {len(episodes_in(d))} episode files but no metadata.json (written by "
+            f"`mmdirector demos` once a dataset is complete); they are not shown"
+            + (f"; shown instead: {', '.join(found)}" if d == directory and found else ""))
+    if not found:
+        raise ConfigError(f"{directory}: no dataset (metadata.json) here or in its sub-folders"
+                          + (f"; {len(ignored)} folder(s) of episodes without one (above)" if ignored else ""))
+    return found
 
 
 def cached_reachability_map(env, folder):

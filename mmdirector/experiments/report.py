@@ -38,7 +38,8 @@ import numpy as np
 
 from mmdirector.behavior.config import EVALUATION_OPTIONS
 from mmdirector.config import ConfigError
-from mmdirector.experiments import metrics, paper, plots
+from mmdirector import paper
+from mmdirector.experiments import metrics, plots
 from mmdirector.experiments.runs import export_runs, load_runs
 from mmdirector.experiments.tables import Table
 from mmdirector.train.variants import RECIPES, ours_choices
@@ -114,20 +115,30 @@ def _evaluation(r) -> str:
 COMPARED_OPTIONS = ("steps", "preset", "pretrain_updates", "demos", "probes", "episode_length", "train_ratio")
 
 
-def runs_section(root, runs, near: float, left_out=()) -> Section:
+def runs_section(root, runs, near: float, left_out=(), skipped=()) -> Section:
     s = Section("Runs")
     rows = []
     for r in runs:
         st = metrics.selection_stats([r], near) if r.final and r.trace is not None else {}
         rows.append([r.name, r.env, r.agent, r.recipe, r.seed, r.start_area, r.budget, _evaluation(r) if r.final else None,
-                     (len(r.trace["success"]) if r.trace is not None else "?") if r.final else "unfinished",
+                     (len(r.trace["success"]) if r.trace is not None else "?") if r.final else
+                     "corrupt final_eval.json" if r.final_corrupt else "unfinished",
                      r.result.get("success_rate") if r.final else None, st.get("arm_selections"),
                      st.get("arm_near_mean"), st.get("arm_near_share")])
     s.tables.append(Table(["run", "env", "agent", "recipe", "seed", "start area", "evaluated steps", "evaluation",
                            "episodes", "success", "arm selections", "near share", "pooled near share"], rows))
-    unfinished = [r.name for r in runs if r.final is None]
-    s.text.append(f"{len(runs)} run folders below {root}; {len(runs) - len(unfinished)} with a final evaluation."
-                  + (f" Unfinished (curves only): {', '.join(unfinished)}." if unfinished else ""))
+    unfinished = [r.name for r in runs if r.final is None and not r.final_corrupt]
+    corrupt = [r.name for r in runs if r.final_corrupt]
+    finished = len(runs) - len(unfinished) - len(corrupt)
+    s.text.append(f"{len(runs) + len(skipped)} run folders below {root}; {finished} with a final evaluation."
+                  + (f" Unfinished (curves only): {', '.join(unfinished)}." if unfinished else "")
+                  + (f" With a corrupt final_eval.json (curves only): {', '.join(corrupt)}." if corrupt else "")
+                  + (f" Skipped (not read at all): {len(skipped)}." if skipped else ""))
+    for name, why in skipped:
+        s.text.append(f"Skipped: {name}: {why}.")
+    for r in runs:
+        for problem in r.problems:
+            s.text.append(f"Partly read: {r.name}: {problem}.")
     for r, kept in left_out:
         s.text.append(f"Left out: {r.name}, the same environment, agent, start area and seed as {kept.name} "
                       f"(a seed counts once: the finished run with the most evaluated steps is kept).")
@@ -456,13 +467,20 @@ def write_report(opts: ReportOptions) -> list:
         raise ConfigError(f"option 'dir': no folder {root}")
     out = opts.out or os.path.join(root, "report")
     os.makedirs(out, exist_ok=True)
-    runs = load_runs(root, opts.evaluation)
+    skipped = []
+    runs = load_runs(root, opts.evaluation, skipped)
+    for name, why in skipped:
+        print(f"report: skipped {name}: {why}")
+    for r in runs:
+        for problem in r.problems:
+            print(f"report: partly read {r.name}: {problem}")
     if not runs:
-        raise ConfigError(f"option 'dir': no run folders (with config.json) below {root}")
+        raise ConfigError(f"option 'dir': no readable run folders (with config.json) below {root}"
+                          + (f"; skipped {len(skipped)} (above)" if skipped else ""))
     runs, left_out = metrics.distinct_seeds(runs)
     for r, kept in left_out:
         print(f"report: left out {r.name}: the same environment, agent, start area and seed as {kept.name}")
-    sections = [runs_section(root, runs, opts.near, left_out)]
+    sections = [runs_section(root, runs, opts.near, left_out, skipped)]
     recipes = sorted({r.recipe for r in runs}, key=lambda x: (list(RECIPES).index(x) if x in RECIPES else len(RECIPES), x))
     table2_rows, table2 = [], None
     for recipe in recipes:

@@ -51,6 +51,8 @@ class RunData:
     result: dict | None = None  # the metrics of the evaluation read: final_eval.json or eval_latest.json
     evaluation: str = "final"   # which one: "final" or "eval"
     behavior: dict | None = None  # behavior.json: the resolved behaviour options
+    problems: list = field(default_factory=list)  # what could not be read, and what was left out for it
+    final_corrupt: bool = False  # final_eval.json is there but unreadable (not "unfinished")
 
     @property
     def recipe(self) -> str:
@@ -102,24 +104,37 @@ class RunData:
 def _json(path, metrics=False):
     """The JSON of path, or None where it is missing or unreadable; metrics: null read as NaN (a
     metrics file; config files keep their nulls)."""
+    return _read_json(path, metrics)[0]
+
+
+def _read_json(path, metrics=False):
+    """(the JSON of path or None, why it could not be read: None where it could or is missing)."""
     try:
         with open(path) as f:
-            return loads_metrics(f.read()) if metrics else json.load(f)
-    except (OSError, ValueError):
-        return None
+            return (loads_metrics(f.read()) if metrics else json.load(f)), None
+    except FileNotFoundError:
+        return None, None
+    except (OSError, ValueError) as e:
+        return None, f"{type(e).__name__}: {e}"
 
 
-def _jsonl(path):
+def _jsonl(path, bad=None):
+    """The rows of a JSON-lines file (null as NaN); a line that cannot be read (cut by a kill) is
+    left out, and its line number appended to the list `bad` where given."""
     rows = []
     try:
         with open(path) as f:
-            for line in f:
+            for number, line in enumerate(f, 1):
                 line = line.strip()
                 if line:
                     try:
-                        rows.append(loads_metrics(line))
-                    except ValueError:  # a line cut by a kill
-                        pass
+                        row = loads_metrics(line)
+                    except ValueError:
+                        row = None
+                    if isinstance(row, dict):
+                        rows.append(row)
+                    elif bad is not None:
+                        bad.append(number)
     except OSError:
         pass
     return rows
@@ -160,38 +175,67 @@ def latest_eval(folder: str, at_least: int = 0, tag: str = "eval"):
     return (latest, path) if os.path.isfile(path) else None
 
 
-def load_run(root: str, folder: str, evaluation: str = "final") -> RunData | None:
+def load_run(root: str, folder: str, evaluation: str = "final", skipped: list | None = None) -> RunData | None:
     """One run folder. evaluation="eval" reads a finished run's latest `mmdirector eval` in place
     of its final evaluation where it has one of the same checkpoint or a later one (the final one
-    otherwise; RunData.evaluation says)."""
-    cfg = _json(os.path.join(folder, "config.json"))
+    otherwise; RunData.evaluation says). None where its config.json cannot be read (with the
+    folder and why appended to `skipped` where given); what else could not be read is in
+    RunData.problems."""
+    name = os.path.relpath(folder, root)
+    cfg, why = _read_json(os.path.join(folder, "config.json"))
     if not isinstance(cfg, dict):
+        if skipped is not None:
+            skipped.append((name, f"config.json unreadable ({why or 'not a JSON object'})"))
         return None
-    final = _json(os.path.join(folder, "final_eval.json"), metrics=True)
+    problems = []
+    final, why = _read_json(os.path.join(folder, "final_eval.json"), metrics=True)
+    corrupt = why is not None or (final is not None and not isinstance(final, dict))
+    if corrupt:
+        problems.append(f"final_eval.json is corrupt ({why or 'not a JSON object'}): shown without a final "
+                        f"evaluation (curves only)")
+        final = None
     result, trace_file, used = final, final_trace_file(folder, final), "final"
+    if isinstance(final, dict) and trace_file is None:
+        problems.append("final_eval.json has no traces in eval_traces/: no tables, maps or failures from it")
+    if evaluation == "eval" and isinstance(final, dict):
+        _, why = _read_json(os.path.join(folder, "eval_latest.json"), metrics=True)
+        if why:
+            problems.append(f"eval_latest.json is corrupt ({why}): the final evaluation read instead")
     latest = latest_eval(folder, final.get("env_steps", 0)) if evaluation == "eval" and isinstance(final, dict) else None
     if latest:
         (result, trace_file), used = latest, "eval"
-    return RunData(name=os.path.relpath(folder, root), folder=folder, config=cfg,
-                   evals=_jsonl(os.path.join(folder, "eval.jsonl")), final=final,
-                   trace=_npz(trace_file) if trace_file else None, trace_file=trace_file,
+    bad = []
+    evals = _jsonl(os.path.join(folder, "eval.jsonl"), bad)
+    if bad:
+        problems.append(f"eval.jsonl: {len(bad)} unreadable line{'s' if len(bad) > 1 else ''} left out "
+                        f"(line{'s' if len(bad) > 1 else ''} {', '.join(map(str, bad[:5]))}{', ...' if len(bad) > 5 else ''})")
+    trace = _npz(trace_file) if trace_file else None
+    if trace_file and trace is None:
+        problems.append(f"{os.path.relpath(trace_file, folder)} is unreadable: no tables, maps or failures from it")
+    behavior, why = _read_json(os.path.join(folder, "behavior.json"))
+    if why:
+        problems.append(f"behavior.json is unreadable ({why})")
+    return RunData(name=name, folder=folder, config=cfg, evals=evals, final=final, trace=trace, trace_file=trace_file,
                    rmap=_npz(os.path.join(folder, "reachability_map.npz")), result=result, evaluation=used,
-                   behavior=_json(os.path.join(folder, "behavior.json")))
+                   behavior=behavior, problems=problems, final_corrupt=corrupt)
 
 
-def load_runs(root: str, evaluation: str = "final") -> list:
-    """Every run folder below root, sorted by name (evaluation: see load_run)."""
+def load_runs(root: str, evaluation: str = "final", skipped: list | None = None) -> list:
+    """Every run folder below root, sorted by name (evaluation: see load_run); the folders whose
+    config.json cannot be read are appended to `skipped` as (name, why), where given."""
     if evaluation not in EVALUATIONS:
         raise ConfigError(f"option 'evaluation': {evaluation!r}; valid: {', '.join(EVALUATIONS)}")
     runs = []
     for here, dirs, files in os.walk(root):
         if "config.json" in files:  # the root itself may be one run folder
-            run = load_run(root, here, evaluation)
+            run = load_run(root, here, evaluation, skipped)
             if run is not None:
                 runs.append(run)
             dirs[:] = []  # nothing below a run folder is another run
             continue
         dirs[:] = sorted(d for d in dirs if d not in SKIP_DIRS and not d.startswith("."))
+    if skipped is not None:
+        skipped.sort()
     return sorted(runs, key=lambda r: r.name)
 
 
