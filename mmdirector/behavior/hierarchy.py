@@ -170,59 +170,75 @@ class Hierarchy(nn.Module):
     def train_step(self, wm, start: dict) -> dict:
         """Goal autoencoder + one imagined rollout training all three levels. start: detached
         posterior states flattened to (N, ...)."""
-        c = self.cfg
         metrics = {f"goal_ae/{k}": v for k, v in self.goal_ae.update(start["deter"].float()).items()}
         roll = self.imagine(wm, start)
-        H, K, J = c.horizon, c.subgoal_every, c.horizon // c.subgoal_every
-        N = roll["mask"].shape[0]
-        reward, collision, deter, feat, mask = roll["reward"], roll["collision"], roll["deter"], roll["feat"], roll["mask"]
-        metrics["imag/reward_max"] = float(reward.max())
-        metrics["imag/collision_max"] = float(collision.max())
-        # ---- selector: predictive reachability of each start's rollout -> reachability reward
-        reachable = self.reachable(reward, collision)
-        if c.selector:
-            arm = mask[:, 1] > 0.5
-            r = reachability_reward(arm, reachable, c.reward_arm_reachable, c.reward_arm_unreachable, c.reward_base)
-            if c.selector_discount:  # the base's reward bootstraps from the next imagined state
-                with torch.no_grad():
-                    q_next = self.selector.value("reach", self.selector_inputs(feat[1]), slow=True)
-                r = bootstrap_base(r, arm, q_next, c.selector_discount)
-            mu = selector_mu(c.mu_predefined, self.l_rew, c.mu_loss_scale)
-            sel = self.selector.update_q(self.selector_inputs(feat[0]), mask[:, None], r, mu)
-            metrics.update({f"selector/{k}": v for k, v in sel.items() if not isinstance(v, list)})
-            metrics["selector/q_base"], metrics["selector/q_arm"] = sel["q_mean"]
-            metrics["selector/mu"] = mu
-            metrics["selector/arm_share"] = float(arm.float().mean())
-            metrics["selector/reachable_given_arm"] = float(reachable[arm].float().mean()) if arm.any() else 0.0
-        metrics["imag/reachable"] = float(reachable.float().mean())
-        # ---- worker: K-step windows, goal fixed in each, bootstrapped against the window's goal
-        goal = roll["subgoal"]  # (J, N, D)
+        metrics["imag/reward_max"] = float(roll["reward"].max())
+        metrics["imag/collision_max"] = float(roll["collision"].max())
+        metrics.update(self.train_selector(roll))
+        metrics.update(self.train_worker(roll))
+        if self.cfg.manager:
+            metrics.update(self.train_manager(roll))
+        return metrics
+
+    def train_selector(self, roll: dict) -> dict:
+        """Predictive reachability of each start's rollout -> the reachability reward -> one step
+        of the selector's q(s, m) and actor (without a selector: only the reachability metric)."""
+        c = self.cfg
+        mask, feat = roll["mask"], roll["feat"]
+        reachable = self.reachable(roll["reward"], roll["collision"])
+        metrics = {"imag/reachable": float(reachable.float().mean())}
+        if not c.selector:
+            return metrics
+        arm = mask[:, 1] > 0.5
+        r = reachability_reward(arm, reachable, c.reward_arm_reachable, c.reward_arm_unreachable, c.reward_base)
+        if c.selector_discount:  # the base's reward bootstraps from the next imagined state
+            with torch.no_grad():
+                q_next = self.selector.value("reach", self.selector_inputs(feat[1]), slow=True)
+            r = bootstrap_base(r, arm, q_next, c.selector_discount)
+        mu = selector_mu(c.mu_predefined, self.l_rew, c.mu_loss_scale)
+        sel = self.selector.update_q(self.selector_inputs(feat[0]), mask[:, None], r, mu)
+        metrics.update({f"selector/{k}": v for k, v in sel.items() if not isinstance(v, list)})
+        metrics["selector/q_base"], metrics["selector/q_arm"] = sel["q_mean"]
+        metrics["selector/mu"] = mu
+        metrics["selector/arm_share"] = float(arm.float().mean())
+        metrics["selector/reachable_given_arm"] = float(reachable[arm].float().mean()) if arm.any() else 0.0
+        return metrics
+
+    def train_worker(self, roll: dict) -> dict:
+        """The worker on the rollout's K-step windows, the goal fixed in each, bootstrapped against
+        the window's goal."""
+        c = self.cfg
+        K, J, N = c.subgoal_every, c.horizon // c.subgoal_every, roll["mask"].shape[0]
+        goal, mask = roll["subgoal"], roll["mask"]  # (J, N, D), (N, M)
         win = lambda x: worker_windows(x, K)  # (K+1, J*N, ...)
         w_goal = goal[None].expand(K + 1, J, N, goal.shape[-1]).flatten(1, 2)  # (K+1, J*N, D)
         w_mask = mask[None, None].expand(K + 1, J, N, M).flatten(1, 2)
-        w_inputs = torch.cat([win(feat), w_goal, w_mask], -1)  # (K+1, J*N, F+D+M)
-        w_deter = win(deter)
-        w_rewards = {"task": win(reward)[1:], "collision": win(collision)[1:],
+        w_inputs = torch.cat([win(roll["feat"]), w_goal, w_mask], -1)  # (K+1, J*N, F+D+M)
+        w_deter = win(roll["deter"])
+        w_rewards = {"task": win(roll["reward"])[1:], "collision": win(roll["collision"])[1:],
                      "goal": cosine_max(w_deter[1:], w_goal[1:])}
         acts = worker_windows(torch.cat([roll["action"], roll["action"][-1:]]), K)[:-1]  # (K, J*N, A)
         allowed = self.allowed(w_mask[:-1].reshape(-1, M)).reshape(K, J * N, -1)
         wk = self.worker.update(w_inputs, acts[:, :, None], w_rewards, allowed)
-        metrics.update({f"worker/{k}": v for k, v in wk.items()})
-        # ---- manager: the temporally abstracted trajectory (every K-th state)
-        if c.manager:
-            idx = torch.arange(0, H + 1, K)
-            m_mask = mask[None].expand(J + 1, N, M)
-            m_goal = self.manager_goal(m_mask)  # (J+1, N, D)
-            m_inputs = torch.cat([feat[idx], m_goal, m_mask], -1)
-            window_sum = lambda x: abstract_rewards(x, K)  # (J, N)
-            if c.manager_reward == "progress":
-                second = {"progress": window_sum(cosine_max(deter, self.manager_goal(mask[None].expand(H + 1, N, M))))}
-            else:
-                second = {"explore": window_sum(self.goal_ae.novelty(deter))}
-            m_rewards = {"task": window_sum(reward), "collision": window_sum(collision), **second}
-            mg = self.manager.update(m_inputs, roll["code"], m_rewards)
-            metrics.update({f"manager/{k}": v for k, v in mg.items()})
-        return metrics
+        return {f"worker/{k}": v for k, v in wk.items()}
+
+    def train_manager(self, roll: dict) -> dict:
+        """The manager on the temporally abstracted trajectory (every K-th state), its rewards
+        summed over each window: task, collision, and progress (to its stage goal) or exploration."""
+        c = self.cfg
+        H, K, J = c.horizon, c.subgoal_every, c.horizon // c.subgoal_every
+        mask, deter, N = roll["mask"], roll["deter"], roll["mask"].shape[0]
+        idx = torch.arange(0, H + 1, K)
+        m_mask = mask[None].expand(J + 1, N, M)
+        m_inputs = torch.cat([roll["feat"][idx], self.manager_goal(m_mask), m_mask], -1)  # (J+1, N, F+D+M)
+        window_sum = lambda x: abstract_rewards(x, K)  # (J, N)
+        if c.manager_reward == "progress":
+            second = {"progress": window_sum(cosine_max(deter, self.manager_goal(mask[None].expand(H + 1, N, M))))}
+        else:
+            second = {"explore": window_sum(self.goal_ae.novelty(deter))}
+        m_rewards = {"task": window_sum(roll["reward"]), "collision": window_sum(roll["collision"]), **second}
+        mg = self.manager.update(m_inputs, roll["code"], m_rewards)
+        return {f"manager/{k}": v for k, v in mg.items()}
 
     # ------------------------------------------------------------------------ imitation
     def imitation_step(self, post: dict, feat: torch.Tensor, batch: dict) -> dict:
