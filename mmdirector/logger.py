@@ -14,6 +14,9 @@ import math
 import os
 import time
 
+# The tags of the training run's own evaluation rows in eval.jsonl (`mmdirector eval` writes others)
+CURVE_TAGS = ("pretrained", "periodic", "final")
+
 
 class Logger:
     def __init__(self, directory: str, tensorboard: bool = True, resume_step: int | None = None, stale=None,

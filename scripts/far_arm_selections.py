@@ -9,7 +9,7 @@ from _args import arguments
 
 import numpy as np
 
-from mmdirector.experiments.paper import NEAR_GOAL_M
+from mmdirector.paper import NEAR_GOAL_M
 from mmdirector.experiments.runs import episodes
 from mmdirector.sim.actions import ARM
 from mmdirector.experiments.metrics import arm_selection_stats

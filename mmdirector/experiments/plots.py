@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mmdirector.experiments.paper import AGENT_TITLES, ENV_TITLES
+from mmdirector.paper import AGENT_TITLES, ENV_TITLES
 from mmdirector.experiments.tables import count
 
 _COLORS = {"mmdirector": "tab:red", "director": "tab:blue", "dreamerv2": "tab:green", "de": "tab:purple",

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mmdirector.config import ConfigError, loads_metrics
+from mmdirector.logger import CURVE_TAGS  # the training run's own evaluations (not `mmdirector eval`)
 from mmdirector.sim.scenes import is_scene_file, scene_name
 from mmdirector.train.variants import infer_recipe
 
@@ -35,7 +36,6 @@ EXPORT_FILES = ("config.json", "behavior.json", "worldmodel.json", "eval.jsonl",
                 "metrics.jsonl", "episode_lengths.json", "random_policy.json", "reachability_map.npz", "scene.json")
 EVALUATIONS = ("final", "eval")  # which evaluation a report reads: the training run's final one, or `mmdirector eval`'s
 EXPORT_ROOT_FILES = ("sweep.json", "status.json")
-CURVE_TAGS = ("pretrained", "periodic", "final")  # the training run's own evaluations (not `mmdirector eval`)
 
 
 @dataclass

@@ -46,7 +46,7 @@ from mmdirector import config
 from mmdirector.config import ConfigError, option
 from mmdirector.demos import collect
 from mmdirector.experiments.metrics import agreement, arm_selection_stats, distance_curve
-from mmdirector.experiments.paper import AGENT_TITLES, NEAR_GOAL_M
+from mmdirector.paper import AGENT_TITLES, NEAR_GOAL_M
 from mmdirector.sim import actions as action_table, robot
 from mmdirector.sim.reachability import aim_yaw
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from mmdirector.experiments.metrics import agreement, arm_selection_stats, wilson_interval
-from mmdirector.experiments.paper import NEAR_GOAL_M
+from mmdirector.scoring import agreement, arm_selection_stats, wilson_interval
+from mmdirector.paper import NEAR_GOAL_M
 from mmdirector.sim import actions as action_table
 
 A = action_table.NUM_ACTIONS

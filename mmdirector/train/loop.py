@@ -35,8 +35,7 @@ from mmdirector.checkpoint import (CheckpointError, FolderBusyError, load_checkp
 from mmdirector.config import ConfigError
 from mmdirector.data.episodes import EpisodeError, list_episodes, load_dataset
 from mmdirector.data.replay import Replay
-from mmdirector.experiments.runs import CURVE_TAGS
-from mmdirector.logger import Logger, filter_jsonl
+from mmdirector.logger import CURVE_TAGS, Logger, filter_jsonl
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.train.episodes import evaluation_episodes, run_episode, save_traces, selection_metrics
 from mmdirector.train.options import (TrainOptions, as_trained, load_run_options, option_differences,
