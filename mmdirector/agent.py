@@ -15,6 +15,7 @@ from mmdirector.behavior.hierarchy import Hierarchy
 from mmdirector.data.replay import to_torch
 from mmdirector.sim import actions as action_table
 from mmdirector.worldmodel.model import WorldModel
+from mmdirector.worldmodel.networks import set_amp
 
 
 class Agent:
@@ -22,6 +23,7 @@ class Agent:
         self.device = torch.device(device)
         self.wm = WorldModel(wm_cfg, num_rays, device)
         self.beh = Hierarchy(self.wm.rssm.feat_dim, wm_cfg.deter, beh_cfg, device)
+        set_amp(self.beh, wm_cfg.amp)  # wm.amp: bf16 matmuls in the behaviour networks too
         self.beh_cfg = beh_cfg
         self.l_rew_decay = 0.9  # l_rew follows the current reward loss on demo rows (paper: "during world model optimization")
 

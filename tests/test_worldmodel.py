@@ -540,3 +540,22 @@ def test_every_option_has_a_help_text():
     for cls, source in ((WorldModelOverrides, WorldModelConfig), (BehaviorOverrides, BehaviorConfig)):
         for f, g in zip(dataclasses.fields(cls), dataclasses.fields(source)):
             assert f.metadata["help"].startswith(g.metadata["help"]) and "preset" in f.metadata["help"]
+
+
+def test_amp_puts_the_behaviour_networks_matmuls_in_bf16_and_their_outputs_in_fp32():
+    import numpy as np
+    from mmdirector.agent import Agent
+    from mmdirector.behavior.config import BehaviorConfig
+    from mmdirector.worldmodel.networks import MLP
+    from test_variants import synthetic_batch
+    torch.manual_seed(0)
+    cfg = dataclasses.replace(resolve("tiny"), amp=True)
+    agent = Agent(cfg, dataclasses.replace(BehaviorConfig(), units=16, layers=1), 0)
+    mlps = [m for m in agent.beh.modules() if isinstance(m, MLP)]
+    assert mlps and all(m.amp for m in mlps) and not any(m.amp for m in agent.wm.modules() if isinstance(m, MLP))
+    seen = []
+    hook = mlps[0].hidden[0][0].register_forward_hook(lambda mod, inp, out: seen.append(out.dtype))
+    metrics = agent.train_step(synthetic_batch(cfg, 0, np.random.default_rng(0)))
+    hook.remove()
+    assert seen and set(seen) == {torch.bfloat16} and np.isfinite(metrics["worker/critic_loss"])
+    assert agent.beh.selector.logits(torch.randn(3, agent.beh.selector.actor.hidden[0][0].in_features)).dtype == torch.float32

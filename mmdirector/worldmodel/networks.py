@@ -47,9 +47,26 @@ class MLP(nn.Module):
         self.out = nn.Linear(last, out_dim) if out_dim is not None else None
         self.out_dim = out_dim if out_dim is not None else last
 
+    amp = False  # bf16 autocast around this MLP alone, its output back in fp32 (set_amp: the behaviour networks)
+
     def forward(self, x):
+        if self.amp:
+            with torch.autocast(device_type=x.device.type, dtype=torch.bfloat16):
+                y = self._forward(x)
+            return y.float()
+        return self._forward(x)
+
+    def _forward(self, x):
         x = self.hidden(x)  # (..., units)
         return self.out(x) if self.out is not None else x  # (..., out_dim)
+
+
+def set_amp(module: nn.Module, on: bool):
+    """bf16 autocast (on) or fp32 for every MLP inside module: their matmuls in bf16, their
+    outputs and everything computed from them (losses, returns, normalisers) in fp32."""
+    for m in module.modules():
+        if isinstance(m, MLP):
+            m.amp = bool(on)
 
 
 class ChannelNorm(nn.Module):

@@ -45,7 +45,7 @@ class WorldModelConfig:
     grad_clip: float = option(100.0, "global-norm gradient clip (Director: 100)")
     weight_decay: float = option(1e-2, "decoupled weight decay (Director: 1e-2)")
     # execution
-    amp: bool = option(False, "bf16 autocast (CPU and CUDA)")
+    amp: bool = option(False, "bf16 autocast of the world model and of the behaviour networks (CPU and CUDA; on CPUs without oneDNN bf16 kernels it is slower)")
     compile: bool = option(False, "torch.compile the per-step networks (slow to start)")
 
     def validate(self):
