@@ -1,0 +1,134 @@
+"""fp32 against bf16 autocast (`wm.amp`), part by part, interleaved, with the FLOPs behind each part.
+
+    .venv/bin/python benchmarks/precision.py [--preset cpu] [--threads 2] [--rounds 5] [--out results]
+
+One agent per precision, the same initial weights and the same synthetic replay batch (the
+preset's shape; the cost does not depend on the pixel values). Each round times, for fp32 and then
+bf16, the world-model update, the imagined rollout (predictive reachability's) and each level's
+policy update on that rollout (selector, worker, manager, and the goal autoencoder), so that the
+two precisions see the same machine state; the medians over rounds are reported. torch's
+FlopCounterMode counts each part's FLOPs once (forward and backward), which gives the achieved
+GFLOP/s. The CPU kind (whether it has AVX-512 BF16, on which oneDNN's bf16 kernels depend) is
+written beside every figure: compare timings only within one kind.
+
+Writes <out>/precision_<preset>_<kind>.json and .md.
+"""
+import argparse
+import dataclasses
+import json
+import os
+import platform
+import statistics
+import time
+
+import numpy as np
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from mmdirector.agent import Agent
+from mmdirector.behavior.config import BehaviorConfig
+from mmdirector.data.replay import to_torch
+from mmdirector.train.options import BEHAVIOR_PRESETS
+from mmdirector.worldmodel.presets import resolve
+
+from train_iteration import synthetic_batch
+
+
+def cpu_kind() -> str:
+    try:
+        flags = open("/proc/cpuinfo").read()
+    except OSError:
+        flags = ""
+    model = next((line.split(":", 1)[1].strip() for line in flags.splitlines() if line.startswith("model name")),
+                 platform.processor() or "?")
+    return ("avx512_bf16" if "avx512_bf16" in flags else "no_avx512_bf16"), model
+
+
+def parts(agent, batch, starts):
+    """{part: fn} of one update, in its order; fn() runs the part once (the rollout is made anew
+    by "imagination" and reused by the levels after it)."""
+    state = {}
+
+    def wm():
+        state["post"] = agent.wm.train_step(batch)[1]
+        start = {k: v.flatten(0, 1).detach() for k, v in state["post"].items()}
+        state["start"] = {k: v[:starts] for k, v in start.items()} if starts else start
+
+    def imagination():
+        state["roll"] = agent.beh.imagine(agent.wm, state["start"])
+
+    out = {"world_model": wm, "imagination": imagination,
+           "goal_autoencoder": lambda: agent.beh.goal_ae.update(state["start"]["deter"].float()),
+           "selector": lambda: agent.beh.train_selector(state["roll"]),
+           "worker": lambda: agent.beh.train_worker(state["roll"])}
+    if agent.beh_cfg.manager:
+        out["manager"] = lambda: agent.beh.train_manager(state["roll"])
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--preset", default="cpu")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--out", default="results")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    kind, model = cpu_kind()
+    agents, fns = {}, {}
+    for name, amp in (("fp32", False), ("bf16", True)):
+        torch.manual_seed(0)
+        cfg = dataclasses.replace(resolve(args.preset), amp=amp)
+        beh = dataclasses.replace(BehaviorConfig(), **BEHAVIOR_PRESETS[args.preset])
+        agents[name] = Agent(cfg, beh, 0)
+        batch = to_torch(synthetic_batch(cfg, 0, np.random.default_rng(0)))
+        fns[name] = parts(agents[name], batch, beh.starts)
+        for fn in fns[name].values():  # warm-up (oneDNN primitives, allocator)
+            fn()
+    flops = {}
+    for name in fns:
+        flops[name] = {}
+        for part, fn in fns[name].items():
+            counter = FlopCounterMode(display=False)
+            with counter:
+                fn()
+            flops[name][part] = counter.get_total_flops() / 1e9
+    times = {name: {part: [] for part in fns[name]} for name in fns}
+    for _ in range(args.rounds):  # interleaved: fp32 then bf16 within each round
+        for name in fns:
+            for part, fn in fns[name].items():
+                t = time.perf_counter()
+                fn()
+                times[name][part].append(time.perf_counter() - t)
+    rows = []
+    for part in fns["fp32"]:
+        t32, t16 = (statistics.median(times[n][part]) for n in ("fp32", "bf16"))
+        g = flops["fp32"][part]
+        rows.append({"part": part, "gflop": g, "fp32_s": t32, "bf16_s": t16, "fp32_gflops": g / t32,
+                     "bf16_gflops": g / t16, "speedup": t32 / t16})
+    total = {k: sum(r[k] for r in rows) for k in ("gflop", "fp32_s", "bf16_s")}
+    total.update(part="whole update", fp32_gflops=total["gflop"] / total["fp32_s"],
+                 bf16_gflops=total["gflop"] / total["bf16_s"], speedup=total["fp32_s"] / total["bf16_s"])
+    rows.append(total)
+    meta = {"command": f"python benchmarks/precision.py --preset {args.preset} --threads {args.threads} "
+                       f"--rounds {args.rounds}", "preset": args.preset, "threads": args.threads,
+            "rounds": args.rounds, "cpu_kind": kind, "cpu_model": model, "torch": torch.__version__,
+            "mkldnn_bf16": bool(torch.ops.mkldnn._is_mkldnn_bf16_supported()) if hasattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported") else None}
+    os.makedirs(args.out, exist_ok=True)
+    base = os.path.join(args.out, f"precision_{args.preset}_{kind}")
+    with open(base + ".json", "w") as f:
+        json.dump({"meta": meta, "rows": rows, "bf16_gflop": flops["bf16"]}, f, indent=2)
+    with open(base + ".md", "w") as f:
+        f.write(f"# fp32 against bf16 autocast, preset `{args.preset}`\n\n`{meta['command']}`\n\n"
+                f"CPU: {model} ({kind}; oneDNN bf16: {meta['mkldnn_bf16']}), {args.threads} threads, torch "
+                f"{torch.__version__}. Medians of {args.rounds} interleaved rounds; GFLOP from FlopCounterMode "
+                f"(forward and backward, fp32 run).\n\n"
+                "| part | GFLOP | fp32 s | bf16 s | fp32 GFLOP/s | bf16 GFLOP/s | bf16 speed-up |\n|---|---|---|---|---|---|---|\n")
+        for r in rows:
+            f.write(f"| {r['part']} | {r['gflop']:.1f} | {r['fp32_s']:.3f} | {r['bf16_s']:.3f} | "
+                    f"{r['fp32_gflops']:.0f} | {r['bf16_gflops']:.0f} | {r['speedup']:.2f}x |\n")
+    print(open(base + ".md").read())
+
+
+if __name__ == "__main__":
+    main()
