@@ -58,6 +58,13 @@ def test_scores_of_known_policies():
     c = s["curve"]
     assert c["lo"] == [0.5, 1.0, 1.5, 2.0] and c["decisions"] == [6, 3, 1, 1] and sum(c["decisions"]) == 11
     assert c["path_reachable"][0] == pytest.approx(3 / 6) and c["p_arm"] == pytest.approx([0.4] * 4)
+    # predictive reachability's own verdict, scored beside the policy's: imagined rollouts that are
+    # reachable exactly at the oracle's poses score P = R = 1; the arm where the share beats 1/3
+    _, s = selection.score_paths(PATHS, lambda path: (np.zeros(len(path.poses)), None, path.path_reachable * 0.5))
+    assert s["imagined"]["poses"] == 11 and s["imagined"]["vs_path_reachable"]["precision"] == 1.0
+    assert s["imagined"]["vs_path_reachable"]["recall"] == 1.0 and s["imagined"]["mean"] == pytest.approx(0.5 * 3 / 11)
+    _, s = selection.score_paths(PATHS, lambda path: (np.zeros(len(path.poses)), None, np.full(len(path.poses), 0.3)))
+    assert s["imagined"]["vs_path_reachable"]["arm_selections"] == 0  # 0.3: below the base's value
     with pytest.raises(ValueError, match="2 answers for 5 poses"):
         selection.score_paths(PATHS, lambda path: np.ones(2))
 
@@ -167,11 +174,16 @@ def test_filters_paths_as_the_episode_does(run):
     trace, n = ep["trace"], len(ep["trace"]["action"])
     obs = [{k: s[k] for k in ("image", "depth", "proprio")} for s in ep["steps"][:n]]
     path = selection.Path("straight", 3, trace["base_pose"], np.r_[-1, trace["action"][:-1]], obs, None, None, None)
-    p, greedy = selection.agent_policy(agent, 7)(path)
+    p, greedy, imagined = selection.agent_policy(agent, 7)(path)
+    assert imagined is None  # no imagined rollouts asked for
     assert n > 2 and len(set(p.tolist())) > 2
     assert p.tolist() == [s[0] for s in seen] and greedy.tolist() == [s[1] for s in seen]
     # the same path with other posterior draws gets other answers: the draws are the episode's
-    other, _ = selection.agent_policy(agent, 8)(path)
+    other, _, _ = selection.agent_policy(agent, 8)(path)
+    # imagined arm rollouts at every pose: a share of reachable ones, and the same selector answers
+    # (the rollouts draw from a stream of their own)
+    p2, _, imagined = selection.agent_policy(agent, 7, imagined=3)(path)
+    assert p2.tolist() == p.tolist() and imagined.shape == p.shape and set(np.round(imagined * 3)) <= {0, 1, 2, 3}
     assert other.tolist() != p.tolist()
     env.close()
 
@@ -187,6 +199,7 @@ def test_analyze_selection_command(run, tmp_path, capsys):
     assert list(rows[0]) == list(selection.CSV_COLUMNS) and s["poses"] == len(rows) > 0
     assert s["paths"] == {"expert": 1, "straight": 1} and {r["kind"] for r in rows} == {"expert", "straight"}
     assert s["arm_choices"] == sum(int(r["arm"]) for r in rows)
+    assert s["imagined"]["poses"] == len(rows) and all(0.0 <= float(r["imagined_reachable"]) <= 1.0 for r in rows)
     assert s["vs_path_reachable"]["reachable"] == sum(int(r["path_reachable"]) for r in rows) > 0
     assert s["vs_reachable"]["reachable"] == sum(int(r["reachable"]) for r in rows)
     assert sum(s["curve"]["decisions"]) == len(rows) and result["options"]["episodes"] == 1

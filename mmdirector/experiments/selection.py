@@ -61,9 +61,10 @@ HELD_OUT_STREAM, STRAIGHT_STREAM = 2, 3
 assert not {HELD_OUT_STREAM, STRAIGHT_STREAM} & set(collect.STREAMS.values())
 EXPERT_RESOLUTION = 16  # the expert's own environment: only its actions are used, the run's env renders
 OUTPUTS = ("selection.json", "selection.csv", "selection.png")
-CSV_COLUMNS = ("kind", "path", "step", "x", "y", "yaw", "distance", "p_arm", "arm", "reachable", "path_reachable")
+CSV_COLUMNS = ("kind", "path", "step", "x", "y", "yaw", "distance", "p_arm", "arm", "imagined_reachable",
+               "reachable", "path_reachable")
 # the options that make the paths and the curve: a run's selection.json made with others is made again
-PATH_OPTIONS = ("episodes", "starts", "yaws", "closest", "seed", "bin")
+PATH_OPTIONS = ("episodes", "starts", "yaws", "closest", "seed", "bin", "imagined")
 KINDS = ("expert", "straight")
 
 
@@ -84,6 +85,9 @@ class AnalyzeOptions:
     closest: float = option(0.3, "[m] a straight path stops this close to the goal (2-D)")
     seed: int = option(0, "seed of the held-out demos and the straight paths' starts (streams no dataset uses)")
     bin: float = option(0.1, "[m] width of the distance bins of the P(arm) curve")
+    imagined: int = option(16, "imagined arm rollouts per pose (H steps each, manager and worker drawn as in training): "
+                               "the share the world model predicts reachable is predictive reachability itself, "
+                               "scored beside the policy's choice (is it the world model or the selector?); 0 = none")
     redo: bool = option(False, "with runs=: analyse every run again, also where its selection.json has these options")
     threads: int = option(1, "torch CPU threads")
     device: str = option("cpu", "cpu, cuda, cuda:N or auto")
@@ -95,6 +99,8 @@ class AnalyzeOptions:
             raise ConfigError(f"options 'episodes' and 'starts' must be >= 0, got {self.episodes} and {self.starts}")
         if self.starts and not self.yaws:
             raise ConfigError("option 'yaws': give at least one yaw offset for the straight paths (or starts=0)")
+        if self.imagined < 0:
+            raise ConfigError(f"option 'imagined' must be >= 0 (0 = no imagined rollouts), got {self.imagined}")
         if self.closest < 0 or self.bin <= 0 or self.seed < 0 or self.threads < 0:
             raise ConfigError(f"options 'closest' and 'seed' must be >= 0, 'bin' > 0 and 'threads' >= 0, got "
                               f"closest={self.closest}, seed={self.seed}, bin={self.bin}, threads={self.threads}")
@@ -276,48 +282,71 @@ def path_seed(seed: int, path: Path) -> int:
     return int(np.random.default_rng([seed, KINDS.index(path.kind), path.id]).integers(2 ** 31))
 
 
-def agent_policy(agent, seed: int = 0):
-    """policy(path) -> (P(arm) (T,), greedy arm (T,) bool) of `score_paths`: the path's observations
-    filtered from its start as in an episode (Agent.observe, the carry's previous action the path's),
-    the posterior's draws seeded by (seed, path id) and kept apart from the caller's random stream."""
+def agent_policy(agent, seed: int = 0, imagined: int = 0):
+    """policy(path) -> (P(arm) (T,), greedy arm (T,) bool, imagined (T,) or None) of `score_paths`:
+    the path's observations filtered from its start as in an episode (Agent.observe, the carry's
+    previous action the path's), the posterior's draws seeded by (seed, path id) and kept apart
+    from the caller's random stream. imagined = N > 0: also the share of N imagined arm rollouts
+    from each pose that predictive reachability calls reachable (Hierarchy.reachable: some
+    predicted reward above r_th, no predicted collision above c_th), drawn as in training."""
     from mmdirector.train.episodes import forked_rng
 
     def policy(path: Path):
-        p, arm = np.zeros(len(path.poses)), np.zeros(len(path.poses), bool)
+        T = len(path.poses)
+        p, arm, imag = np.zeros(T), np.zeros(T, bool), np.full(T, np.nan)
         carry = None
         with forked_rng(agent.device):
             torch.manual_seed(path_seed(seed, path))
             for t, obs in enumerate(path.obs):
                 post = agent.observe(obs, carry, t == 0)
                 p[t], arm[t] = arm_choice(agent, post)
+                if imagined:  # on a stream of its own: the answers above do not depend on it
+                    with forked_rng(agent.device):
+                        torch.manual_seed(path_seed(seed, path) + 1 + t)
+                        imag[t] = imagined_reachable(agent, post, imagined)
                 if t + 1 < len(path.obs):
                     carry = (post, torch.eye(action_table.NUM_ACTIONS)[[int(path.actions[t + 1])]])
-        return p, arm
+        return p, arm, (imag if imagined else None)
     return policy
+
+
+@torch.no_grad()
+def imagined_reachable(agent, post: dict, n: int) -> float:
+    """The share of n imagined arm rollouts from the posterior state post (B = 1) that predictive
+    reachability calls reachable (as Agent.imagined_selection imagines them)."""
+    start = {k: v.expand(n, *v.shape[1:]) for k, v in post.items()}
+    arm = torch.zeros(n, 2, device=post["deter"].device)
+    arm[:, action_table.ARM] = 1.0
+    roll = agent.beh.imagine(agent.wm, start, mask=arm)
+    return float(agent.beh.reachable(roll["reward"], roll["collision"]).float().mean())
 
 
 # ---------------------------------------------------------------------------------- scores
 def score_paths(paths: list, policy, near: float = NEAR_GOAL_M, width: float = 0.1, progress: bool = False):
     """Ask policy at every pose of every path and score it against the oracle.
 
-    policy(path) -> P(arm) (T,), or (P(arm) (T,), greedy arm (T,) bool) (without the greedy
-    choice: P(arm) > 0.5). Returns (rows: one dict per pose with CSV_COLUMNS, scores: precision and
+    policy(path) -> P(arm) (T,), or (P(arm) (T,), greedy arm (T,) bool[, imagined (T,) or None])
+    (without the greedy choice: P(arm) > 0.5; imagined: the share of imagined arm rollouts
+    predicted reachable, scored as "arm" where its reachability value beats the base's, i.e. above
+    1/3 with the paper's reward table). Returns (rows: one dict per pose with CSV_COLUMNS, scores: precision and
     recall of the greedy arm against path_reachable and reachable (metrics.agreement), the same per
     path kind, base rates, the curve of P(arm) over distance (metrics.distance_curve) and the arm
     choices beyond `near` (metrics.arm_selection_stats, each path a trajectory))."""
     rows, parts = [], []
     for path in tqdm(paths, desc="selection", unit="path", disable=not progress, leave=False):
         out = policy(path)
-        p, arm = (out, None) if not isinstance(out, tuple) else out
+        p, arm, imag = (out, None, None) if not isinstance(out, tuple) else (tuple(out) + (None,))[:3]
         p = np.asarray(p, float).ravel()
+        imag = np.full(len(p), np.nan) if imag is None else np.asarray(imag, float).ravel()
         arm = p > 0.5 if arm is None else np.asarray(arm, bool).ravel()
         if len(p) != len(path.poses) or len(arm) != len(path.poses):
             raise ValueError(f"policy: {len(p)} answers for {len(path.poses)} poses of {path.kind} path {path.id}")
-        parts.append((path, p, arm))
+        parts.append((path, p, arm, imag))
         for t in range(len(p)):
             x, y, yaw = (float(v) for v in path.poses[t])
             rows.append({"kind": path.kind, "path": path.id, "step": t, "x": x, "y": y, "yaw": yaw,
                          "distance": float(path.distance[t]), "p_arm": float(p[t]), "arm": bool(arm[t]),
+                         "imagined_reachable": float(imag[t]),
                          "reachable": bool(path.reachable[t]), "path_reachable": bool(path.path_reachable[t])})
     return rows, _scores(parts, near, width)
 
@@ -332,7 +361,11 @@ def _scores(parts: list, near: float, width: float) -> dict:
     dist, kinds = cat([q.distance for q in paths], float), cat([[q.kind] * len(q.poses) for q in paths], object)
     reach, preach = cat([q.reachable for q in paths], bool), cat([q.path_reachable for q in paths], bool)
     stats = arm_selection_stats([{"selected": a.astype(int), "goal_distance_2d": path.distance, "length": len(a)}
-                                 for path, _, a in parts], near)
+                                 for path, _, a, _ in parts], near)
+    imag = cat([x[3] for x in parts], float)
+    have = ~np.isnan(imag)
+    # predictive reachability's own verdict: the arm where P r_reachable + (1 - P) r_unreachable > r_base
+    imag_arm = imag * 2.0 + (1 - imag) * -1.0 > 0.0
     beyond = stats["arm_selections"] - stats["arm_near"]
     nan = float("nan")
     return {"poses": int(len(p)), "paths": {k: sum(x[0].kind == k for x in parts) for k in KINDS},
@@ -340,12 +373,17 @@ def _scores(parts: list, near: float, width: float) -> dict:
             "path_reachable_rate": float(preach.mean()) if len(p) else nan,
             "reachable_rate": float(reach.mean()) if len(p) else nan,
             "vs_path_reachable": agreement(arm, preach), "vs_reachable": agreement(arm, reach),
+            "imagined": {"poses": int(have.sum()),
+                         "mean": float(imag[have].mean()) if have.any() else nan,
+                         "vs_path_reachable": agreement(imag_arm[have], preach[have]),
+                         "vs_reachable": agreement(imag_arm[have], reach[have])},
             "near_m": near, "arm_beyond_near": beyond,
             "arm_beyond_near_share": beyond / stats["arm_selections"] if stats["arm_selections"] else nan,
             "by_kind": {k: {"poses": int((kinds == k).sum()),
                             "vs_path_reachable": agreement(arm[kinds == k], preach[kinds == k]),
                             "vs_reachable": agreement(arm[kinds == k], reach[kinds == k])} for k in KINDS},
-            "curve": distance_curve(dist, {"p_arm": p, "arm": arm, "path_reachable": preach, "reachable": reach},
+            "curve": distance_curve(dist, {"p_arm": p, "arm": arm, "path_reachable": preach, "reachable": reach,
+                                           **({"imagined_reachable": np.where(have, imag, 0.0)} if have.all() else {})},
                                     width) if len(p) else None}
 
 
@@ -393,6 +431,9 @@ def figure(path: str, results: list, title: str = ""):
         ax.plot(mid, c["p_arm"], "o-", ms=3, color=color(r["agent"], i), label=f"{_label(r)}: P(arm)")
         if len(results) == 1:
             ax.plot(mid, c["arm"], ":", color=color(r["agent"], i), label="greedy arm rate")
+        if "imagined_reachable" in c:  # the world model's own verdict: imagined arm rollouts predicted reachable
+            ax.plot(mid, c["imagined_reachable"], "x-.", ms=3, lw=0.8, color=color(r["agent"], i),
+                    label=f"{_label(r)}: imagined reachable")
         oracles.setdefault(r["env"], (mid, c["path_reachable"]))
     for j, (env, (mid, rate)) in enumerate(oracles.items()):
         ax.plot(mid, rate, "--", color="0.4" if j == 0 else f"C{7 + j}", lw=1.2,
@@ -416,7 +457,7 @@ def analyze_run(run: str, opts: AnalyzeOptions, out: str = "", progress: bool = 
     env.unwrapped.max_steps = max(env.unwrapped.max_steps, collect.MAX_STEPS)  # a path is no episode: never truncate it
     try:
         paths = make_paths(env, opts, train_opts.env, train_opts.start_area, train_opts.demo_dir, progress)
-        rows, scores = score_paths(paths, agent_policy(agent, opts.seed), NEAR_GOAL_M, opts.bin, progress)
+        rows, scores = score_paths(paths, agent_policy(agent, opts.seed, opts.imagined), NEAR_GOAL_M, opts.bin, progress)
     finally:
         env.close()
     result = {"name": os.path.basename(os.path.normpath(run)), "run": os.path.abspath(run),
@@ -453,11 +494,21 @@ def _reusable(run: str, opts: AnalyzeOptions) -> dict | None:
     return old if same_paths and same_model else None
 
 
+def _imagined(s: dict) -> list:
+    """[mean share of imagined arm rollouts predicted reachable, precision, recall of its verdict
+    against path_reachable] of a scores dict (None where the analysis imagined nothing)."""
+    im = s.get("imagined") or {}
+    if not im.get("poses"):
+        return [None, None, None]
+    return [im["mean"], im["vs_path_reachable"]["precision"], im["vs_path_reachable"]["recall"]]
+
+
 def table_rows(results: list) -> tuple:
     """(header, rows) of the combined table: one row per run."""
     header = ["run", "agent", "recipe", "env", "env steps", "paths", "poses", "arm choices",
               "precision (path_reachable)", "recall (path_reachable)", "precision (reachable)", "recall (reachable)",
-              f"arm beyond {NEAR_GOAL_M} m", "share beyond"]
+              f"arm beyond {NEAR_GOAL_M} m", "share beyond", "imagined reachable (mean)",
+              "imagination precision (path_reachable)", "imagination recall (path_reachable)"]
     rows = []
     for r in results:
         s = r["scores"]
@@ -465,7 +516,7 @@ def table_rows(results: list) -> tuple:
                      s["poses"],
                      s["arm_choices"], s["vs_path_reachable"]["precision"], s["vs_path_reachable"]["recall"],
                      s["vs_reachable"]["precision"], s["vs_reachable"]["recall"], s["arm_beyond_near"],
-                     s["arm_beyond_near_share"]])
+                     s["arm_beyond_near_share"], *_imagined(s)])
     return header, rows
 
 
@@ -520,4 +571,6 @@ def _print(results: list):
         print(f"{r['name']} ({r['agent']}): {s['poses']} poses, {s['arm_choices']} arm choices; vs path_reachable "
               f"precision {fmt(a['precision'])} recall {fmt(a['recall'])} ({a['reachable']} reachable); vs reachable "
               f"precision {fmt(b['precision'])} recall {fmt(b['recall'])}; beyond {NEAR_GOAL_M} m "
-              f"{s['arm_beyond_near']} ({fmt(s['arm_beyond_near_share'])}) -> {r['options']['out']}")
+              f"{s['arm_beyond_near']} ({fmt(s['arm_beyond_near_share'])})"
+              + ("; imagined arm rollouts: reachable {} on average, verdict precision {} recall {}".format(
+                  *map(fmt, _imagined(s))) if _imagined(s)[0] is not None else "") + f" -> {r['options']['out']}")
