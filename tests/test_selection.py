@@ -60,10 +60,12 @@ def test_scores_of_known_policies():
     assert c["path_reachable"][0] == pytest.approx(3 / 6) and c["p_arm"] == pytest.approx([0.4] * 4)
     # predictive reachability's own verdict, scored beside the policy's: imagined rollouts that are
     # reachable exactly at the oracle's poses score P = R = 1; the arm where the share beats 1/3
-    _, s = selection.score_paths(PATHS, lambda path: (np.zeros(len(path.poses)), None, path.path_reachable * 0.5))
+    _, s = selection.score_paths(PATHS, lambda path: (np.zeros(len(path.poses)), None,
+                                                        {"imagined_reachable": path.path_reachable * 0.5}))
     assert s["imagined"]["poses"] == 11 and s["imagined"]["vs_path_reachable"]["precision"] == 1.0
     assert s["imagined"]["vs_path_reachable"]["recall"] == 1.0 and s["imagined"]["mean"] == pytest.approx(0.5 * 3 / 11)
-    _, s = selection.score_paths(PATHS, lambda path: (np.zeros(len(path.poses)), None, np.full(len(path.poses), 0.3)))
+    _, s = selection.score_paths(PATHS, lambda path: (np.zeros(len(path.poses)), None,
+                                                        {"imagined_reachable": np.full(len(path.poses), 0.3)}))
     assert s["imagined"]["vs_path_reachable"]["arm_selections"] == 0  # 0.3: below the base's value
     with pytest.raises(ValueError, match="2 answers for 5 poses"):
         selection.score_paths(PATHS, lambda path: np.ones(2))
@@ -174,15 +176,17 @@ def test_filters_paths_as_the_episode_does(run):
     trace, n = ep["trace"], len(ep["trace"]["action"])
     obs = [{k: s[k] for k in ("image", "depth", "proprio")} for s in ep["steps"][:n]]
     path = selection.Path("straight", 3, trace["base_pose"], np.r_[-1, trace["action"][:-1]], obs, None, None, None)
-    p, greedy, imagined = selection.agent_policy(agent, 7)(path)
-    assert imagined is None  # no imagined rollouts asked for
+    p, greedy, extra = selection.agent_policy(agent, 7)(path)
+    assert np.isnan(extra["imagined_reachable"]).all()  # no imagined rollouts asked for
+    assert extra["q_arm"].shape == p.shape and np.isfinite(extra["q_arm"]).all()  # the selector's critic
     assert n > 2 and len(set(p.tolist())) > 2
     assert p.tolist() == [s[0] for s in seen] and greedy.tolist() == [s[1] for s in seen]
     # the same path with other posterior draws gets other answers: the draws are the episode's
     other, _, _ = selection.agent_policy(agent, 8)(path)
     # imagined arm rollouts at every pose: a share of reachable ones, and the same selector answers
     # (the rollouts draw from a stream of their own)
-    p2, _, imagined = selection.agent_policy(agent, 7, imagined=3)(path)
+    p2, _, extra = selection.agent_policy(agent, 7, imagined=3)(path)
+    imagined = extra["imagined_reachable"]
     assert p2.tolist() == p.tolist() and imagined.shape == p.shape and set(np.round(imagined * 3)) <= {0, 1, 2, 3}
     assert other.tolist() != p.tolist()
     env.close()

@@ -61,8 +61,9 @@ HELD_OUT_STREAM, STRAIGHT_STREAM = 2, 3
 assert not {HELD_OUT_STREAM, STRAIGHT_STREAM} & set(collect.STREAMS.values())
 EXPERT_RESOLUTION = 16  # the expert's own environment: only its actions are used, the run's env renders
 OUTPUTS = ("selection.json", "selection.csv", "selection.png")
-CSV_COLUMNS = ("kind", "path", "step", "x", "y", "yaw", "distance", "p_arm", "arm", "imagined_reachable",
-               "reachable", "path_reachable")
+CSV_COLUMNS = ("kind", "path", "step", "x", "y", "yaw", "distance", "p_arm", "arm", "q_base", "q_arm",
+               "imagined_reachable", "reachable", "path_reachable")
+EXTRA_COLUMNS = ("q_base", "q_arm", "imagined_reachable")  # what agent_policy reports beside P(arm); nan where absent
 # the options that make the paths and the curve: a run's selection.json made with others is made again
 PATH_OPTIONS = ("episodes", "starts", "yaws", "closest", "seed", "bin", "imagined")
 KINDS = ("expert", "straight")
@@ -283,31 +284,42 @@ def path_seed(seed: int, path: Path) -> int:
 
 
 def agent_policy(agent, seed: int = 0, imagined: int = 0):
-    """policy(path) -> (P(arm) (T,), greedy arm (T,) bool, imagined (T,) or None) of `score_paths`:
-    the path's observations filtered from its start as in an episode (Agent.observe, the carry's
-    previous action the path's), the posterior's draws seeded by (seed, path id) and kept apart
-    from the caller's random stream. imagined = N > 0: also the share of N imagined arm rollouts
-    from each pose that predictive reachability calls reachable (Hierarchy.reachable: some
-    predicted reward above r_th, no predicted collision above c_th), drawn as in training."""
+    """policy(path) -> (P(arm) (T,), greedy arm (T,) bool, extra) of `score_paths`: the path's
+    observations filtered from its start as in an episode (Agent.observe, the carry's previous
+    action the path's), the posterior's draws seeded by (seed, path id) and kept apart from the
+    caller's random stream. extra: {column: (T,)} of EXTRA_COLUMNS: the selector critic's q(s, base)
+    and q(s, arm) (agents with a selector), and with imagined = N > 0 the share of N imagined arm
+    rollouts from each pose that predictive reachability calls reachable (Hierarchy.reachable:
+    some predicted reward above r_th, no predicted collision above c_th), drawn as in training."""
     from mmdirector.train.episodes import forked_rng
 
     def policy(path: Path):
         T = len(path.poses)
         p, arm, imag = np.zeros(T), np.zeros(T, bool), np.full(T, np.nan)
+        q = np.full((T, 2), np.nan)
         carry = None
         with forked_rng(agent.device):
             torch.manual_seed(path_seed(seed, path))
             for t, obs in enumerate(path.obs):
                 post = agent.observe(obs, carry, t == 0)
                 p[t], arm[t] = arm_choice(agent, post)
+                if agent.beh_cfg.selector:
+                    q[t] = selector_q(agent, post)
                 if imagined:  # on a stream of its own: the answers above do not depend on it
                     with forked_rng(agent.device):
                         torch.manual_seed(path_seed(seed, path) + 1 + t)
                         imag[t] = imagined_reachable(agent, post, imagined)
                 if t + 1 < len(path.obs):
                     carry = (post, torch.eye(action_table.NUM_ACTIONS)[[int(path.actions[t + 1])]])
-        return p, arm, (imag if imagined else None)
+        return p, arm, {"q_base": q[:, action_table.BASE], "q_arm": q[:, action_table.ARM], "imagined_reachable": imag}
     return policy
+
+
+@torch.no_grad()
+def selector_q(agent, post: dict) -> np.ndarray:
+    """The selector critic's q(s, m) (M,) at a posterior state (B = 1)."""
+    feat = agent.wm.rssm.feat(post).float()
+    return agent.beh.selector.value("reach", agent.beh.selector_inputs(feat))[0].cpu().numpy()
 
 
 @torch.no_grad()
@@ -325,19 +337,21 @@ def imagined_reachable(agent, post: dict, n: int) -> float:
 def score_paths(paths: list, policy, near: float = NEAR_GOAL_M, width: float = 0.1, progress: bool = False):
     """Ask policy at every pose of every path and score it against the oracle.
 
-    policy(path) -> P(arm) (T,), or (P(arm) (T,), greedy arm (T,) bool[, imagined (T,) or None])
-    (without the greedy choice: P(arm) > 0.5; imagined: the share of imagined arm rollouts
-    predicted reachable, scored as "arm" where its reachability value beats the base's, i.e. above
-    1/3 with the paper's reward table). Returns (rows: one dict per pose with CSV_COLUMNS, scores: precision and
+    policy(path) -> P(arm) (T,), or (P(arm) (T,), greedy arm (T,) bool or None[, extra]) (without
+    the greedy choice: P(arm) > 0.5; extra: {column of EXTRA_COLUMNS: (T,)}, the CSV's, where
+    imagined_reachable, the share of imagined arm rollouts predicted reachable, is scored as "arm"
+    where its reachability value beats the base's, i.e. above 1/3 with the paper's reward table). Returns (rows: one dict per pose with CSV_COLUMNS, scores: precision and
     recall of the greedy arm against path_reachable and reachable (metrics.agreement), the same per
     path kind, base rates, the curve of P(arm) over distance (metrics.distance_curve) and the arm
     choices beyond `near` (metrics.arm_selection_stats, each path a trajectory))."""
     rows, parts = [], []
     for path in tqdm(paths, desc="selection", unit="path", disable=not progress, leave=False):
         out = policy(path)
-        p, arm, imag = (out, None, None) if not isinstance(out, tuple) else (tuple(out) + (None,))[:3]
+        p, arm, extra = (out, None, None) if not isinstance(out, tuple) else (tuple(out) + (None,))[:3]
         p = np.asarray(p, float).ravel()
-        imag = np.full(len(p), np.nan) if imag is None else np.asarray(imag, float).ravel()
+        extra = {k: np.full(len(p), np.nan) if (extra or {}).get(k) is None else np.asarray(extra[k], float).ravel()
+                 for k in EXTRA_COLUMNS}
+        imag = extra["imagined_reachable"]
         arm = p > 0.5 if arm is None else np.asarray(arm, bool).ravel()
         if len(p) != len(path.poses) or len(arm) != len(path.poses):
             raise ValueError(f"policy: {len(p)} answers for {len(path.poses)} poses of {path.kind} path {path.id}")
@@ -346,7 +360,7 @@ def score_paths(paths: list, policy, near: float = NEAR_GOAL_M, width: float = 0
             x, y, yaw = (float(v) for v in path.poses[t])
             rows.append({"kind": path.kind, "path": path.id, "step": t, "x": x, "y": y, "yaw": yaw,
                          "distance": float(path.distance[t]), "p_arm": float(p[t]), "arm": bool(arm[t]),
-                         "imagined_reachable": float(imag[t]),
+                         **{k: float(v[t]) for k, v in extra.items()},
                          "reachable": bool(path.reachable[t]), "path_reachable": bool(path.path_reachable[t])})
     return rows, _scores(parts, near, width)
 
