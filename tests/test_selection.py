@@ -67,6 +67,11 @@ def test_scores_of_known_policies():
     _, s = selection.score_paths(PATHS, lambda path: (np.zeros(len(path.poses)), None,
                                                         {"imagined_reachable": np.full(len(path.poses), 0.3)}))
     assert s["imagined"]["vs_path_reachable"]["arm_selections"] == 0  # 0.3: below the base's value
+    assert s["critic"]["poses"] == 0  # a policy without a critic
+    # the critic's verdict: the arm where q(s, arm) > q(s, base)
+    _, s = selection.score_paths(PATHS, lambda path: (np.zeros(len(path.poses)), None, {
+        "q_base": np.zeros(len(path.poses)), "q_arm": np.where(path.path_reachable, 0.1, -1.0)}))
+    assert s["critic"]["vs_path_reachable"]["precision"] == s["critic"]["vs_path_reachable"]["recall"] == 1.0
     with pytest.raises(ValueError, match="2 answers for 5 poses"):
         selection.score_paths(PATHS, lambda path: np.ones(2))
 

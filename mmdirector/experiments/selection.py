@@ -355,7 +355,7 @@ def score_paths(paths: list, policy, near: float = NEAR_GOAL_M, width: float = 0
         arm = p > 0.5 if arm is None else np.asarray(arm, bool).ravel()
         if len(p) != len(path.poses) or len(arm) != len(path.poses):
             raise ValueError(f"policy: {len(p)} answers for {len(path.poses)} poses of {path.kind} path {path.id}")
-        parts.append((path, p, arm, imag))
+        parts.append((path, p, arm, imag, extra["q_arm"] - extra["q_base"]))
         for t in range(len(p)):
             x, y, yaw = (float(v) for v in path.poses[t])
             rows.append({"kind": path.kind, "path": path.id, "step": t, "x": x, "y": y, "yaw": yaw,
@@ -375,8 +375,10 @@ def _scores(parts: list, near: float, width: float) -> dict:
     dist, kinds = cat([q.distance for q in paths], float), cat([[q.kind] * len(q.poses) for q in paths], object)
     reach, preach = cat([q.reachable for q in paths], bool), cat([q.path_reachable for q in paths], bool)
     stats = arm_selection_stats([{"selected": a.astype(int), "goal_distance_2d": path.distance, "length": len(a)}
-                                 for path, _, a, _ in parts], near)
+                                 for path, _, a, _, _ in parts], near)
     imag = cat([x[3] for x in parts], float)
+    q_gap = cat([x[4] for x in parts], float)  # q(s, arm) - q(s, base): the selector's critic
+    have_q = ~np.isnan(q_gap)
     have = ~np.isnan(imag)
     # predictive reachability's own verdict: the arm where P r_reachable + (1 - P) r_unreachable > r_base
     imag_arm = imag * 2.0 + (1 - imag) * -1.0 > 0.0
@@ -387,6 +389,11 @@ def _scores(parts: list, near: float, width: float) -> dict:
             "path_reachable_rate": float(preach.mean()) if len(p) else nan,
             "reachable_rate": float(reach.mean()) if len(p) else nan,
             "vs_path_reachable": agreement(arm, preach), "vs_reachable": agreement(arm, reach),
+            # the selector's critic's verdict (the arm where q(s, arm) > q(s, base)): what an actor that
+            # followed it would choose
+            "critic": {"poses": int(have_q.sum()),
+                       "vs_path_reachable": agreement(q_gap[have_q] > 0, preach[have_q]),
+                       "vs_reachable": agreement(q_gap[have_q] > 0, reach[have_q])},
             "imagined": {"poses": int(have.sum()),
                          "mean": float(imag[have].mean()) if have.any() else nan,
                          "vs_path_reachable": agreement(imag_arm[have], preach[have]),
@@ -508,6 +515,14 @@ def _reusable(run: str, opts: AnalyzeOptions) -> dict | None:
     return old if same_paths and same_model else None
 
 
+def _critic(s: dict) -> list:
+    """[precision, recall] of the selector critic's verdict against path_reachable (None without a selector)."""
+    c = s.get("critic") or {}
+    if not c.get("poses"):
+        return [None, None]
+    return [c["vs_path_reachable"]["precision"], c["vs_path_reachable"]["recall"]]
+
+
 def _imagined(s: dict) -> list:
     """[mean share of imagined arm rollouts predicted reachable, precision, recall of its verdict
     against path_reachable] of a scores dict (None where the analysis imagined nothing)."""
@@ -522,7 +537,8 @@ def table_rows(results: list) -> tuple:
     header = ["run", "agent", "recipe", "env", "env steps", "paths", "poses", "arm choices",
               "precision (path_reachable)", "recall (path_reachable)", "precision (reachable)", "recall (reachable)",
               f"arm beyond {NEAR_GOAL_M} m", "share beyond", "imagined reachable (mean)",
-              "imagination precision (path_reachable)", "imagination recall (path_reachable)"]
+              "imagination precision (path_reachable)", "imagination recall (path_reachable)",
+              "critic precision (path_reachable)", "critic recall (path_reachable)"]
     rows = []
     for r in results:
         s = r["scores"]
@@ -530,7 +546,7 @@ def table_rows(results: list) -> tuple:
                      s["poses"],
                      s["arm_choices"], s["vs_path_reachable"]["precision"], s["vs_path_reachable"]["recall"],
                      s["vs_reachable"]["precision"], s["vs_reachable"]["recall"], s["arm_beyond_near"],
-                     s["arm_beyond_near_share"], *_imagined(s)])
+                     s["arm_beyond_near_share"], *_imagined(s), *_critic(s)])
     return header, rows
 
 
