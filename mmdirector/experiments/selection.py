@@ -67,6 +67,7 @@ EXTRA_COLUMNS = ("q_base", "q_arm", "imagined_reachable")  # what agent_policy r
 # the options that make the paths and the curve: a run's selection.json made with others is made again
 PATH_OPTIONS = ("episodes", "starts", "yaws", "closest", "seed", "bin", "imagined")
 KINDS = ("expert", "straight")
+VERSION = 2  # of selection.json's scores: a file of another version is made again, not reused
 
 
 @dataclass(frozen=True)
@@ -487,7 +488,7 @@ def analyze_run(run: str, opts: AnalyzeOptions, out: str = "", progress: bool = 
               "asked": ("the selector's policy" if agent.beh_cfg.selector else
                         "the worker's mass on arm actions (manager's greedy subgoal)"),
               "select_rollouts": agent.beh_cfg.select_rollouts, "env_steps": counters.get("env_steps"),
-              "updates": counters.get("updates"), "scores": scores,
+              "updates": counters.get("updates"), "scores": scores, "version": VERSION,
               "options": {**config.to_dict(opts), "out": out, "stop_band_m": list(demo_band(train_opts.demo_dir)),
                           "held_out_stream": HELD_OUT_STREAM, "straight_stream": STRAIGHT_STREAM}}
     result = _clean(result)
@@ -510,7 +511,7 @@ def _reusable(run: str, opts: AnalyzeOptions) -> dict | None:
     except (OSError, json.JSONDecodeError, CheckpointError, KeyError):
         return None
     want = _clean(config.to_dict(opts))
-    same_paths = all(old.get("options", {}).get(k) == want[k] for k in PATH_OPTIONS)
+    same_paths = old.get("version") == VERSION and all(old.get("options", {}).get(k) == want[k] for k in PATH_OPTIONS)
     same_model = (old.get("env_steps"), old.get("updates")) == (int(counters["env_steps"]), int(counters["updates"]))
     return old if same_paths and same_model else None
 
