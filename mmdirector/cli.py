@@ -9,7 +9,9 @@ Commands are imported lazily so that `mmdirector --help` does not import torch.
 from __future__ import annotations
 
 import importlib
+import os
 import sys
+
 
 from mmdirector.config import ConfigError, check_folder_options, describe, override, parse_args
 
@@ -63,6 +65,10 @@ def main(argv=None) -> int:
         return 2
     if name in POSITIONAL and rest and "=" not in rest[0] and not rest[0].startswith("-"):
         rest = [f"{POSITIONAL[name]}={rest[0]}", *rest[1:]]
+    if name in ("train", "pretrain", "eval") and "OMP_WAIT_POLICY" not in os.environ:
+        from mmdirector.cores import other_runs
+        if other_runs():  # beside other runs, idle OpenMP threads sleep instead of spinning on shared cores
+            os.environ["OMP_WAIT_POLICY"] = "PASSIVE"  # read when torch loads, below
     opts_cls, fn = _load(name)
     if any(a in ("-h", "--help") for a in rest):
         word = f" [{POSITIONAL[name].upper()}]" if name in POSITIONAL else ""

@@ -34,7 +34,7 @@ def check_device(value: str, key: str = "device"):
 
 def check_seed_threads(opts):
     """ConfigErrors for a negative seed (numpy takes none) or thread count, where opts has them."""
-    for name, what in (("seed", "a whole number >= 0"), ("threads", ">= 0 (0 = torch's default)")):
+    for name, what in (("seed", "a whole number >= 0"), ("threads", ">= 0 (0 = the cores, shared with other runs)")):
         if hasattr(opts, name) and getattr(opts, name) < 0:
             raise ConfigError(f"option {name!r} must be {what}, got {getattr(opts, name)}")
 

@@ -655,3 +655,20 @@ def test_an_unreadable_eval_row_is_not_dropped_on_resume_without_a_word(tmp_path
     assert f"note: {path} line 2 is not a readable row" in out and "eval.jsonl.unreadable" in out
     assert (tmp_path / "run" / "eval.jsonl.unreadable").read_text() == '{"env_steps": 6\n'
     assert [json.loads(r)["success_rate"] for r in path.read_text().splitlines()] == [0.5, None]
+
+
+def test_threads_0_shares_the_cores_with_the_other_runs(tmp_path):
+    from mmdirector import cores
+    assert cores.is_run(["/v/bin/python", "/v/bin/mmdirector", "train", "env=empty"])
+    assert cores.is_run(["python", "-m", "mmdirector.experiments.runners", "3668", "train", "seed=0"])  # a sweep's run
+    assert cores.is_run(["python", "-m", "mmdirector", "eval", "run=x"])
+    assert not cores.is_run(["/v/bin/mmdirector", "report", "dir=x"]) and not cores.is_run(["python", "train.py"])
+    for pid, argv in (("101", ["/v/bin/mmdirector", "train"]), ("102", ["vim", "train"]), ("103", ["/v/bin/mmdirector", "sweep"])):
+        (tmp_path / pid).mkdir()
+        (tmp_path / pid / "cmdline").write_bytes(b"\0".join(a.encode() for a in argv) + b"\0")
+    (tmp_path / "self").mkdir()
+    assert cores.other_runs(str(tmp_path)) == [101]
+    n = len(os.sched_getaffinity(0))
+    assert cores.auto_threads(0) == (n, "")
+    threads, note = cores.auto_threads(1)
+    assert threads == max(1, n // 2) and "1 other mmdirector run" in note and f"threads={threads}" in note

@@ -123,6 +123,12 @@ class Trainer:
         self.device = _device(opts.device)
         if opts.threads:
             torch.set_num_threads(opts.threads)
+        else:  # not every core when other runs already hold them (mmdirector/cores.py)
+            from mmdirector.cores import auto_threads
+            threads, note = auto_threads()
+            torch.set_num_threads(threads)
+            if note:
+                print(f"train: note: {note}")
         os.makedirs(self.run, exist_ok=True)
         if not evaluation:
             try:  # one trainer per run folder: a second would overwrite its checkpoint and episodes

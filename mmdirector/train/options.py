@@ -72,7 +72,7 @@ class TrainOptions:
     log_every: int = option(25, "updates between metric lines")
     checkpoint_minutes: float = option(5.0, "minutes between checkpoints (always also at phase ends)")
     device: str = option("auto", "cpu, cuda, cuda:N or auto")
-    threads: int = option(0, "torch CPU threads (0 = torch's default)")
+    threads: int = option(0, "torch CPU threads (0 = the cores, shared with the other mmdirector runs already going: mmdirector/cores.py)")
     tensorboard: bool = option(True, "write TensorBoard scalars beside metrics.jsonl")
     figures: bool = option(True, "write the figures at each evaluation")
     wm: WorldModelOverrides = field(default_factory=WorldModelOverrides, metadata={"help": "world-model overrides"})
