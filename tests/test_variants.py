@@ -411,3 +411,21 @@ def test_old_run_folders_get_the_recipe_their_imitation_shows(tmp_path):
     assert not ours & {"selector_actor", "collision_until_success", "select_rollouts"}  # the paper's rule there
     assisted = {name for name, _, _ in ours_choices(resolve_behavior(TrainOptions(recipe="assisted")))}
     assert {"selector_actor", "collision_until_success"} <= assisted
+
+
+def test_split_networks_route_by_the_given_embodiment():
+    """SplitActorCritic takes each sample's embodiment as an argument, not from its inputs."""
+    torch.manual_seed(0)
+    beh = resolve_behavior(TrainOptions(agent="modified", preset="tiny"))
+    worker = Agent(resolve("tiny"), beh, 0).beh.worker
+    with torch.no_grad():
+        for p in worker.parts[1].parameters():  # the arm network differs from the base one
+            p.normal_(0, 0.5)
+    x = torch.randn(4, worker.parts[0].actor.hidden[0][0].in_features)
+    base, arm = (worker.parts[e].logits(x) for e in (0, 1))
+    routed = worker.logits(x, embodiment=torch.tensor([0, 1, 1, 0]))
+    assert torch.equal(routed[[0, 3]], base[[0, 3]]) and torch.equal(routed[[1, 2]], arm[[1, 2]])
+    with pytest.raises(ValueError, match="give the embodiment"):
+        worker.logits(x)
+    with pytest.raises(ConfigError, match="separate_networks"):
+        dataclasses.replace(beh, selector=False, stage_goal_by_selection=False).validate()

@@ -71,15 +71,16 @@ class ActorCritic(nn.Module):
         self.register_buffer("updates", torch.zeros((), dtype=torch.long))
 
     # ------------------------------------------------------------------------------ policy
-    def logits(self, inputs: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
-        """inputs (..., I), mask (..., C) bool of allowed classes -> log-probs (..., G, C)."""
+    def logits(self, inputs: torch.Tensor, mask: torch.Tensor | None = None, embodiment=None) -> torch.Tensor:
+        """inputs (..., I), mask (..., C) bool of allowed classes -> log-probs (..., G, C).
+        embodiment: SplitActorCritic's routing; one network ignores it."""
         logits = self.actor(inputs).unflatten(-1, (self.groups, self.classes)).float()  # (..., G, C)
         if mask is not None:
             logits = logits.masked_fill(~mask.unsqueeze(-2), NEG)
         return logits.log_softmax(-1)
 
     @torch.no_grad()
-    def sample(self, inputs, mask=None, epsilon: float = 0.0, greedy: bool = False) -> torch.Tensor:
+    def sample(self, inputs, mask=None, epsilon: float = 0.0, greedy: bool = False, embodiment=None) -> torch.Tensor:
         """One-hot action (..., G, C): the mode if greedy, else a sample; with probability epsilon
         (per group) a uniformly random allowed class instead (epsilon-greedy)."""
         logits = self.logits(inputs, mask)  # (..., G, C)
@@ -99,7 +100,7 @@ class ActorCritic(nn.Module):
         return out.squeeze(-1) if self.mode == "value" else out
 
     # ----------------------------------------------------------------------------- updates
-    def update(self, inputs, actions, rewards: dict, mask=None) -> dict:
+    def update(self, inputs, actions, rewards: dict, mask=None, embodiment=None) -> dict:
         """One actor and critic step on an imagined trajectory ("value" mode).
 
         inputs (T + 1, N, I) detached; actions (T, N, G, C) one-hot taken at steps 0..T-1;
@@ -165,7 +166,7 @@ class ActorCritic(nn.Module):
         return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "entropy": ent.mean().item(),
                 "q_mean": q_all.mean(0).tolist(), "target_mean": target.mean().item()}
 
-    def imitate(self, inputs, actions, scale: float, mask=None) -> dict:
+    def imitate(self, inputs, actions, scale: float, mask=None, embodiment=None) -> dict:
         """Imitation (behaviour cloning) step: minimise scale * -ln pi(a | s) on demonstration
         inputs (N, I) and their actions (N, G, C) one-hot."""
         logp = (self.logits(inputs, mask) * actions).sum((-2, -1))  # (N,)
@@ -201,29 +202,33 @@ class ActorCritic(nn.Module):
 
 class SplitActorCritic(nn.Module):
     """Fully separate networks per embodiment (the paper's modified MMDirector): the same
-    interface as ActorCritic, each sample routed by the embodiment one-hot that ends its inputs."""
+    interface as ActorCritic, each sample routed to the network of its `embodiment` (an index
+    tensor of the inputs' leading shape: 0 base, 1 arm), which every call must give."""
 
     def __init__(self, make):
         super().__init__()
         self.parts = nn.ModuleList([make(), make()])  # base, arm
 
-    def _route(self, inputs):
-        return inputs[..., -2:].argmax(-1)  # (...) 0 base, 1 arm
+    @staticmethod
+    def _route(embodiment):
+        if embodiment is None:
+            raise ValueError("SplitActorCritic: give the embodiment (0 base, 1 arm) of every sample")
+        return embodiment
 
     @torch.no_grad()
-    def sample(self, inputs, mask=None, epsilon=0.0, greedy=False):
-        which = self._route(inputs)
+    def sample(self, inputs, mask=None, epsilon=0.0, greedy=False, embodiment=None):
+        which = self._route(embodiment)
         out = [p.sample(inputs, mask, epsilon, greedy) for p in self.parts]
         return torch.where((which == 1)[..., None, None], out[1], out[0])
 
-    def logits(self, inputs, mask=None):
-        which = self._route(inputs)
+    def logits(self, inputs, mask=None, embodiment=None):
+        which = self._route(embodiment)
         out = [p.logits(inputs, mask) for p in self.parts]
         return torch.where((which == 1)[..., None, None], out[1], out[0])
 
-    def update(self, inputs, actions, rewards, mask=None):
-        """Trajectories (T + 1, N, ...) are split by embodiment along N (fixed along T)."""
-        which = self._route(inputs[0])  # (N,)
+    def update(self, inputs, actions, rewards, mask=None, embodiment=None):
+        """Trajectories (T + 1, N, ...) are split by embodiment (N,) along N (fixed along T)."""
+        which = self._route(embodiment)
         metrics = {}
         for e, part in enumerate(self.parts):
             cols = (which == e).nonzero().squeeze(-1)
@@ -234,8 +239,8 @@ class SplitActorCritic(nn.Module):
             metrics.update({f"{('base', 'arm')[e]}_{k}": v for k, v in m.items()})
         return metrics
 
-    def imitate(self, inputs, actions, scale, mask=None):
-        which = self._route(inputs)
+    def imitate(self, inputs, actions, scale, mask=None, embodiment=None):
+        which = self._route(embodiment)
         metrics = {}
         for e, part in enumerate(self.parts):
             rows = (which == e).nonzero().squeeze(-1)

@@ -141,6 +141,8 @@ class BehaviorConfig:
             raise ConfigError("options 'goal_units', 'goal_layers' and 'goal_kl_target' must be >= 0")
         if self.worker_imitation < 0 or self.manager_imitation < 0:
             raise ConfigError("options 'worker_imitation' and 'manager_imitation' must be >= 0")
+        if self.separate_networks and not self.selector:
+            raise ConfigError("separate_networks=true routes by the selector's embodiment; it needs selector=true")
         if self.stage_goal_by_selection and not (self.selector and self.demos_as_goals):
             raise ConfigError("stage_goal_by_selection=true needs selector=true and demos_as_goals=true")
         if not self.manager and not self.demos_as_goals:

@@ -102,13 +102,15 @@ class Hierarchy(nn.Module):
         n = feat.shape[0]
         if not self.cfg.manager:
             return None, self.stg2.expand(n, -1)
-        code = self.manager.sample(torch.cat([feat, self.manager_goal(mask), mask], -1), greedy=greedy)
+        code = self.manager.sample(torch.cat([feat, self.manager_goal(mask), mask], -1), greedy=greedy,
+                                   embodiment=mask.argmax(-1))
         return code, self.goal_ae.decode(code)
 
     def choose_action(self, feat, subgoal, mask, epsilon, greedy):
         """-> one-hot action (N, A), restricted to the mask's embodiment."""
         allowed = self.allowed(mask)
-        return self.worker.sample(torch.cat([feat, subgoal, mask], -1), allowed, epsilon, greedy)[:, 0]
+        return self.worker.sample(torch.cat([feat, subgoal, mask], -1), allowed, epsilon, greedy,
+                                  embodiment=mask.argmax(-1))[:, 0]
 
     @torch.no_grad()
     def act(self, feat, greedy: bool, mask: torch.Tensor | None = None):
@@ -219,7 +221,7 @@ class Hierarchy(nn.Module):
                      "goal": cosine_max(w_deter[1:], w_goal[1:])}
         acts = worker_windows(torch.cat([roll["action"], roll["action"][-1:]]), K)[:-1]  # (K, J*N, A)
         allowed = self.allowed(w_mask[:-1].reshape(-1, M)).reshape(K, J * N, -1)
-        wk = self.worker.update(w_inputs, acts[:, :, None], w_rewards, allowed)
+        wk = self.worker.update(w_inputs, acts[:, :, None], w_rewards, allowed, embodiment=w_mask[0].argmax(-1))
         return {f"worker/{k}": v for k, v in wk.items()}
 
     def train_manager(self, roll: dict) -> dict:
@@ -237,7 +239,7 @@ class Hierarchy(nn.Module):
         else:
             second = {"explore": window_sum(self.goal_ae.novelty(deter))}
         m_rewards = {"task": window_sum(roll["reward"]), "collision": window_sum(roll["collision"]), **second}
-        mg = self.manager.update(m_inputs, roll["code"], m_rewards)
+        mg = self.manager.update(m_inputs, roll["code"], m_rewards, embodiment=mask.argmax(-1))
         return {f"manager/{k}": v for k, v in mg.items()}
 
     # ------------------------------------------------------------------------ imitation
@@ -284,11 +286,12 @@ class Hierarchy(nn.Module):
                 rows = rows & batch["is_expert"].bool()[:, 1:]
             if rows.any():
                 inp = torch.cat([f[rows], subgoal[rows], mask[rows]], -1)
-                m = self.worker.imitate(inp, action[rows][:, None], c.worker_imitation, self.allowed(mask[rows]))
+                m = self.worker.imitate(inp, action[rows][:, None], c.worker_imitation, self.allowed(mask[rows]),
+                                        embodiment=mask[rows].argmax(-1))
                 metrics.update({f"worker/{k}": v for k, v in m.items()})
         if c.manager_imitation > 0 and c.manager:
             inp = torch.cat([f[demo], self.manager_goal(mask[demo]), mask[demo]], -1)
-            m = self.manager.imitate(inp, code[demo], c.manager_imitation)
+            m = self.manager.imitate(inp, code[demo], c.manager_imitation, embodiment=mask[demo].argmax(-1))
             metrics.update({f"manager/{k}": v for k, v in m.items()})
         return metrics
 
