@@ -44,7 +44,7 @@ class Agent:
         batch = {k: torch.as_tensor(np.asarray(v))[None, None] for k, v in obs.items()}  # (1, 1, ...)
         batch["action"] = prev[:, None]
         batch["is_first"] = torch.tensor([[is_first]])
-        with wm._autocast():
+        with wm.autocast():
             inputs = wm.preprocess(batch)
             embed = wm.encode(inputs["pixels"], inputs["vector"])[:, 0]  # (1, E)
             post, _ = wm.rssm.obs_step(state, inputs["action"][:, 0], embed, inputs["is_first"][:, 0])
@@ -122,7 +122,7 @@ class Agent:
         mode as stochastic part."""
         rssm = self.wm.rssm
         deter = subgoal.reshape(1, -1).float()
-        logits = rssm._logits(rssm.img_out(deter))
+        logits = rssm.logits(rssm.img_out(deter))
         stoch = torch.nn.functional.one_hot(logits.argmax(-1), rssm.classes).float()
         feat = rssm.feat({"deter": deter, "stoch": stoch})
         image = self.wm.decode(feat)["image"][0].clamp(0, 1)

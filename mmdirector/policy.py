@@ -31,7 +31,7 @@ def load_run(run: str, device: str = "cpu", threads: int = 1):
     from mmdirector.agent import Agent
     from mmdirector.checkpoint import CheckpointError, load_checkpoint
     from mmdirector.sim.env import MMDirectorEnv
-    from mmdirector.train.loop import _device
+    from mmdirector.train.loop import resolve_device
     from mmdirector.train.options import as_trained, load_run_options, resolve_behavior
     from mmdirector.worldmodel.presets import resolve
     if not run:
@@ -46,7 +46,7 @@ def load_run(run: str, device: str = "cpu", threads: int = 1):
     opts.validate()
     if threads:
         torch.set_num_threads(threads)
-    dev = _device(device)
+    dev = resolve_device(device)
     wm_cfg, beh_cfg = resolve(opts.preset, opts.wm), resolve_behavior(opts)
     try:  # as Trainer's eval_env
         env = MMDirectorEnv(opts.env, resolution=wm_cfg.resolution, mode="eval", start_area=opts.start_area,

@@ -64,7 +64,7 @@ class Probe:
         probs = logits.float().softmax(-1)
         n = len(ARM_ACTIONS)
         start = {k: v.expand(n, *v.shape[1:]) for k, v in post.items()}
-        with wm._autocast():
+        with wm.autocast():
             nxt = wm.rssm.img_step(start, torch.eye(actions.NUM_ACTIONS, device=deter.device)[ARM_ACTIONS])
         sim = cosine_max(nxt["deter"].float(), subgoal.expand(n, -1)).cpu().numpy()
         hold = int(np.flatnonzero(ARM_ACTIONS == actions.ARM_HOLD)[0])

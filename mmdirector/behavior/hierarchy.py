@@ -155,14 +155,14 @@ class Hierarchy(nn.Module):
                 codes.append(code)
                 goals.append(subgoal)
             action = self.choose_action(feat, subgoal, mask, epsilon, greedy)
-            with wm._autocast():
+            with wm.autocast():
                 state = wm.rssm.img_step(state, action)
             feat = wm.rssm.feat(state).float()
             feats.append(feat)
             deters.append(state["deter"].float())
             acts.append(action)
         feat = torch.stack(feats)  # (H+1, N, F)
-        with wm._autocast():
+        with wm.autocast():
             reward, collision = wm.predict(feat)
         return {"feat": feat, "deter": torch.stack(deters), "action": torch.stack(acts), "mask": mask,
                 "code": torch.stack(codes) if c.manager else None, "subgoal": torch.stack(goals),

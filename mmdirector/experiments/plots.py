@@ -12,7 +12,7 @@ _COLORS = {"mmdirector": "tab:red", "director": "tab:blue", "dreamerv2": "tab:gr
            "near": "tab:green", "mid": "tab:orange", "far": "tab:red"}
 
 
-def _plt():
+def pyplot():
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -48,7 +48,7 @@ def success_curves(path: str, env: str, curves: dict, budget: int):
 
 def panels(path: str, env: str, groups: list, width: float = 5.0):
     """Side-by-side curve panels: [(panel title, {label: curve}, budget)] (the ablations)."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(groups), figsize=(width * len(groups), 3.5), squeeze=False)
     for ax, (name, curves, budget) in zip(axes[0], groups):
         for i, (label, curve) in enumerate(curves.items()):
@@ -62,7 +62,7 @@ def panels(path: str, env: str, groups: list, width: float = 5.0):
 
 def start_areas(path: str, env: str, agent: str, curves: dict, budget: int, reference=None):
     """One line per start area ({area: curve}); reference = (label, success rate) drawn dashed."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 3.5))
     for i, (area, curve) in enumerate(curves.items()):
         _curve(ax, f"start area {area}", curve, color(area, i))
@@ -80,7 +80,7 @@ def arm_selection_maps(path: str, env: str, maps: dict, rmap):
     the base placements of its arm selections over the oracle's reachability map."""
     from mmdirector.sim.pictures import draw_scene, plot_reachability_map
     from mmdirector.sim.scenes import get_scene
-    plt = _plt()
+    plt = pyplot()
     n = len(maps)
     cols = min(n, 3)
     rows = (n + cols - 1) // cols
@@ -110,7 +110,7 @@ def arm_selection_maps(path: str, env: str, maps: dict, rmap):
 def first_arm_histograms(path: str, env: str, rows: dict, near: float):
     """Per agent, histograms of the base-goal distance at the first arm selection of successful
     and failed episodes: {agent: metrics.first_arm_distances(...)}; the near threshold marked."""
-    plt = _plt()
+    plt = pyplot()
     agents = list(rows)
     fig, axes = plt.subplots(1, len(agents), figsize=(max(5.5, 2.6 * len(agents) + 0.6), 2.8), sharex=True, squeeze=False)
     bins = np.arange(0.3, 1.5 + 1e-9, 0.05)
@@ -132,7 +132,7 @@ def first_arm_histograms(path: str, env: str, rows: dict, near: float):
 
 def oracle_bars(path: str, env: str, rows: dict):
     """Precision and recall of the arm selections against the oracle, per agent: {agent: agreement}."""
-    plt = _plt()
+    plt = pyplot()
     agents = list(rows)
     x = np.arange(len(agents))
     fig, ax = plt.subplots(figsize=(max(3.5, 1.1 * len(agents) + 1.5), 3.2))

@@ -441,8 +441,8 @@ def _label(result: dict) -> str:
 def figure(path: str, results: list, title: str = ""):
     """P(arm) over the base-goal 2-D distance, one line per result (selection.json dicts), with the
     oracle's path_reachable rate over the same poses as reference (one per environment)."""
-    from mmdirector.experiments.plots import _plt, color
-    plt = _plt()
+    from mmdirector.experiments.plots import pyplot, color
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 3.8))
     oracles = {}
     for i, r in enumerate(results):

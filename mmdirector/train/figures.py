@@ -21,7 +21,7 @@ from mmdirector.sim import actions as action_table
 from mmdirector.sim.reachability import aim_yaw
 
 
-def _plt():
+def pyplot():
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -70,7 +70,7 @@ def random_policy_success(trainer, episodes=20):
 
 
 def success_curve(run, random_rate):
-    plt = _plt()
+    plt = pyplot()
     rows = [config.loads_metrics(line) for line in open(os.path.join(run, "eval.jsonl")) if line.strip()]
     steps = [r["env_steps"] for r in rows]
     fig, ax = plt.subplots(figsize=(5, 3.2))
@@ -91,7 +91,7 @@ def success_curve(run, random_rate):
 def arm_selection_map(env, results, path, rmap, title=None):
     """Base placements of the arm selections (successful trajectories filled) over the oracle map."""
     from mmdirector.sim.pictures import plot_reachability_map
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.5))
     plot_reachability_map(ax, env.unwrapped.scene, rmap)
     for e in results:
@@ -129,7 +129,7 @@ def imagine_from(agent, obs, arm=True):
 
 
 def imagined_rollouts(agent, env, path):
-    plt = _plt()
+    plt = pyplot()
     goal = env.unwrapped.goal
     near_xy = goal[:2] - np.array([0.55, 0.0])
     lo, hi = env.unwrapped.scene.start_areas["far"]

@@ -41,9 +41,9 @@ from mmdirector.train.episodes import evaluation_episodes, run_episode, save_tra
 from mmdirector.train.options import (TrainOptions, as_trained, load_run_options, option_differences,
                                       resolve_behavior, with_legacy_behavior, write_option_files)
 from mmdirector.train.variants import get_variant
-from mmdirector.worldmodel.presets import _optional_fields, resolve
+from mmdirector.worldmodel.presets import optional_fields, resolve
 
-def _device(name):
+def resolve_device(name):
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     dev = torch.device(name)
@@ -120,7 +120,7 @@ class Trainer:
         self.wm_cfg = resolve(opts.preset, opts.wm)
         self.beh_cfg = resolve_behavior(opts)
         self.variant = get_variant(opts.agent, opts.env)
-        self.device = _device(opts.device)
+        self.device = resolve_device(opts.device)
         if opts.threads:
             torch.set_num_threads(opts.threads)
         else:  # not every core when other runs already hold them (mmdirector/cores.py)
@@ -383,7 +383,7 @@ def train_command(opts: TrainOptions) -> int:
 
 # `mmdirector eval beh.<option>=...`: the behaviour options by which an evaluation policy may differ
 # from the run's (EVALUATION_OPTIONS), each None = the run's own value
-EvalBehavior = _optional_fields(BehaviorConfig, "EvalBehavior", only=EVALUATION_OPTIONS, note="default: the run's own value")
+EvalBehavior = optional_fields(BehaviorConfig, "EvalBehavior", only=EVALUATION_OPTIONS, note="default: the run's own value")
 EvalBehavior.__module__ = __name__
 
 

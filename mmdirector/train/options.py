@@ -11,9 +11,9 @@ from mmdirector import config
 from mmdirector.config import ConfigError, option
 from mmdirector.sim.scenes import is_scene_file, scene_name, scene_option
 from mmdirector.train.variants import DEFAULT_RECIPE, RECIPES, check_recipe, infer_recipe
-from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, _optional_fields, resolve
+from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, optional_fields, resolve
 
-BehaviorOverrides = _optional_fields(BehaviorConfig, "BehaviorOverrides")
+BehaviorOverrides = optional_fields(BehaviorConfig, "BehaviorOverrides")
 BehaviorOverrides.__module__ = __name__
 
 # Policy sizes per preset, and the optimiser settings that go with them (Director: 4 x 512 MLPs;

@@ -48,7 +48,7 @@ def predictions(wm, episodes: list) -> list:
     'reward' (L,) and 'collision' (L,) numpy arrays."""
     out = []
     for post, ep in zip(wm.observe_episodes(episodes), episodes):
-        with wm._autocast():
+        with wm.autocast():
             reward, collision = wm.predict(wm.rssm.feat(post))  # (L,) each
         out.append({"post": post, "reward": reward.cpu().numpy(), "collision": collision.cpu().numpy()})
     return out
@@ -74,7 +74,7 @@ def openloop(wm, post: dict, episode: dict, starts: list, horizon: int = HORIZON
     state = {k: v[idx] for k, v in post.items()}  # (W, ...)
     act = np.stack([episode["action"][s + 1:s + 1 + horizon] for s in starts])  # (W, H, A)
     states = wm.imagine(state, torch.as_tensor(act))  # (W, H, ...)
-    with wm._autocast():
+    with wm.autocast():
         reward, collision = wm.predict(wm.rssm.feat(states))  # (W, H)
     return {"states": states, "reward": reward.cpu().numpy(), "collision": collision.cpu().numpy()}
 
@@ -197,7 +197,7 @@ def openloop_figure(wm, episodes: list, preds: list, context: int = CONTEXT, hor
         ol = openloop(wm, p["post"], ep, [c0 + context - 1], horizon)["states"]
         ol = {k: v[0] for k, v in ol.items()}  # (H, ...)
         feat = torch.cat([wm.rssm.feat(post), wm.rssm.feat(ol)])  # (context + H, F)
-        with wm._autocast():
+        with wm.autocast():
             dec = wm.decode(feat)
         steps = slice(c0, c0 + context + horizon)
         truth = torch.as_tensor(ep["image"][steps]).permute(0, 3, 1, 2).float() / 255  # (n, 3, H, W)

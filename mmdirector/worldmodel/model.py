@@ -108,7 +108,7 @@ class WorldModel(nn.Module):
         """Posterior states over a replay batch: deter (B, T, D), stoch (B, T, S, K), logits (B, T, S, K).
 
         `state` (B, ...) continues from an earlier call; otherwise sequences start from `initial`."""
-        with self._autocast():
+        with self.autocast():
             post, _ = self._observe(self.preprocess(batch), state)
         return post
 
@@ -133,7 +133,7 @@ class WorldModel(nn.Module):
 
     def imagine(self, state: dict, actions: torch.Tensor) -> dict:
         """Open-loop prior rollout: state (B, ...), actions (B, H, A) one-hot -> states (B, H, ...)."""
-        with self._autocast():
+        with self.autocast():
             return self.rssm.imagine(state, actions.to(self.device).float())
 
     # ---------------------------------------------------------------------------- training
@@ -170,7 +170,7 @@ class WorldModel(nn.Module):
 
         Metrics: the loss terms, KL, entropies, l_rew (demo rows), and global / per-part gradient norms."""
         self.train()
-        with self._autocast():
+        with self.autocast():
             loss, metrics, post = self.loss(batch)
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -224,7 +224,7 @@ class WorldModel(nn.Module):
         posts = self.observe_episodes(demo_episodes)
         errs = []
         for p, ep in zip(posts, demo_episodes):
-            with self._autocast():
+            with self.autocast():
                 reward, _ = self.predict(self.rssm.feat(p))  # (L,)
             errs.append((reward - torch.as_tensor(ep["reward"], device=reward.device)).square())
         return float(torch.cat(errs).mean())
@@ -238,7 +238,7 @@ class WorldModel(nn.Module):
         self.opt.load_state_dict(tree["optimizer"])
 
     # ----------------------------------------------------------------------------- helpers
-    def _autocast(self):
+    def autocast(self):
         if not self.cfg.amp:
             return contextlib.nullcontext()
         return torch.autocast(device_type=self.device.type, dtype=torch.bfloat16)

@@ -79,7 +79,7 @@ PRESETS = {
 }
 
 
-def _optional_fields(cls, name, only=None, note="default: the preset's value"):
+def optional_fields(cls, name, only=None, note="default: the preset's value"):
     """A dataclass with the fields of `cls` (those named in `only`, if given), each Optional and
     None by default (= keep the preset's, or what `note` says), with the field's help and the note."""
     hints = typing.get_type_hints(cls)
@@ -91,7 +91,7 @@ def _optional_fields(cls, name, only=None, note="default: the preset's value"):
 
 
 # `wm.<field>=value` on the command line: every WorldModelConfig field, None = the preset's value.
-WorldModelOverrides = _optional_fields(WorldModelConfig, "WorldModelOverrides")
+WorldModelOverrides = optional_fields(WorldModelConfig, "WorldModelOverrides")
 WorldModelOverrides.__module__ = __name__
 
 

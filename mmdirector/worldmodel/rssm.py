@@ -57,7 +57,7 @@ class RSSM(nn.Module):
     def initial(self, batch_size: int) -> dict:
         """The learned initial state, stoch = the prior's mode there. deter (B, D), stoch (B, S, K)."""
         deter = torch.tanh(self.initial_deter).expand(batch_size, -1)  # (B, D)
-        logits = self._logits(self.img_out(deter))  # (B, S, K)
+        logits = self.logits(self.img_out(deter))  # (B, S, K)
         stoch = F.one_hot(logits.argmax(-1), self.classes).to(logits.dtype)  # (B, S, K)
         return {"deter": deter, "stoch": stoch, "logits": logits}
 
@@ -70,7 +70,7 @@ class RSSM(nn.Module):
     def img_step(self, state: dict, action: torch.Tensor) -> dict:
         """Dynamics model (prior): state with (B, ...) tensors, action (B, A) one-hot -> prior state."""
         deter = self._deter_step(state, action)  # (B, D)
-        logits = self._logits(self.img_out(deter))  # (B, S, K)
+        logits = self.logits(self.img_out(deter))  # (B, S, K)
         return {"deter": deter, "stoch": self.sample(logits), "logits": logits}
 
     def obs_step(self, state: dict, action: torch.Tensor, embed: torch.Tensor,
@@ -87,12 +87,12 @@ class RSSM(nn.Module):
             state, action = _reset(state, action, is_first, init)
         deter = self._deter_step(state, action)  # (B, D)
         x = torch.cat([deter, embed.to(deter.dtype)], -1)  # (B, D + E)
-        logits = self._logits(self.obs_out(x))  # (B, S, K)
+        logits = self.logits(self.obs_out(x))  # (B, S, K)
         return {"deter": deter, "stoch": self.sample(logits), "logits": logits}
 
     def prior(self, deter: torch.Tensor) -> dict:
         """The dynamics model's distribution at given deter states: (..., D) -> prior state (...)."""
-        logits = self._logits(self.img_out(deter))  # (..., S, K)
+        logits = self.logits(self.img_out(deter))  # (..., S, K)
         return {"deter": deter, "stoch": self.sample(logits), "logits": logits}
 
     def _deter_step(self, state: dict, action: torch.Tensor) -> torch.Tensor:
@@ -136,7 +136,7 @@ class RSSM(nn.Module):
         onehot = F.one_hot(index, self.classes).to(probs.dtype)  # (..., S, K)
         return onehot + (probs - probs.detach())  # exactly one-hot forward
 
-    def _logits(self, x: torch.Tensor) -> torch.Tensor:
+    def logits(self, x: torch.Tensor) -> torch.Tensor:
         """(..., S*K) -> (..., S, K) float32 log-probabilities, mixed with 'unimix' uniform."""
         logits = x.float().unflatten(-1, (self.stoch_dim, self.classes))  # (..., S, K)
         if self.unimix > 0:
