@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from mmdirector.behavior.actor_critic import ActorCritic
+from mmdirector.behavior.actor_critic import ActorCritic, QSelector
 from mmdirector.behavior.config import EVALUATION_OPTIONS, BehaviorConfig
 from mmdirector.behavior.hierarchy import Hierarchy, abstract_rewards, worker_windows
 from mmdirector.behavior.rewards import (bootstrap_base, cosine_max, lambda_return, predictive_reachability,
@@ -204,7 +204,7 @@ def test_train_step_updates_every_level():
 
 
 def test_selector_q_learns_the_moving_average_target():
-    ac = ActorCritic(4, 1, 2, {"reach": 1.0}, dataclasses.replace(CFG, critic_lr=1e-2), 1e-3, mode="q", slow_every=1)
+    ac = QSelector(4, 2, dataclasses.replace(CFG, critic_lr=1e-2), 1e-3, slow_every=1)
     x = torch.randn(64, 4)
     arm = torch.nn.functional.one_hot(torch.ones(64, dtype=torch.long), 2).float()[:, None]
     for _ in range(300):
@@ -221,7 +221,7 @@ def test_saturated_selector_recovers_only_with_a_baseline_or_boltzmann(form):
     samples' ln pi gradient has vanished (the degenerate case of the issue)."""
     torch.manual_seed(0)
     cfg = dataclasses.replace(CFG, critic_lr=1e-2, actor_lr=1e-2, selector_actor=form)
-    ac = ActorCritic(4, 1, 2, {"reach": 1.0}, cfg, 0.0, mode="q", slow_every=1)
+    ac = QSelector(4, 2, cfg, 0.0, slow_every=1)
     x = torch.randn(64, 4)
     onehot = lambda idx: torch.nn.functional.one_hot(idx, 2).float()[:, None]
     arm_rows = torch.ones(64, dtype=torch.long)
@@ -244,7 +244,7 @@ def test_selector_turns_to_the_arm_where_it_becomes_reachable(form):
     the base at some of those states; the boltzmann actor agrees with its critic everywhere."""
     torch.manual_seed(0)
     cfg = dataclasses.replace(CFG, units=64, layers=2, critic_lr=3e-4, actor_lr=3e-4, selector_actor=form)
-    ac = ActorCritic(4, 1, 2, {"reach": 1.0}, cfg, 3e-3, mode="q", slow_every=1)
+    ac = QSelector(4, 2, cfg, 3e-3, slow_every=1)
     x = torch.randn(64, 4)
     near = torch.arange(64) < 8
     x[near, 0] += 3.0

@@ -1,13 +1,16 @@
 """One imagined actor-critic, used three times (selector, manager, worker).
 
 The actor is a product of G categoricals with C classes each (selector 1 x 2, manager 8 x 8
-codes, worker 1 x A actions), optionally masked. Two critic modes:
-  - "value": a dict of state-value critics, each with its own reward, scale, slow target and
-    return normaliser; the actor's loss is -ln pi(a|s) * sg(sum_k scale_k * adv_k) - eta * H
-    (the paper's manager/worker equation, Director's REINFORCE for discrete actions);
-  - "q": one state-action critic q(s, m) trained towards Q = mu * r + (1 - mu) * q_slow(s, m),
-    and the actor's loss is -ln pi(m|s) * sg(q(s, m)) - eta * H (the paper's selector), or one of
-    the two forms of cfg.selector_actor that keep the policy following q (docs/behavior.md).
+codes, worker 1 x A actions), optionally masked. Two kinds share the actor, its sampling and
+imitation, the critics' slow targets and the optimiser steps (_Base):
+  - ActorCritic (manager, worker): a dict of state-value critics, each with its own reward,
+    scale, slow target and return normaliser; the actor's loss is
+    -ln pi(a|s) * sg(sum_k scale_k * adv_k) - eta * H (the paper's manager/worker equation,
+    Director's REINFORCE for discrete actions);
+  - QSelector (selector): one state-action critic q(s, m) trained towards
+    Q = mu * r + (1 - mu) * q_slow(s, m), and the actor's loss is -ln pi(m|s) * sg(q(s, m)) - eta * H
+    (the paper's selector), or one of the two forms of cfg.selector_actor that keep the policy
+    following q (docs/behavior.md).
 No gradient flows through the world model: inputs are detached imagined states.
 """
 from __future__ import annotations
@@ -44,20 +47,21 @@ class ReturnNorm(nn.Module):
         return torch.clamp(self.range, min=self.floor)
 
 
-class ActorCritic(nn.Module):
+class _Base(nn.Module):
+    """The actor and the critics' machinery shared by ActorCritic and QSelector."""
+    critic_outputs = None  # outputs per critic: 1 (a state value) or the number of classes (q)
+
     def __init__(self, in_dim: int, groups: int, classes: int, critics: dict, cfg, entropy: float,
-                 mode: str = "value", slow_every: int | None = None):
-        """critics: {name: scale}; in "q" mode a single entry whose q has `classes` outputs;
-        slow_every: updates between copies into the slow critics (default cfg.slow_every)."""
+                 slow_every: int | None = None):
+        """critics: {name: scale}; slow_every: updates between copies into the slow critics
+        (default cfg.slow_every)."""
         super().__init__()
         self.slow_every = slow_every or cfg.slow_every
-        if mode not in ("value", "q"):
-            raise ValueError(f"mode must be value or q, got {mode!r}")
-        self.groups, self.classes, self.mode = groups, classes, mode
+        self.groups, self.classes = groups, classes
         self.cfg, self.entropy_scale = cfg, entropy
         self.scales = dict(critics)
         self.actor = MLP(in_dim, groups * classes, cfg.layers, cfg.units, "elu")
-        out = classes if mode == "q" else 1
+        out = self.critic_outputs or classes
         self.critics = nn.ModuleDict({k: MLP(in_dim, out, cfg.layers, cfg.units, "elu") for k in critics})
         # Zero output layers: the policies start uniform and the critics at zero, so that early
         # exploration does not depend on the random initialisation.
@@ -95,76 +99,8 @@ class ActorCritic(nn.Module):
 
     # ------------------------------------------------------------------------------ values
     def value(self, name: str, inputs: torch.Tensor, slow: bool = False) -> torch.Tensor:
-        """State value (...,) in "value" mode; q values (..., C) in "q" mode."""
-        out = (self.slow if slow else self.critics)[name](inputs).float()
-        return out.squeeze(-1) if self.mode == "value" else out
-
-    # ----------------------------------------------------------------------------- updates
-    def update(self, inputs, actions, rewards: dict, mask=None, embodiment=None) -> dict:
-        """One actor and critic step on an imagined trajectory ("value" mode).
-
-        inputs (T + 1, N, I) detached; actions (T, N, G, C) one-hot taken at steps 0..T-1;
-        rewards {name: (T, N)} received on reaching steps 1..T; mask (T, N, C) or None.
-        """
-        metrics = {}
-        advantage = 0.0
-        critic_loss = 0.0
-        for name, scale in self.scales.items():
-            with torch.no_grad():
-                target = lambda_return(rewards[name], self.value(name, inputs, slow=True), self.cfg.discount,
-                                       self.cfg.lam)  # (T, N)
-                self.norms[name].update(target)
-                base = self.value(name, inputs[:-1])  # (T, N)
-                part = scale * (target - base) / self.norms[name].scale()  # this critic's share of the advantage
-                advantage = advantage + part
-            value = self.value(name, inputs[:-1])  # (T, N)
-            critic_loss = critic_loss + 0.5 * (value - target).square().mean()
-            metrics[f"{name}_return"] = target.mean().item()
-            metrics[f"{name}_reward"] = rewards[name].mean().item()
-            # what the actor sees of this critic: its return normaliser and its weighted,
-            # normalised advantage (how the critics weigh against each other, beyond their returns)
-            metrics[f"{name}_return_scale"] = self.norms[name].scale().item()
-            metrics[f"{name}_advantage_std"] = float(part.std()) if part.numel() > 1 else 0.0
-        self._step_critic(critic_loss)
-        logits = self.logits(inputs[:-1], mask)  # (T, N, G, C)
-        logp = (logits * actions).sum((-2, -1))  # (T, N)
-        ent = -(logits.exp() * logits).sum((-2, -1))  # (T, N)
-        actor_loss = -(logp * advantage.detach()).mean() - self.entropy_scale * ent.mean()
-        self._step_actor(actor_loss)
-        metrics.update(critic_loss=critic_loss.item(), actor_loss=actor_loss.item(), entropy=ent.mean().item(),
-                       advantage_std=float(advantage.std()) if advantage.numel() > 1 else 0.0)
-        return metrics
-
-    def update_q(self, inputs, actions, reward, mu: float) -> dict:
-        """One step of the selector's state-action critic and actor ("q" mode).
-
-        inputs (N, I), actions (N, 1, C) one-hot, reward (N,) reachability reward, mu in [0, 1].
-        """
-        (name,) = self.scales
-        onehot = actions[:, 0]  # (N, C)
-        with torch.no_grad():
-            q_slow = (self.value(name, inputs, slow=True) * onehot).sum(-1)  # (N,)
-            target = mu * reward + (1 - mu) * q_slow  # (N,)
-        q_all = self.value(name, inputs)  # (N, C)
-        q = (q_all * onehot).sum(-1)
-        critic_loss = 0.5 * (q - target).square().mean()
-        self._step_critic(critic_loss)
-        logits = self.logits(inputs)  # (N, 1, C)
-        ent = -(logits.exp() * logits).sum((-2, -1))  # (N,)
-        form = self.cfg.selector_actor
-        if form == "boltzmann":  # cross-entropy to softmax(q / tau): follows the critic without saturating
-            target_pi = (q_all.detach() / self.cfg.selector_temperature).softmax(-1)  # (N, C)
-            policy_loss = -(target_pi * logits[:, 0]).sum(-1).mean()
-        else:
-            logp = (logits * actions).sum((-2, -1))  # (N,)
-            weight = q.detach()  # the paper: -ln pi(m|s) sg(q(s, m)) - eta H
-            if form == "baseline":  # minus sg(sum_m pi(m|s) q(s, m)): same expected gradient
-                weight = weight - (logits.detach().exp()[:, 0] * q_all.detach()).sum(-1)
-            policy_loss = -(logp * weight).mean()
-        actor_loss = policy_loss - self.entropy_scale * ent.mean()
-        self._step_actor(actor_loss)
-        return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "entropy": ent.mean().item(),
-                "q_mean": q_all.mean(0).tolist(), "target_mean": target.mean().item()}
+        """The critic's output (..., critic_outputs)."""
+        return (self.slow if slow else self.critics)[name](inputs).float()
 
     def imitate(self, inputs, actions, scale: float, mask=None, embodiment=None) -> dict:
         """Imitation (behaviour cloning) step: minimise scale * -ln pi(a | s) on demonstration
@@ -198,6 +134,94 @@ class ActorCritic(nn.Module):
         self.load_state_dict(tree["model"])
         self.actor_opt.load_state_dict(tree["actor_opt"])
         self.critic_opt.load_state_dict(tree["critic_opt"])
+
+
+class ActorCritic(_Base):
+    """Manager and worker: state-value critics, one per reward, and the actor's REINFORCE step."""
+    critic_outputs = 1
+
+    def value(self, name: str, inputs: torch.Tensor, slow: bool = False) -> torch.Tensor:
+        """State value (...,)."""
+        return super().value(name, inputs, slow).squeeze(-1)
+
+    def update(self, inputs, actions, rewards: dict, mask=None, embodiment=None) -> dict:
+        """One actor and critic step on an imagined trajectory.
+
+        inputs (T + 1, N, I) detached; actions (T, N, G, C) one-hot taken at steps 0..T-1;
+        rewards {name: (T, N)} received on reaching steps 1..T; mask (T, N, C) or None.
+        """
+        metrics = {}
+        advantage = 0.0
+        critic_loss = 0.0
+        for name, scale in self.scales.items():
+            with torch.no_grad():
+                target = lambda_return(rewards[name], self.value(name, inputs, slow=True), self.cfg.discount,
+                                       self.cfg.lam)  # (T, N)
+                self.norms[name].update(target)
+                base = self.value(name, inputs[:-1])  # (T, N)
+                part = scale * (target - base) / self.norms[name].scale()  # this critic's share of the advantage
+                advantage = advantage + part
+            value = self.value(name, inputs[:-1])  # (T, N)
+            critic_loss = critic_loss + 0.5 * (value - target).square().mean()
+            metrics[f"{name}_return"] = target.mean().item()
+            metrics[f"{name}_reward"] = rewards[name].mean().item()
+            # what the actor sees of this critic: its return normaliser and its weighted,
+            # normalised advantage (how the critics weigh against each other, beyond their returns)
+            metrics[f"{name}_return_scale"] = self.norms[name].scale().item()
+            metrics[f"{name}_advantage_std"] = float(part.std()) if part.numel() > 1 else 0.0
+        self._step_critic(critic_loss)
+        logits = self.logits(inputs[:-1], mask)  # (T, N, G, C)
+        logp = (logits * actions).sum((-2, -1))  # (T, N)
+        ent = -(logits.exp() * logits).sum((-2, -1))  # (T, N)
+        actor_loss = -(logp * advantage.detach()).mean() - self.entropy_scale * ent.mean()
+        self._step_actor(actor_loss)
+        metrics.update(critic_loss=critic_loss.item(), actor_loss=actor_loss.item(), entropy=ent.mean().item(),
+                       advantage_std=float(advantage.std()) if advantage.numel() > 1 else 0.0)
+        return metrics
+
+
+
+class QSelector(_Base):
+    """The selector: one state-action critic q(s, m) (C outputs) and its actor (cfg.selector_actor)."""
+
+    def __init__(self, in_dim: int, classes: int, cfg, entropy: float, slow_every: int | None = None,
+                 critic: str = "reach"):
+        super().__init__(in_dim, 1, classes, {critic: 1.0}, cfg, entropy, slow_every)
+
+    def value(self, name: str, inputs: torch.Tensor, slow: bool = False) -> torch.Tensor:
+        """q values (..., C)."""
+        return super().value(name, inputs, slow)
+
+    def update_q(self, inputs, actions, reward, mu: float) -> dict:
+        """One step of the selector's state-action critic and actor.
+
+        inputs (N, I), actions (N, 1, C) one-hot, reward (N,) reachability reward, mu in [0, 1].
+        """
+        (name,) = self.scales
+        onehot = actions[:, 0]  # (N, C)
+        with torch.no_grad():
+            q_slow = (self.value(name, inputs, slow=True) * onehot).sum(-1)  # (N,)
+            target = mu * reward + (1 - mu) * q_slow  # (N,)
+        q_all = self.value(name, inputs)  # (N, C)
+        q = (q_all * onehot).sum(-1)
+        critic_loss = 0.5 * (q - target).square().mean()
+        self._step_critic(critic_loss)
+        logits = self.logits(inputs)  # (N, 1, C)
+        ent = -(logits.exp() * logits).sum((-2, -1))  # (N,)
+        form = self.cfg.selector_actor
+        if form == "boltzmann":  # cross-entropy to softmax(q / tau): follows the critic without saturating
+            target_pi = (q_all.detach() / self.cfg.selector_temperature).softmax(-1)  # (N, C)
+            policy_loss = -(target_pi * logits[:, 0]).sum(-1).mean()
+        else:
+            logp = (logits * actions).sum((-2, -1))  # (N,)
+            weight = q.detach()  # the paper: -ln pi(m|s) sg(q(s, m)) - eta H
+            if form == "baseline":  # minus sg(sum_m pi(m|s) q(s, m)): same expected gradient
+                weight = weight - (logits.detach().exp()[:, 0] * q_all.detach()).sum(-1)
+            policy_loss = -(logp * weight).mean()
+        actor_loss = policy_loss - self.entropy_scale * ent.mean()
+        self._step_actor(actor_loss)
+        return {"critic_loss": critic_loss.item(), "actor_loss": actor_loss.item(), "entropy": ent.mean().item(),
+                "q_mean": q_all.mean(0).tolist(), "target_mean": target.mean().item()}
 
 
 class SplitActorCritic(nn.Module):

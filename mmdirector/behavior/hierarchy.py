@@ -14,7 +14,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from mmdirector.behavior.actor_critic import ActorCritic, SplitActorCritic
+from mmdirector.behavior.actor_critic import ActorCritic, QSelector, SplitActorCritic
 from mmdirector.behavior.goal_autoencoder import GoalAutoencoder
 from mmdirector.behavior.rewards import bootstrap_base, cosine_max, predictive_reachability, reachability_reward, selector_mu
 from mmdirector.sim import actions as action_table
@@ -49,8 +49,7 @@ class Hierarchy(nn.Module):
         G = D if cfg.demos_as_goals else 0
         self.goal_ae = GoalAutoencoder(D, cfg.code_groups, cfg.code_classes, cfg.goal_units or cfg.units,
                                        cfg.goal_layers or cfg.layers, cfg.goal_lr, cfg.goal_kl_scale, cfg.goal_kl_target)
-        self.selector = ActorCritic(F_ + 2 * G, 1, M, {"reach": 1.0}, cfg, cfg.entropy_selector, mode="q",
-                                    slow_every=cfg.selector_slow_every)
+        self.selector = QSelector(F_ + 2 * G, M, cfg, cfg.entropy_selector, slow_every=cfg.selector_slow_every)
         second = "progress" if cfg.manager_reward == "progress" else "explore"
         make_manager = lambda: ActorCritic(F_ + G + M, cfg.code_groups, cfg.code_classes, {
             "task": cfg.task_scale, "collision": cfg.collision_coef, second: cfg.progress_scale}, cfg, cfg.entropy_manager)
