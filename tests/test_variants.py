@@ -44,7 +44,10 @@ def test_every_configuration_trains_and_acts(name):
     rng = np.random.default_rng(0)
     for _ in range(2):
         metrics = agent.train_step(synthetic_batch(wm, env.num_rays, rng))
-    assert np.isfinite(metrics["wm/loss"]) and "worker/critic_loss" in metrics or "worker/base_critic_loss" in metrics
+    assert all(np.isfinite(v) for v in metrics.values() if isinstance(v, float)), metrics
+    split = isinstance(agent.beh.worker, SplitActorCritic)
+    assert split == beh.separate_networks
+    assert any(k in metrics for k in ("worker/critic_loss", "worker/base_critic_loss", "worker/arm_critic_loss"))
     assert ("selector/q_arm" in metrics) == beh.selector
     assert any(k.startswith("manager/") for k in metrics) == beh.manager
     if beh.worker_imitation:
