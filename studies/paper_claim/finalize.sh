@@ -13,3 +13,4 @@ rm -rf $HERE/report $HERE/runs
 for r in $SWEEP/empty_*_s*; do  # each run's own selection files beside its exported folder
   mkdir -p $HERE/runs/$(basename $r)/analysis && cp -r $r/analysis/selection $HERE/runs/$(basename $r)/analysis/
 done
+.venv/bin/python $HERE/table.py $HERE   # table.md: Table II beside the fixed-pose scores

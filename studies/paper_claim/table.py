@@ -1,0 +1,45 @@
+"""One table, agent x recipe x environment: the report's Table II numbers (report/table2.csv) beside
+the fixed-pose selection scores (selection/selection.csv). Usage: python table.py STUDY_DIR"""
+import csv
+import os
+import sys
+
+
+def rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def num(x, digits=3):
+    try:
+        return f"{float(x):.{digits}f}"
+    except (TypeError, ValueError):
+        return "–"
+
+
+def main(here):
+    t2 = rows(os.path.join(here, "report", "table2.csv"))
+    sel = {(r["agent"], r["recipe"], r["env"]): r for r in rows(os.path.join(here, "selection", "selection.csv"))}
+    head = ["env", "agent", "recipe", "env steps", "success (episodes)", "trajectories with arm",
+            "near share (per trajectory)", "near share (pooled)", "first-arm ratio",
+            "fixed poses: precision / recall (path_reachable)", "critic's verdict: P / R", "imagination's verdict: P / R"]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in t2:
+        s = sel.get((r["agent"], r["recipe"], r["env"]), {})
+        pr = lambda a, b: f"{num(s.get(a))} / {num(s.get(b))}" if s else "–"  # noqa: E731
+        out.append("| " + " | ".join([
+            r["env"], r["agent"], r["recipe"], r["env_steps"],
+            f"{num(r['success_rate'], 2)} ({r['trajectories']})", f"{r['first_arm_trajectories']} of {r['trajectories']}",
+            num(r["arm_near_mean"]), f"{num(r['arm_near_share'])} ({r['arm_selections']} arm selections)",
+            num(r["first_arm_ratio"]),
+            pr("precision (path_reachable)", "recall (path_reachable)"),
+            pr("critic precision (path_reachable)", "critic recall (path_reachable)"),
+            pr("imagination precision (path_reachable)", "imagination recall (path_reachable)")]) + " |")
+    text = "\n".join(out) + "\n"
+    with open(os.path.join(here, "table.md"), "w") as f:
+        f.write(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else os.path.dirname(os.path.abspath(__file__)))
