@@ -1,13 +1,22 @@
 """MMDirector: predictive reachability for embodiment selection in mobile manipulation."""
-import gymnasium as _gym
-
-from mmdirector.sim.scenes import SCENES as _SCENES
-
 __version__ = "0.1.0"
 
-for _s in _SCENES.values():
-    if _s.env_id not in _gym.registry:
-        _gym.register(id=_s.env_id, entry_point="mmdirector.sim.env:MMDirectorEnv", kwargs={"scene": _s.name})
+
+def _register_envs():
+    """gymnasium ids mmdirector/Empty-v0, ... (the env itself, and PyBullet, load on gym.make).
+    Without gymnasium (a learner-only machine: world model, behaviour and agent need neither it
+    nor PyBullet) there is nothing to register."""
+    try:
+        import gymnasium
+    except ImportError:
+        return
+    from mmdirector.sim.scenes import SCENES
+    for s in SCENES.values():
+        if s.env_id not in gymnasium.registry:
+            gymnasium.register(id=s.env_id, entry_point="mmdirector.sim.env:MMDirectorEnv", kwargs={"scene": s.name})
+
+
+_register_envs()
 
 
 def make_env(name: str, **kwargs):

@@ -559,3 +559,23 @@ def test_amp_puts_the_behaviour_networks_matmuls_in_bf16_and_their_outputs_in_fp
     hook.remove()
     assert seen and set(seen) == {torch.bfloat16} and np.isfinite(metrics["worker/critic_loss"])
     assert agent.beh.selector.logits(torch.randn(3, agent.beh.selector.actor.hidden[0][0].in_features)).dtype == torch.float32
+
+
+def test_the_learner_runs_without_the_simulator():
+    """World model, behaviour and agent import and update without PyBullet or gymnasium (a GPU
+    machine that has only torch): both are made unimportable in a fresh interpreter."""
+    import subprocess
+    import sys
+    code = ("import sys; sys.modules['pybullet'] = None; sys.modules['gymnasium'] = None\n"
+            "import dataclasses, numpy as np, torch, mmdirector\n"
+            "from mmdirector.agent import Agent\n"
+            "from mmdirector.behavior.config import BehaviorConfig\n"
+            "from mmdirector.worldmodel.presets import resolve\n"
+            "sys.path.insert(0, 'tests'); from test_variants import synthetic_batch\n"
+            "cfg = resolve('tiny'); agent = Agent(cfg, dataclasses.replace(BehaviorConfig(), units=16, layers=1), 0)\n"
+            "m = agent.train_step(synthetic_batch(cfg, 0, np.random.default_rng(0)))\n"
+            "assert np.isfinite(m['wm/loss']) and 'pybullet' not in [k for k, v in sys.modules.items() if v]\n"
+            "print('ok')")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    assert out.returncode == 0 and out.stdout.strip().endswith("ok"), out.stderr[-2000:]
