@@ -33,17 +33,31 @@ COMMANDS = {
               "a grid of agents x envs x seeds of train runs (local processes or Ray); skips finished, resumes"),
     "report": ("mmdirector.experiments.report", "ReportOptions", "report_command",
                "curves, arm-selection maps, Table II, failures, ablations of a sweep folder -> report/index.html"),
-    "analyze": ("mmdirector.experiments.selection", "AnalyzeOptions", "analyze_command",
-                "analyze selection run=RUN: the agent's arm selection at fixed base poses against the oracle"),
+    "analyze": (None, None, None, "analyze NAME ...: selection (arm selection at fixed base poses against the "
+                                  "oracle), paired (two evaluations, sign test), failures (the failure breakdown)"),
 }
-# command -> the option a bare first word after it sets
-POSITIONAL = {"analyze": "what"}
+# `mmdirector analyze NAME`: name -> (module, options dataclass, function, one-line help)
+ANALYSES = {
+    "selection": ("mmdirector.experiments.selection", "AnalyzeOptions", "analyze_command",
+                  "the agent's arm selection at fixed base poses, scored against the oracle (run=RUN or runs=A,B out=DIR)"),
+    "paired": ("mmdirector.experiments.analyses", "PairedOptions", "paired_command",
+               "two evaluations on the same start poses: successes, the episodes only one solved, the sign test"),
+    "failures": ("mmdirector.experiments.analyses", "FailuresOptions", "failures_command",
+                 "the paper's failure breakdown of evaluation traces files (held=true: held base, stalled arm)"),
+}
 
 
-def _load(name):
-    module, opts, fn, _ = COMMANDS[name]
+def _load(entry):
+    module, opts, fn, _ = entry
     mod = importlib.import_module(module)
     return getattr(mod, opts), getattr(mod, fn)
+
+
+def analyses_usage() -> str:
+    lines = ["usage: mmdirector analyze NAME [key=value ...]", "", "analyses:"]
+    lines += [f"  {n:<12} {h}" for n, (_, _, _, h) in ANALYSES.items()]
+    lines += ["", "`mmdirector analyze NAME --help` lists an analysis' options."]
+    return "\n".join(lines)
 
 
 def usage() -> str:
@@ -63,16 +77,22 @@ def main(argv=None) -> int:
     if name not in COMMANDS:
         print(f"mmdirector: unknown command {name!r}\n\n{usage()}", file=sys.stderr)
         return 2
-    if name in POSITIONAL and rest and "=" not in rest[0] and not rest[0].startswith("-"):
-        rest = [f"{POSITIONAL[name]}={rest[0]}", *rest[1:]]
+    entry = COMMANDS[name]
+    if name == "analyze":  # `mmdirector analyze NAME ...`
+        if not rest or rest[0] in ("-h", "--help"):
+            print(analyses_usage())
+            return 0 if rest else 2
+        if rest[0] not in ANALYSES:
+            print(f"mmdirector analyze: unknown analysis {rest[0]!r}\n\n{analyses_usage()}", file=sys.stderr)
+            return 2
+        entry, name, rest = ANALYSES[rest[0]], f"analyze {rest[0]}", rest[1:]
     if name in ("train", "pretrain", "eval") and "OMP_WAIT_POLICY" not in os.environ:
         from mmdirector.cores import other_runs
         if other_runs():  # beside other runs, idle OpenMP threads sleep instead of spinning on shared cores
             os.environ["OMP_WAIT_POLICY"] = "PASSIVE"  # read when torch loads, below
-    opts_cls, fn = _load(name)
+    opts_cls, fn = _load(entry)
     if any(a in ("-h", "--help") for a in rest):
-        word = f" [{POSITIONAL[name].upper()}]" if name in POSITIONAL else ""
-        print(f"usage: mmdirector {name}{word} [key=value ...]\n\n{COMMANDS[name][3]}\n\noptions:")
+        print(f"usage: mmdirector {name} [key=value ...]\n\n{entry[3]}\n\noptions:")
         print("\n".join(describe(opts_cls)))
         return 0
     try:

@@ -1,4 +1,5 @@
-"""Paired comparison of two evaluations on the same start poses (the same episode seeds).
+"""Paired comparison of two evaluations on the same start poses (the same episode seeds); the
+same as `mmdirector analyze paired a=A b=B`.
 
   python scripts/paired_success.py A/eval_traces/eval_00030005.npz B/eval_traces/eval_00030005.npz
 
@@ -8,30 +9,18 @@ where only A or only B succeeded, and the two-sided exact sign test over those (
 """
 from _args import arguments
 import json
-from math import comb
 
 import numpy as np
 
-
-def sign_test(a_only: int, b_only: int) -> float:
-    """Two-sided exact binomial sign test: the chance of a split at least this uneven."""
-    n, k = a_only + b_only, min(a_only, b_only)
-    if n == 0:
-        return 1.0
-    return min(1.0, 2 * sum(comb(n, i) for i in range(k + 1)) / 2 ** n)
+from mmdirector.config import ConfigError
+from mmdirector.experiments.analyses import paired, sign_test  # noqa: F401 (sign_test: the scripts' import)
 
 
 def main(path_a, path_b):
-    a, b = np.load(path_a), np.load(path_b)
-    # a longer evaluation of the same run is cut to the shorter one's episodes: `mmdirector eval`
-    # draws its first N start poses alike whatever the episode count
-    n = min(a["seed"].size, b["seed"].size)
-    if (a["seed"][:n] != b["seed"][:n]).any():
-        raise SystemExit(f"{path_a} and {path_b}: the episode seeds differ; not the same start poses")
-    sa, sb = a["success"][:n].astype(bool), b["success"][:n].astype(bool)
-    out = {"episodes": int(sa.size), "success_a": float(sa.mean()), "success_b": float(sb.mean()),
-           "a_only": int((sa & ~sb).sum()), "b_only": int((sb & ~sa).sum())}
-    out["sign_test_p"] = round(sign_test(out["a_only"], out["b_only"]), 4)
+    try:
+        out = paired(dict(np.load(path_a)), dict(np.load(path_b)), (path_a, path_b))
+    except ConfigError as e:
+        raise SystemExit(str(e)) from None
     print(json.dumps(out))
     return out
 

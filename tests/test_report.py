@@ -813,3 +813,24 @@ def test_the_report_lists_what_it_skipped_or_read_in_part(tmp_path, capsys):
     assert "With a corrupt final_eval.json (curves only): r3" in page and "corrupt final_eval.json |" in page
     assert "Unfinished" not in page
     assert "Partly read: r3" in (root / "report" / "index.html").read_text()
+
+
+def test_analyze_paired_and_failures_commands(tmp_path, capsys):
+    """`mmdirector analyze paired` and `analyze failures` on traces with known numbers: the same as
+    the scripts, one JSON line each, and a one-line error for a file that is not a traces file."""
+    a, b = tmp_path / "a.npz", tmp_path / "b.npz"
+    write_trace(a, [episode([0, 1], [1.0, 0.5], [0, 1], True), episode([0, 0], [2.0, 2.0], [0, 0], False),
+                    episode([1, 1], [2.0, 1.0], [0, 0], False)])
+    write_trace(b, [episode([0, 0], [1.0, 0.9], [0, 0], False), episode([0, 1], [1.0, 0.5], [0, 1], True),
+                    episode([0, 1], [1.0, 0.5], [0, 1], True)])
+    capsys.readouterr()
+    assert main(["analyze", "paired", f"a={a}", f"b={b}"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (out["episodes"], out["a_only"], out["b_only"]) == (3, 1, 2) and out["sign_test_p"] == 1.0
+    assert main(["analyze", "failures", f"traces={a}", "held=true"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (out["episodes"], out["successes"], out["base_failed"], out["wrong_selection"]) == (3, 1, 1, 1)
+    (tmp_path / "bad.npz").write_text("not a traces file")
+    assert main(["analyze", "paired", f"a={tmp_path / 'bad.npz'}", f"b={b}"]) == 2
+    assert "option 'a'" in capsys.readouterr().err
+    assert main(["analyze", "failures"]) == 2

@@ -249,13 +249,14 @@ def test_analyze_errors(run, tmp_path, capsys):
     assert main(["analyze", "selection", f"run={bare}"]) == 2
     assert "no checkpoint.pt" in capsys.readouterr().err
     assert main(["analyze", "reachability", f"run={run}"]) == 2
-    assert "option 'what'" in capsys.readouterr().err
+    assert "unknown analysis 'reachability'" in capsys.readouterr().err
     assert main(["analyze", "selection"]) == 2
     assert "option 'run' is required" in capsys.readouterr().err
-    assert main(["analyze", f"runs={run}"]) == 2  # several runs need out=
+    assert main(["analyze", "selection", f"runs={run}"]) == 2  # several runs need out=
     assert "option 'out'" in capsys.readouterr().err
     assert main(["analyze", "selection", "bin=0"]) == 2
-    assert main(["analyze", "--help"]) == 0 and "usage: mmdirector analyze [WHAT]" in capsys.readouterr().out
+    assert main(["analyze", "--help"]) == 0 and "usage: mmdirector analyze NAME" in capsys.readouterr().out
+    assert main(["analyze"]) == 2 and "paired" in capsys.readouterr().out
 
 
 def test_policy_from_run_acts_as_the_evaluation_does(run):

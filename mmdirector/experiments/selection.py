@@ -50,7 +50,6 @@ from mmdirector.paper import AGENT_TITLES, NEAR_GOAL_M
 from mmdirector.sim import actions as action_table, robot
 from mmdirector.sim.reachability import aim_yaw
 
-ANALYSES = ("selection",)
 # The seed streams of the paths. `mmdirector demos` draws demo i of a dataset made with seed s from
 # the seed sequence (s, 0, i, attempt) and probe i from (s, 1, i, attempt) (collect.STREAMS), and
 # training generates its demos with the run's seed (train/loop.py ensure_demos); the evaluation
@@ -72,8 +71,6 @@ VERSION = 2  # of selection.json's scores: a file of another version is made aga
 
 @dataclass(frozen=True)
 class AnalyzeOptions:
-    what: str = option("selection", "the analysis (`mmdirector analyze selection ...`): selection, the "
-                                    "embodiment selection at fixed base poses against the oracle")
     run: str = option("", "run folder of `mmdirector train` (its latest checkpoint.pt)")
     runs: tuple[str, ...] = option((), "several run folders (comma list): each analysed (or its analysis reused), "
                                        "then one figure and one table of all of them in out")
@@ -95,8 +92,6 @@ class AnalyzeOptions:
     device: str = option("cpu", "cpu, cuda, cuda:N or auto")
 
     def validate(self):
-        if self.what not in ANALYSES:
-            raise ConfigError(f"option 'what': unknown analysis {self.what!r}; valid: {', '.join(ANALYSES)}")
         if self.episodes < 0 or self.starts < 0:
             raise ConfigError(f"options 'episodes' and 'starts' must be >= 0, got {self.episodes} and {self.starts}")
         if self.starts and not self.yaws:
