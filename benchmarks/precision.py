@@ -85,7 +85,7 @@ def main():
         fns[name] = parts(agents[name], batch, beh.starts)
         for fn in fns[name].values():  # warm-up (oneDNN primitives, allocator)
             fn()
-    flops = {}
+    flops, first = {}, {}
     for name in fns:
         flops[name] = {}
         for part, fn in fns[name].items():
@@ -93,6 +93,9 @@ def main():
             with counter:
                 fn()
             flops[name][part] = counter.get_total_flops() / 1e9
+            if name == "fp32":  # the MLPs' first dense layers (over the wide state features), forward and backward
+                first[part] = sum(sum(v.values()) for k, v in counter.get_flop_counts().items()
+                                  if k.endswith("MLP.hidden.0.0")) / 1e9
     times = {name: {part: [] for part in fns[name]} for name in fns}
     for _ in range(args.rounds):  # interleaved: fp32 then bf16 within each round
         for name in fns:
@@ -104,9 +107,9 @@ def main():
     for part in fns["fp32"]:
         t32, t16 = (statistics.median(times[n][part]) for n in ("fp32", "bf16"))
         g = flops["fp32"][part]
-        rows.append({"part": part, "gflop": g, "fp32_s": t32, "bf16_s": t16, "fp32_gflops": g / t32,
-                     "bf16_gflops": g / t16, "speedup": t32 / t16})
-    total = {k: sum(r[k] for r in rows) for k in ("gflop", "fp32_s", "bf16_s")}
+        rows.append({"part": part, "gflop": g, "first_layer_gflop": first.get(part, 0.0), "fp32_s": t32, "bf16_s": t16,
+                     "fp32_gflops": g / t32, "bf16_gflops": g / t16, "speedup": t32 / t16})
+    total = {k: sum(r[k] for r in rows) for k in ("gflop", "first_layer_gflop", "fp32_s", "bf16_s")}
     total.update(part="whole update", fp32_gflops=total["gflop"] / total["fp32_s"],
                  bf16_gflops=total["gflop"] / total["bf16_s"], speedup=total["fp32_s"] / total["bf16_s"])
     rows.append(total)
@@ -123,9 +126,12 @@ def main():
                 f"CPU: {model} ({kind}; oneDNN bf16: {meta['mkldnn_bf16']}), {args.threads} threads, torch "
                 f"{torch.__version__}. Medians of {args.rounds} interleaved rounds; GFLOP from FlopCounterMode "
                 f"(forward and backward, fp32 run).\n\n"
-                "| part | GFLOP | fp32 s | bf16 s | fp32 GFLOP/s | bf16 GFLOP/s | bf16 speed-up |\n|---|---|---|---|---|---|---|\n")
+                "First layers: the GFLOP of the behaviour MLPs' first dense layers (over the 1024-wide state "
+                "features and the goal, in every actor, critic and slow critic), forward and backward.\n\n"
+                "| part | GFLOP | of it first layers | fp32 s | bf16 s | fp32 GFLOP/s | bf16 GFLOP/s | bf16 speed-up |\n"
+                "|---|---|---|---|---|---|---|---|\n")
         for r in rows:
-            f.write(f"| {r['part']} | {r['gflop']:.1f} | {r['fp32_s']:.3f} | {r['bf16_s']:.3f} | "
+            f.write(f"| {r['part']} | {r['gflop']:.1f} | {r['first_layer_gflop']:.1f} | {r['fp32_s']:.3f} | {r['bf16_s']:.3f} | "
                     f"{r['fp32_gflops']:.0f} | {r['bf16_gflops']:.0f} | {r['speedup']:.2f}x |\n")
     print(open(base + ".md").read())
 
