@@ -33,6 +33,8 @@ COMMANDS = {
               "a grid of agents x envs x seeds of train runs (local processes or Ray); skips finished, resumes"),
     "report": ("mmdirector.experiments.report", "ReportOptions", "report_command",
                "curves, arm-selection maps, Table II, failures, ablations of a sweep folder -> report/index.html"),
+    "reproduce": ("mmdirector.experiments.reproduce", "ReproduceOptions", "reproduce_command",
+                  "the paper's comparison as one declared grid (sweep), its canonical results -> results/paper/"),
     "analyze": (None, None, None, "analyze NAME ...: selection (arm selection at fixed base poses against the "
                                   "oracle), paired (two evaluations, sign test), failures (the failure breakdown)"),
 }

@@ -1,0 +1,156 @@
+"""`mmdirector reproduce`: the paper's comparison as one declared grid, run by `mmdirector sweep`,
+with its canonical results written to results/paper/.
+
+  mmdirector reproduce                                   # every cell of GRID (days on 2 cores)
+  mmdirector reproduce envs=empty seeds=0 parallel=2     # a part of it; rerunning resumes / skips
+  mmdirector reproduce ... ray_address=HOST:6379 num_cpus=2   # the same cells as Ray tasks
+  mmdirector reproduce collect=true                      # only (re)write results/paper/ from the runs
+
+The grid (GRID): environments x agents x recipes x seeds at one budget, the paper's main start
+area. The runs go to `runs=` (default runs/reproduce/, a sweep folder: `mmdirector sweep`'s
+resume, skip and retry rules hold); after the sweep, `mmdirector report` of that folder gives
+results/paper/ (only small files: table2.md / .csv, runs.csv, one success-curve figure per
+environment and recipe, and cells.md / cells.json: which cells of the grid have finished runs,
+how many seeds, at what budget and from which code version).
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+
+from mmdirector import config
+from mmdirector.config import ConfigError, option
+
+# The paper's comparison (Table II and the success curves): every cell this project declares.
+GRID = {"envs": ("empty", "obstacle_base", "obstacle_arm", "room"),
+        "agents": ("mmdirector", "director", "dreamerv2"),
+        "recipes": ("paper", "assisted"),
+        "seeds": (0, 1, 2),
+        "steps": 30000,  # the paper trains 2M environment steps; 30000 is what 2 cores manage in about an hour a run
+        "preset": "cpu"}
+RESULT_FILES = ("table2.md", "table2.csv", "runs.csv")
+
+
+@dataclass(frozen=True)
+class ReproduceOptions:
+    envs: tuple[str, ...] = option(GRID["envs"], "environments of the grid to run (a subset of GRID's)")
+    agents: tuple[str, ...] = option(GRID["agents"], "agents of the grid to run")
+    recipes: tuple[str, ...] = option(GRID["recipes"], "recipes of the grid to run")
+    seeds: tuple[int, ...] = option(GRID["seeds"], "seeds of the grid to run")
+    steps: int = option(GRID["steps"], "environment steps of every run (the grid's budget)")
+    preset: str = option(GRID["preset"], "size preset of every run")
+    runs: str = option("runs/reproduce", "the sweep folder of the runs (resumed, finished runs skipped)")
+    results: str = option("results/paper", "where the canonical results go (small files only)")
+    parallel: int = option(1, "local runs at once (one torch thread each when 2)")
+    ray_address: str = option("", "Ray cluster address; empty = local processes")
+    num_cpus: float = option(1.0, "Ray: CPUs per run")
+    num_gpus: float = option(0.0, "Ray: GPUs per run")
+    collect: bool = option(False, "run nothing: only write results/ from the runs already there")
+    dry_run: bool = option(False, "print the runs and their commands, run nothing")
+
+    def validate(self):
+        for name in ("envs", "agents", "recipes", "seeds"):
+            extra = [v for v in getattr(self, name) if v not in GRID[name]]
+            if extra:
+                raise ConfigError(f"option {name!r}: {', '.join(map(str, extra))} not in the declared grid "
+                                  f"({', '.join(map(str, GRID[name]))}); use `mmdirector sweep` for other runs")
+        if self.steps < 1:
+            raise ConfigError(f"option 'steps' must be >= 1, got {self.steps}")
+
+
+def sweep_options(opts: ReproduceOptions):
+    from mmdirector.experiments.sweep import SweepOptions
+    args = {"agents": ",".join(opts.agents), "envs": ",".join(opts.envs), "seeds": ",".join(map(str, opts.seeds)),
+            "recipes": ",".join(opts.recipes), "preset": opts.preset, "out": opts.runs, "parallel": str(opts.parallel),
+            "ray_address": opts.ray_address, "num_cpus": str(opts.num_cpus), "num_gpus": str(opts.num_gpus),
+            "protocol": "false", "dry_run": str(opts.dry_run).lower(), "train.steps": str(opts.steps)}
+    return config.override(SweepOptions(), args)
+
+
+def code_version() -> str:
+    """`git describe` of the package's checkout, or the package version outside one."""
+    import mmdirector
+    here = os.path.dirname(os.path.dirname(os.path.abspath(mmdirector.__file__)))
+    try:
+        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=here, capture_output=True, text=True,
+                             timeout=10)
+        if out.returncode == 0 and out.stdout.strip():
+            return out.stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return mmdirector.__version__
+
+
+def cells(runs: list) -> list:
+    """One row per cell of the whole GRID: (env, agent, recipe, finished seeds, their budget)."""
+    from mmdirector.sim.scenes import scene_name
+    done = {}
+    for r in runs:
+        if r.final is not None and r.start_area == "far":
+            done.setdefault((r.env, r.agent, r.recipe), []).append((r.seed, r.final.get("env_steps")))
+    rows = []
+    for env in GRID["envs"]:
+        for agent in GRID["agents"]:
+            for recipe in GRID["recipes"]:
+                got = sorted(done.get((scene_name(env), agent, recipe), []))
+                rows.append({"env": env, "agent": agent, "recipe": recipe, "seeds": [s for s, _ in got],
+                             "env_steps": sorted({n for _, n in got})})
+    return rows
+
+
+def collect(opts: ReproduceOptions) -> dict:
+    """results/paper/ from the runs folder: the report's tables and curves, and the filled cells."""
+    from mmdirector.experiments.report import ReportOptions, write_report
+    from mmdirector.experiments.runs import load_runs
+    if not os.path.isdir(opts.runs):
+        raise ConfigError(f"option 'runs': no folder {opts.runs}; run `mmdirector reproduce` first")
+    runs = load_runs(opts.runs)
+    if not runs:
+        raise ConfigError(f"option 'runs': no run folders below {opts.runs}")
+    os.makedirs(opts.results, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        write_report(ReportOptions(dir=opts.runs, out=tmp))
+        for name in RESULT_FILES:
+            if os.path.exists(os.path.join(tmp, name)):
+                shutil.copyfile(os.path.join(tmp, name), os.path.join(opts.results, name))
+        for here, _, files in os.walk(tmp):  # one success-curve figure per environment (and recipe)
+            for f in files:
+                if f.startswith("success_") and f.endswith(".png"):
+                    sub = os.path.relpath(here, tmp)
+                    name = f if sub == "." else f"{sub.removeprefix('recipe_')}_{f}"
+                    shutil.copyfile(os.path.join(here, f), os.path.join(opts.results, name))
+    rows = cells(runs)
+    version = code_version()
+    filled = sum(bool(r["seeds"]) for r in rows)
+    info = {"code_version": version, "grid": {k: list(v) if isinstance(v, tuple) else v for k, v in GRID.items()},
+            "filled_cells": filled, "cells": rows}
+    config.write_json(os.path.join(opts.results, "cells.json"), info)
+    lines = [f"# The grid's cells: {filled} of {len(rows)} with finished runs", "",
+             f"Written by `mmdirector reproduce` (code {version}) from {opts.runs}; the runs' own numbers are in "
+             f"table2.md. Budget of the grid: {GRID['steps']} environment steps, preset {GRID['preset']}, seeds "
+             f"{', '.join(map(str, GRID['seeds']))}.", "",
+             "| env | agent | recipe | finished seeds | env steps |", "|---|---|---|---|---|"]
+    lines += [f"| {r['env']} | {r['agent']} | {r['recipe']} | {', '.join(map(str, r['seeds'])) or '-'} | "
+              f"{', '.join(map(str, r['env_steps'])) or '-'} |" for r in rows]
+    with open(os.path.join(opts.results, "cells.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return info
+
+
+def reproduce_command(opts: ReproduceOptions) -> int:
+    opts.validate()
+    failed = []
+    if not opts.collect:
+        from mmdirector.experiments.sweep import run_sweep
+        result = run_sweep(sweep_options(opts))
+        failed = result["failed"]
+        if opts.dry_run:
+            return 0
+    info = collect(opts)
+    print(f"reproduce: {info['filled_cells']} of {len(info['cells'])} cells filled -> {opts.results}/ "
+          f"(cells.md, table2.md, success curves); code {info['code_version']}")
+    return 1 if failed else 0
+

@@ -1,0 +1,45 @@
+"""`mmdirector reproduce`: the declared grid, its sweep, and results/paper/ from the runs."""
+import json
+import os
+
+import pytest
+
+from mmdirector.cli import main
+from mmdirector.config import ConfigError
+from mmdirector.experiments import reproduce
+from test_report import MMD, episode, fake_run
+
+
+def test_the_grid_is_the_papers_comparison_and_a_part_of_it_is_a_sweep():
+    g = reproduce.GRID
+    assert set(g["agents"]) == {"mmdirector", "director", "dreamerv2"} and set(g["recipes"]) == {"paper", "assisted"}
+    assert len(g["envs"]) == 4 and len(g["seeds"]) == 3
+    opts = reproduce.ReproduceOptions(envs=("empty",), seeds=(0,), recipes=("paper",), runs="/x/rep")
+    from mmdirector.experiments.sweep import plan
+    runs, demos = plan(reproduce.sweep_options(opts))
+    assert [r["name"] for r in runs] == ["empty_mmdirector_paper_s0", "empty_director_paper_s0", "empty_dreamerv2_paper_s0"]
+    assert all(r["options"].steps == g["steps"] and r["options"].recipe == "paper" for r in runs) and list(demos) == ["empty"]
+    with pytest.raises(ConfigError, match="'agents': flat not in the declared grid"):
+        reproduce.ReproduceOptions(agents=("flat",)).validate()
+    assert main(["reproduce", "envs=kitchen"]) == 2
+
+
+def test_collect_writes_the_cells_and_tables(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    for seed in (0, 1):
+        fake_run(str(runs), f"empty_mmdirector_paper_s{seed}", "empty", "mmdirector", seed, eps=MMD[seed], recipe="paper")
+    fake_run(str(runs), "empty_director_assisted_s0", "empty", "director", 0,
+             eps=[episode([1, 1, 0], [2.5, 2.0, 1.0], [0, 0, 0], False)])
+    out = tmp_path / "paper"
+    assert main(["reproduce", "collect=true", f"runs={runs}", f"results={out}"]) == 0
+    assert "2 of 24 cells filled" in capsys.readouterr().out  # cells, not runs: two seeds fill one cell
+    info = json.load(open(out / "cells.json"))
+    filled = {(c["env"], c["agent"], c["recipe"]): c["seeds"] for c in info["cells"] if c["seeds"]}
+    assert filled == {("empty", "mmdirector", "paper"): [0, 1], ("empty", "director", "assisted"): [0]}
+    assert info["filled_cells"] == 2 and len(info["cells"]) == 24 and info["code_version"]
+    for name in ("table2.md", "table2.csv", "runs.csv", "cells.md", "paper_success_empty.png", "assisted_success_empty.png"):
+        assert os.path.getsize(out / name) > 0, name
+    assert "| empty | mmdirector | paper | 0, 1 | 100 |" in open(out / "cells.md").read()
+    assert sorted(os.listdir(out)) == sorted(["cells.json", "cells.md", "table2.md", "table2.csv", "runs.csv",
+                                              "paper_success_empty.png", "assisted_success_empty.png"])
+    assert main(["reproduce", "collect=true", f"runs={tmp_path / 'none'}", f"results={out}"]) == 2
