@@ -130,8 +130,12 @@ class Agent:
 
     # --------------------------------------------------------------------- checkpoints
     def checkpoint_state(self) -> dict:
-        return {"wm": self.wm.checkpoint_state(), "beh": self.beh.checkpoint_state()}
+        # l_rew, the running mean train_step keeps, exactly: the behaviour's own copy is a float32
+        # tensor, and a resume from its rounded value drifted from an uninterrupted run
+        return {"wm": self.wm.checkpoint_state(), "beh": self.beh.checkpoint_state(), "l_rew": float(self.beh.l_rew)}
 
     def load_checkpoint_state(self, tree: dict):
         self.wm.load_checkpoint_state(tree["wm"])
         self.beh.load_checkpoint_state(tree["beh"])
+        if "l_rew" in tree:  # checkpoints before it was kept exactly: the float32 copy
+            self.beh.l_rew = float(tree["l_rew"])

@@ -83,6 +83,19 @@ def save_checkpoint(path: str, tree: dict):
         pass
 
 
+def remove_partial_writes(path: str) -> list:
+    """Remove the temporary files that save_checkpoint(path) writes (`path`.tmp<pid>) and that a
+    process killed during the write left behind; the names removed. Call it only while holding
+    the folder's lock (lock_folder): no other process is then writing one."""
+    folder, name = os.path.split(os.path.abspath(path))
+    removed = []
+    for f in os.listdir(folder) if os.path.isdir(folder) else ():
+        if f.startswith(name + ".tmp") and f[len(name) + 4:].isdigit():
+            os.remove(os.path.join(folder, f))
+            removed.append(f)
+    return removed
+
+
 def load_checkpoint(path: str, map_location="cpu") -> dict:
     """Read a checkpoint written by save_checkpoint (weights_only=True); raises CheckpointError."""
     if not os.path.isfile(path):

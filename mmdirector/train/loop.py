@@ -30,8 +30,8 @@ from tqdm import tqdm
 from mmdirector import config
 from mmdirector.agent import Agent
 from mmdirector.behavior.config import EVALUATION_OPTIONS, BehaviorConfig
-from mmdirector.checkpoint import (CheckpointError, FolderBusyError, load_checkpoint, lock_folder, save_checkpoint,
-                                   set_torch_rng_state, torch_rng_state)
+from mmdirector.checkpoint import (CheckpointError, FolderBusyError, load_checkpoint, lock_folder, remove_partial_writes,
+                                   save_checkpoint, set_torch_rng_state, torch_rng_state)
 from mmdirector.config import ConfigError
 from mmdirector.data.episodes import EpisodeError, list_episodes, load_dataset
 from mmdirector.data.replay import Replay
@@ -136,6 +136,8 @@ class Trainer:
             except FolderBusyError as e:
                 raise ConfigError(str(e)) from None
             _check_resume(self.run, given)
+            for f in remove_partial_writes(os.path.join(self.run, "checkpoint.pt")):  # of a killed attempt
+                print(f"train: removed {f}, a checkpoint write that was cut short (checkpoint.pt is the last whole one)")
             write_option_files(self.run, given, opts)
         res = self.wm_cfg.resolution
         self.env = MMDirectorEnv(opts.env, resolution=res, mode="train", start_area=opts.start_area,
@@ -150,6 +152,7 @@ class Trainer:
         self._seed(opts.seed)  # before the networks are built: each seed starts from its own initial weights
         self.agent = Agent(self.wm_cfg, self.beh_cfg, self.env.num_rays, self.device)
         self.counters = {"updates": 0, "pretrain_updates": 0, "env_steps": 0, "episodes": 0, "next_eval": 0}
+        self._acc = {}  # metric -> its values over the updates since the last metrics line
         ckpt = os.path.join(self.run, "checkpoint.pt")
         resumed = os.path.exists(ckpt)
         if resumed:
@@ -249,7 +252,9 @@ class Trainer:
     def save(self):
         tree = {"agent": self.agent.checkpoint_state(), "counters": dict(self.counters),
                 "numpy_rng": json.dumps(self.rng.bit_generator.state),
-                "torch_rng": torch_rng_state(), "python_rng": json.dumps(random.getstate())}
+                "torch_rng": torch_rng_state(), "python_rng": json.dumps(random.getstate()),
+                # the metrics of the updates since the last metrics line: the next line averages them
+                "unlogged": {k: [float(x) for x in v] for k, v in self._acc.items()}}
         save_checkpoint(os.path.join(self.run, "checkpoint.pt"), tree)
         self.last_save = time.time()
 
@@ -261,6 +266,7 @@ class Trainer:
         set_torch_rng_state(tree["torch_rng"])
         state = json.loads(tree["python_rng"])
         random.setstate((state[0], tuple(state[1]), state[2]))
+        self._acc = {k: list(v) for k, v in tree.get("unlogged", {}).items()}  # none in older checkpoints
 
     def _maybe_save(self):
         if time.time() - self.last_save > 60 * self.opts.checkpoint_minutes:
@@ -279,7 +285,6 @@ class Trainer:
         c["updates"] += 1
         if pretrain:
             c["pretrain_updates"] += 1
-        self._acc = getattr(self, "_acc", {})
         for k, v in metrics.items():
             if isinstance(v, (int, float)) and np.isfinite(v):
                 self._acc.setdefault(k, []).append(v)
