@@ -421,6 +421,37 @@ def test_a_final_evaluation_made_again_leaves_one_final_row(tmp_path, demos):
     assert [(r["step"], r.get("tag")) for r in rows] == [(0, "pretrained"), (30, "periodic"), (30, "final")]
 
 
+def test_a_smaller_steps_than_the_run_has_is_a_no_op(tmp_path, demos, monkeypatch, capsys):
+    """An extended run rerun with its old, smaller steps= trains nothing and leaves its folder as it
+    is (config.json keeps the larger budget, eval.jsonl one final row per budget); it says how far
+    the run is and what its final evaluation was, exit 0. A smaller budget the run has not reached
+    yet is trained on to."""
+    kw = dict(pretrain_updates=0, eval_every=30)
+    run = tmp_path / "run"
+    loop.Trainer(_opts(tmp_path, demos, steps=30, **kw)).train()
+    loop.Trainer(_opts(tmp_path, demos, steps=60, **kw)).train()  # extended
+    files = ("config.json", "eval.jsonl", "metrics.jsonl", "final_eval.json", "checkpoint.pt", "episode_lengths.json")
+    saved = {name: (run / name).read_bytes() for name in files}
+    capsys.readouterr()
+    assert main(["train", *(f"{k}={v}" for k, v in {**TINY, **kw, "steps": 30, "run": run, "demos": demos}.items())]) == 0
+    out = capsys.readouterr().out
+    assert f"train: {run} already has 60 env steps" in out and "trained for steps=60 (config.json); steps=30 leaves nothing to do" in out
+    assert "Its final evaluation (final_eval.json, at 60 env steps" in out and "success_rate 0." in out
+    assert {name: (run / name).read_bytes() for name in files} == saved
+    assert [r["env_steps"] for r in map(json.loads, open(run / "eval.jsonl")) if r["tag"] == "final"] == [30, 60]
+    (run / "final_eval.json").unlink()  # killed before it was written: to be finished with the run's own steps=
+    assert loop.train_command(_opts(tmp_path, demos, steps=30, **kw)) == 0
+    assert "no final evaluation yet: rerun with steps=60" in capsys.readouterr().out
+    assert (run / "config.json").read_bytes() == saved["config.json"]
+    # a budget cut before the run reached it: trained on to, and config.json says so
+    other = tmp_path / "cut"
+    t = loop.Trainer(_opts(other, demos, steps=90, checkpoint_minutes=0.0, **kw))
+    _train_until_killed(t, monkeypatch, 4)  # pretrained evaluation, RL episode, evaluation at 30, kill in the next episode
+    assert loop.train_command(_opts(other, demos, steps=60, checkpoint_minutes=0.0, **kw)) == 0
+    assert json.load(open(other / "run" / "config.json"))["steps"] == 60
+    assert json.load(open(other / "run" / "final_eval.json"))["env_steps"] == 60
+
+
 def test_the_final_evaluation_is_drawn_once_in_its_own_tensorboard_run(tmp_path, demos):
     """TensorBoard: the final evaluation in the sub-run RUN/final (the main run holds the periodic
     one at that step), once even when it is made again."""

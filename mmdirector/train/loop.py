@@ -12,7 +12,9 @@ Resume: rerunning the same command continues from `checkpoint.pt` (model, optimi
 normalisers, counters and random generators); online episodes, metrics.jsonl lines and the
 run's own evaluations (eval.jsonl rows, traces) written after that checkpoint are discarded, so a
 kill at any moment loses at most the steps since the last checkpoint and no step is logged twice. A
-process training a run holds `<run>/.train.lock`; a second one on the same folder is refused.
+process training a run holds `<run>/.train.lock`; a second one on the same folder is refused. A
+rerun with a larger `steps=` extends the run; one with a smaller `steps=` than the run has already
+trained (an extended run rerun with its old budget) does nothing and says so (AlreadyTrained).
 """
 from __future__ import annotations
 
@@ -60,6 +62,46 @@ def _check_resume(run, opts):
     if diff:
         raise ConfigError(f"{path}: the run folder holds a run with other options ({', '.join(diff)}); "
                           f"use another run= folder or the same options")
+
+
+class AlreadyTrained(Exception):
+    """A rerun with a smaller `steps=` than the run has already trained: nothing to do. The message
+    says how far the run is and what its final evaluation was (train_command prints it, exit 0)."""
+
+
+def _check_budget(run, opts):
+    """AlreadyTrained where the run folder's config.json names a larger budget than opts.steps and
+    its checkpoint is already at or past opts.steps (a finished or extended run, rerun with an
+    older, smaller steps=): training would stop at once and evaluate the final step again under
+    the smaller budget, rewriting config.json and the final row. A smaller budget that the run has
+    not reached yet is trained on to; the same or a larger one resumes as always."""
+    path, ckpt = os.path.join(run, "config.json"), os.path.join(run, "checkpoint.pt")
+    if not (os.path.exists(path) and os.path.exists(ckpt)):
+        return
+    budget = load_run_options(run).steps
+    if opts.steps >= budget:
+        return
+    counters = load_checkpoint(ckpt)["counters"]
+    steps, updates = int(counters["env_steps"]), int(counters["updates"])
+    if steps < opts.steps:
+        return
+    head = (f"{run} already has {steps} env steps and {updates} updates, trained for steps={budget} (config.json); "
+            f"steps={opts.steps} leaves nothing to do, and the run folder is left as it is. ")
+    try:
+        with open(os.path.join(run, "final_eval.json")) as f:
+            final = json.load(f)
+    except FileNotFoundError:
+        raise AlreadyTrained(head + f"It has no final evaluation yet: rerun with steps={budget} to finish it") from None
+    except (OSError, ValueError) as e:
+        raise AlreadyTrained(head + f"Its final_eval.json cannot be read ({e})") from None
+    at = {k: final.pop(k, None) for k in ("env_steps", "updates")}
+    final = {k: float("nan") if v is None else v for k, v in final.items()}  # NaN is written null
+    raise AlreadyTrained(head + f"Its final evaluation (final_eval.json, at {at['env_steps']} env steps, "
+                                f"{at['updates']} updates): " + _summary(final))
+
+
+def _summary(metrics: dict) -> str:
+    return ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in metrics.items())
 
 
 def check_demo_resolution(path: str, resolution: int, opts: TrainOptions):
@@ -136,6 +178,7 @@ class Trainer:
             except FolderBusyError as e:
                 raise ConfigError(str(e)) from None
             _check_resume(self.run, given)
+            _check_budget(self.run, given)
             for f in remove_partial_writes(os.path.join(self.run, "checkpoint.pt")):  # of a killed attempt
                 print(f"train: removed {f}, a checkpoint write that was cut short (checkpoint.pt is the last whole one)")
             write_option_files(self.run, given, opts)
@@ -368,8 +411,7 @@ class Trainer:
         final = self.evaluate(o.final_eval_episodes, "final")
         config.write_json(os.path.join(self.run, "final_eval.json"),  # marks the run finished (sweeps)
                           {"env_steps": c["env_steps"], "updates": c["updates"], **final})
-        print(f"train: done; final evaluation over {o.final_eval_episodes} episodes: "
-              + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in final.items()))
+        print(f"train: done; final evaluation over {o.final_eval_episodes} episodes: " + _summary(final))
         self.logger.close()
         return final
 
@@ -383,6 +425,8 @@ def train_command(opts: TrainOptions) -> int:
         Trainer(opts).train()
     except (CheckpointError, EpisodeError) as e:  # a damaged checkpoint or episode file, named
         raise ConfigError(str(e)) from None
+    except AlreadyTrained as e:  # a smaller steps= than the run has: a no-op
+        print(f"train: {e}")
     return 0
 
 
