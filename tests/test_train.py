@@ -703,3 +703,11 @@ def test_threads_0_shares_the_cores_with_the_other_runs(tmp_path):
     assert cores.auto_threads(0) == (n, "")
     threads, note = cores.auto_threads(1)
     assert threads == max(1, n // 2) and "1 other mmdirector run" in note and f"threads={threads}" in note
+
+
+def test_demos_of_another_scene_are_refused_naming_the_key(tmp_path, demos):
+    """Empty's demos (no laser) for ObstacleBase (32 rays): a one-line error naming the folder and
+    the key, before pre-training."""
+    loop.Trainer(_opts(tmp_path / "first", demos, pretrain_updates=0, steps=0))  # the demos, generated once
+    with pytest.raises(ConfigError, match=r"option 'demos': .* has rays of shape \(0,\), this run needs \(32,\)"):
+        loop.Trainer(_opts(tmp_path / "second", demos, env="obstacle_base", pretrain_updates=0, steps=0))

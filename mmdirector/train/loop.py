@@ -119,6 +119,24 @@ def check_demo_resolution(path: str, resolution: int, opts: TrainOptions):
                           f"data/demos/<env>[_<R>px], is made at the preset's resolution)")
 
 
+def check_dataset_shapes(episodes: list, folder: str, resolution: int, num_rays: int, option_name: str):
+    """A ConfigError naming the folder, the key and the shapes where an episode's observations do
+    not fit the run: image (T, R, R, 3), depth (T, R, R, 1), rays (T, the scene's beam count)."""
+    want = {"image": (resolution, resolution, 3), "depth": (resolution, resolution, 1), "rays": (num_rays,)}
+    for i, ep in enumerate(episodes):
+        for key, shape in want.items():
+            if key not in ep:
+                continue
+            got = tuple(ep[key].shape[1:])
+            if key == "rays" and got == (0,) and num_rays == 0:
+                continue
+            if got != shape:
+                raise ConfigError(f"option {option_name!r}: {folder}: episode {i} has {key} of shape {got}, this run "
+                                  f"needs {shape} ({'resolution' if key != 'rays' else 'the scene: rays'} "
+                                  f"{resolution if key != 'rays' else num_rays}); make the episodes for this scene "
+                                  f"and resolution")
+
+
 def ensure_demos(opts: TrainOptions, resolution: int) -> str:
     """The demonstration folder, generated with the expert when it is missing. `mmdirector demos`
     writes metadata.json after the last episode, so the default folder (no `demos=` given) with
@@ -191,6 +209,7 @@ class Trainer:
                           {"train_episode_length": self.env.max_steps, "eval_time_limit": self.eval_env.max_steps})
         self.demo_dir = ensure_demos(opts, res)
         self.demos = load_dataset(self.demo_dir, demo=True)
+        check_dataset_shapes(self.demos, self.demo_dir, res, self.env.num_rays, "demos")
         self.rng = np.random.default_rng(opts.seed)
         self._seed(opts.seed)  # before the networks are built: each seed starts from its own initial weights
         self.agent = Agent(self.wm_cfg, self.beh_cfg, self.env.num_rays, self.device)
@@ -240,6 +259,7 @@ class Trainer:
         if shape != want:
             raise ConfigError(f"option 'probes': {folder} holds {shape[0]}x{shape[1]} images, the demonstrations "
                               f"{want[0]}x{want[1]}; collect the probes with resolution={want[0]}")
+        check_dataset_shapes(probes, folder, self.wm_cfg.resolution, self.env.num_rays, "probes")
         return probes
 
     # ------------------------------------------------------------------------ state
