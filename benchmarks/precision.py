@@ -126,7 +126,7 @@ def main():
                 f"CPU: {model} ({kind}; oneDNN bf16: {meta['mkldnn_bf16']}), {args.threads} threads, torch "
                 f"{torch.__version__}. Medians of {args.rounds} interleaved rounds; GFLOP from FlopCounterMode "
                 f"(forward and backward, fp32 run).\n\n"
-                "First layers: the GFLOP of the behaviour MLPs' first dense layers (over the 1024-wide state "
+                "First layers: the GFLOP of the first dense layer of every MLP in the part (for the policies: over the 1024-wide state "
                 "features and the goal, in every actor, critic and slow critic), forward and backward.\n\n"
                 "| part | GFLOP | of it first layers | fp32 s | bf16 s | fp32 GFLOP/s | bf16 GFLOP/s | bf16 speed-up |\n"
                 "|---|---|---|---|---|---|---|---|\n")
