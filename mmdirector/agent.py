@@ -79,15 +79,23 @@ class Agent:
         (P > 1/3 with the paper's table): the Monte-Carlo estimate of what q(s, m) learns.
         greedy (beh.select_greedy): the arm rollouts' manager and worker take their modes, as in evaluation.
         Returns the mask (1, M) and that mean."""
-        c, n = self.beh_cfg, rollouts
-        start = {k: v.expand(n, *v.shape[1:]) for k, v in post.items()}
-        arm = torch.zeros(n, 2, device=post["deter"].device)
-        arm[:, 1] = 1.0
-        roll = self.beh.imagine(self.wm, start, mask=arm, greedy=greedy)
-        p = self.beh.reachable(roll["reward"], roll["collision"]).float().mean()
-        value = float(p * c.reward_arm_reachable + (1 - p) * c.reward_arm_unreachable)
-        mask = arm[:1] if value > c.reward_base else 1.0 - arm[:1]
+        c = self.beh_cfg
+        p = self.imagined_reachability(post, rollouts, greedy)
+        value = p * c.reward_arm_reachable + (1 - p) * c.reward_arm_unreachable
+        arm = torch.zeros(1, 2, device=post["deter"].device)
+        arm[:, action_table.ARM] = 1.0
+        mask = arm if value > c.reward_base else 1.0 - arm
         return mask, value
+
+    @torch.no_grad()
+    def imagined_reachability(self, post: dict, rollouts: int, greedy: bool = False) -> float:
+        """The share of `rollouts` imagined arm rollouts from the posterior state post (B = 1) that
+        predictive reachability calls reachable (Hierarchy.reachable); greedy: see imagined_selection."""
+        start = {k: v.expand(rollouts, *v.shape[1:]) for k, v in post.items()}
+        arm = torch.zeros(rollouts, 2, device=post["deter"].device)
+        arm[:, action_table.ARM] = 1.0
+        roll = self.beh.imagine(self.wm, start, mask=arm, greedy=greedy)
+        return float(self.beh.reachable(roll["reward"], roll["collision"]).float().mean())
 
     # ----------------------------------------------------------------------- training
     def train_step(self, batch: dict) -> dict:

@@ -304,7 +304,7 @@ def agent_policy(agent, seed: int = 0, imagined: int = 0):
                 if imagined:  # on a stream of its own: the answers above do not depend on it
                     with forked_rng(agent.device):
                         torch.manual_seed(path_seed(seed, path) + 1 + t)
-                        imag[t] = imagined_reachable(agent, post, imagined)
+                        imag[t] = agent.imagined_reachability(post, imagined)
                 if t + 1 < len(path.obs):
                     carry = (post, torch.eye(action_table.NUM_ACTIONS)[[int(path.actions[t + 1])]])
         return p, arm, {"q_base": q[:, action_table.BASE], "q_arm": q[:, action_table.ARM], "imagined_reachable": imag}
@@ -316,17 +316,6 @@ def selector_q(agent, post: dict) -> np.ndarray:
     """The selector critic's q(s, m) (M,) at a posterior state (B = 1)."""
     feat = agent.wm.rssm.feat(post).float()
     return agent.beh.selector.value("reach", agent.beh.selector_inputs(feat))[0].cpu().numpy()
-
-
-@torch.no_grad()
-def imagined_reachable(agent, post: dict, n: int) -> float:
-    """The share of n imagined arm rollouts from the posterior state post (B = 1) that predictive
-    reachability calls reachable (as Agent.imagined_selection imagines them)."""
-    start = {k: v.expand(n, *v.shape[1:]) for k, v in post.items()}
-    arm = torch.zeros(n, 2, device=post["deter"].device)
-    arm[:, action_table.ARM] = 1.0
-    roll = agent.beh.imagine(agent.wm, start, mask=arm)
-    return float(agent.beh.reachable(roll["reward"], roll["collision"]).float().mean())
 
 
 # ---------------------------------------------------------------------------------- scores
