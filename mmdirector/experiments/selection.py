@@ -319,7 +319,12 @@ def selector_q(agent, post: dict) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------- scores
-def score_paths(paths: list, policy, near: float = NEAR_GOAL_M, width: float = 0.1, progress: bool = False):
+# the reachability reward table (arm and reachable, arm and not, base): the paper's, BehaviorConfig's defaults
+PAPER_REWARDS = (2.0, -1.0, 0.0)
+
+
+def score_paths(paths: list, policy, near: float = NEAR_GOAL_M, width: float = 0.1, progress: bool = False,
+                rewards: tuple = PAPER_REWARDS):
     """Ask policy at every pose of every path and score it against the oracle.
 
     policy(path) -> P(arm) (T,), or (P(arm) (T,), greedy arm (T,) bool or None[, extra]) (without
@@ -347,10 +352,10 @@ def score_paths(paths: list, policy, near: float = NEAR_GOAL_M, width: float = 0
                          "distance": float(path.distance[t]), "p_arm": float(p[t]), "arm": bool(arm[t]),
                          **{k: float(v[t]) for k, v in extra.items()},
                          "reachable": bool(path.reachable[t]), "path_reachable": bool(path.path_reachable[t])})
-    return rows, _scores(parts, near, width)
+    return rows, _scores(parts, near, width, rewards)
 
 
-def _scores(parts: list, near: float, width: float) -> dict:
+def _scores(parts: list, near: float, width: float, rewards: tuple = PAPER_REWARDS) -> dict:
     """score_paths' scores of [(path, P(arm) (T,), greedy arm (T,))]."""
     def cat(arrays, dtype):  # -> (N,)
         return np.concatenate([np.asarray(a, dtype) for a in arrays]) if parts else np.zeros(0, dtype)
@@ -366,7 +371,7 @@ def _scores(parts: list, near: float, width: float) -> dict:
     have_q = ~np.isnan(q_gap)
     have = ~np.isnan(imag)
     # predictive reachability's own verdict: the arm where P r_reachable + (1 - P) r_unreachable > r_base
-    imag_arm = imag * 2.0 + (1 - imag) * -1.0 > 0.0
+    imag_arm = imag * rewards[0] + (1 - imag) * rewards[1] > rewards[2]
     beyond = stats["arm_selections"] - stats["arm_near"]
     nan = float("nan")
     return {"poses": int(len(p)), "paths": {k: sum(x[0].kind == k for x in parts) for k in KINDS},
@@ -463,7 +468,9 @@ def analyze_run(run: str, opts: AnalyzeOptions, out: str = "", progress: bool = 
     env.unwrapped.max_steps = max(env.unwrapped.max_steps, collect.MAX_STEPS)  # a path is no episode: never truncate it
     try:
         paths = make_paths(env, opts, train_opts.env, train_opts.start_area, train_opts.demo_dir, progress)
-        rows, scores = score_paths(paths, agent_policy(agent, opts.seed, opts.imagined), NEAR_GOAL_M, opts.bin, progress)
+        c = agent.beh_cfg  # the run's own reachability reward table decides imagination's verdict
+        rows, scores = score_paths(paths, agent_policy(agent, opts.seed, opts.imagined), NEAR_GOAL_M, opts.bin, progress,
+                                   (c.reward_arm_reachable, c.reward_arm_unreachable, c.reward_base))
     finally:
         env.close()
     result = {"name": os.path.basename(os.path.normpath(run)), "run": os.path.abspath(run),
