@@ -496,6 +496,11 @@ def test_stepping_after_truncation_warns_once():
      r"obstacles\[0\].position \[500.0, 0.0, 1.0\] lies off the floor"),
     ({"obstacles": [{"kind": "box", "size": [0.6, 0.9, 0.3], "position": [-3.1, 0, 0.3], "rgba": [1, 1, 1, 1]}]},
      r"start_areas.far .*: the robot collides with an obstacle at every pose"),
+    ({"goal": [0.0, 0.3, 0.45], "obstacles": [  # walls 0.2 m around the goal: free, but no arm gets in
+        {"kind": "box", "size": sz, "position": [x, y, 0.8], "rgba": [1, 1, 1, 1]}
+        for sz, x, y in (([0.2, 0.01, 0.8], 0, 0.5), ([0.2, 0.01, 0.8], 0, 0.1), ([0.01, 0.2, 0.8], 0.2, 0.3),
+                         ([0.01, 0.2, 0.8], -0.2, 0.3))]},
+     r"'goal' \[0.0, 0.3, 0.45\]: no collision-free base pose within 0.30-0.95 m of it, facing it, reaches it"),
 ])
 def test_scene_files_with_impossible_geometry_are_refused(tmp_path, change, message):
     """One clear error naming the file and the key, when the file is loaded: render, demos and

@@ -240,6 +240,8 @@ def load_scene(path: str) -> Scene:
 FLOOR_HALF = 100.0  # [m] the floor plane (pybullet_data's plane100: 200 m x 200 m about the origin)
 HAND_RADIUS = 0.05  # [m] half the palm's width: a goal closer than this to an obstacle cannot be reached
 START_SAMPLES = 5  # per axis of a start area: the grid of poses of which at least one must be free
+GOAL_RADII = np.arange(0.3, 0.951, 0.05)  # [m] base-goal distances searched for a pose that reaches the goal
+GOAL_ANGLES = 24  # directions around the goal searched at each distance
 
 
 def check_geometry(scene: Scene, path: str = None):
@@ -247,7 +249,8 @@ def check_geometry(scene: Scene, path: str = None):
     geometry is impossible: bounds empty; a goal or a start area outside the bounds (the floor area
     of the reachability map and the planner), a goal below the floor or above the hand's reach;
     an obstacle off the floor; a goal inside an obstacle or within HAND_RADIUS of one; a start area
-    where no pose of a START_SAMPLES grid over it is collision-free with the arm stowed. Every
+    where no pose of a START_SAMPLES grid over it is collision-free with the arm stowed; a goal
+    that no free base pose reaches by `path_reachable` (a ring search around it, facing it). Every
     scene file passes it when loaded (`render`, `demos`, `train`, ... share it)."""
     from mmdirector.sim import robot
     where = path or scene.name
@@ -283,8 +286,7 @@ def check_geometry(scene: Scene, path: str = None):
         if gap < HAND_RADIUS:
             raise ValueError(f"{where}: 'goal' {list(scene.goal)} is {gap:.3f} m from obstacles[{i}] ({o.kind} at "
                              f"{list(o.position)}), less than the hand's radius {HAND_RADIUS} m: no hand can reach it")
-    if scene.obstacles:
-        _check_start_areas(scene, where)
+    _check_scene_poses(scene, where)
 
 
 def _distance_to(o: Obstacle, point) -> float:
@@ -302,18 +304,36 @@ def _distance_to(o: Obstacle, point) -> float:
     return float(outside if outside > 0 else out.max())
 
 
-def _check_start_areas(scene: Scene, where: str):
-    """ValueError naming start_areas.<area> where no pose of a grid over the area is free."""
+def _check_scene_poses(scene: Scene, where: str):
+    """ValueError naming start_areas.<area> where no pose of a grid over the area is free, or the
+    goal where no free base pose on GOAL_RADII x GOAL_ANGLES around it, facing it, is
+    `path_reachable` (the oracle's own test: the arm reaches the goal by its own actions)."""
     from mmdirector.sim import robot
+    from mmdirector.sim.reachability import ReachabilityOracle, aim_yaw
     from mmdirector.sim.world import World
     world = World(scene, resolution=8)
     try:
-        for area, (low, high) in scene.start_areas.items():
-            axes = [np.linspace(lo, hi, START_SAMPLES if hi > lo else 1) for lo, hi in zip(low, high)]
-            grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-            if all(world.collides(pose, robot.STOWED) for pose in grid):
-                raise ValueError(f"{where}: start_areas.{area} {[list(low), list(high)]}: the robot collides with an "
-                                 f"obstacle at every pose of a {START_SAMPLES}^3 grid over it (no collision-free start)")
+        if scene.obstacles:
+            for area, (low, high) in scene.start_areas.items():
+                axes = [np.linspace(lo, hi, START_SAMPLES if hi > lo else 1) for lo, hi in zip(low, high)]
+                grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+                if all(world.collides(pose, robot.STOWED) for pose in grid):
+                    raise ValueError(f"{where}: start_areas.{area} {[list(low), list(high)]}: the robot collides with "
+                                     f"an obstacle at every pose of a {START_SAMPLES}^3 grid over it (no "
+                                     "collision-free start)")
+        oracle, goal = ReachabilityOracle(world), np.asarray(scene.goal, float)
+        (x0, x1), (y0, y1) = scene.bounds
+        r, a = np.meshgrid(GOAL_RADII, np.linspace(0, 2 * np.pi, GOAL_ANGLES, endpoint=False), indexing="ij")
+        xy = goal[:2] + np.stack([r.ravel() * np.cos(a.ravel()), r.ravel() * np.sin(a.ravel())], -1)
+        poses = [(x, y, aim_yaw((x, y), goal)) for x, y in xy if x0 <= x <= x1 and y0 <= y <= y1]
+        poses = [p for p in poses if not world.collides(p, robot.STOWED)]
+        if poses:  # the planner only where a collision-free IK solution exists, nearest first
+            reach = oracle.reachable_many(poses)
+            if any(oracle.path_reachable(p) for p, ok in zip(poses, reach) if ok):
+                return
+        raise ValueError(f"{where}: 'goal' {list(scene.goal)}: no collision-free base pose within "
+                         f"{GOAL_RADII[0]:.2f}-{GOAL_RADII[-1]:.2f} m of it, facing it, reaches it with the arm "
+                         "(path_reachable): move the goal or the obstacles near it")
     finally:
         world.close()
 
