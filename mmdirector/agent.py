@@ -23,7 +23,7 @@ class Agent:
         self.device = torch.device(device)
         self.wm = WorldModel(wm_cfg, num_rays, device)
         self.beh = Hierarchy(self.wm.rssm.feat_dim, wm_cfg.deter, beh_cfg, device)
-        set_amp(self.beh, wm_cfg.amp)  # wm.amp: bf16 matmuls in the behaviour networks too
+        set_amp(self.beh, self.wm.amp)  # wm.amp: bf16 matmuls in the behaviour networks too
         self.beh_cfg = beh_cfg
         self.l_rew_decay = 0.9  # l_rew follows the current reward loss on demo rows (paper: "during world model optimization")
 

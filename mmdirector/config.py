@@ -158,6 +158,8 @@ def _convert(value, tp, key):
         except (TypeError, ValueError):
             raise ConfigError(f"option {key!r}: expected a number, got {value!r}") from None
     if tp is str:
+        if isinstance(value, bool):  # an option that was a boolean before it took words (wm.amp)
+            return "true" if value else "false"
         if not isinstance(value, str):
             raise ConfigError(f"option {key!r}: expected a string, got {value!r}")
         return value

@@ -32,8 +32,7 @@ def load_run(run: str, device: str = "cpu", threads: int = 1):
     from mmdirector.checkpoint import CheckpointError, load_checkpoint
     from mmdirector.sim.env import MMDirectorEnv
     from mmdirector.train.loop import resolve_device
-    from mmdirector.train.options import as_trained, load_run_options, resolve_behavior
-    from mmdirector.worldmodel.presets import resolve
+    from mmdirector.train.options import as_trained, load_run_options, resolve_behavior, run_wm_config
     if not run:
         raise ConfigError("option 'run' is required: a run folder of `mmdirector train`, e.g. run=runs/RUN")
     if not os.path.exists(os.path.join(run, "config.json")):
@@ -47,7 +46,7 @@ def load_run(run: str, device: str = "cpu", threads: int = 1):
     if threads:
         torch.set_num_threads(threads)
     dev = resolve_device(device)
-    wm_cfg, beh_cfg = resolve(opts.preset, opts.wm), resolve_behavior(opts)
+    wm_cfg, beh_cfg = run_wm_config(run, opts, dev), resolve_behavior(opts)
     try:  # as Trainer's eval_env
         env = MMDirectorEnv(opts.env, resolution=wm_cfg.resolution, mode="eval", start_area=opts.start_area,
                             max_steps=opts.eval_length or None)

@@ -711,3 +711,36 @@ def test_demos_of_another_scene_are_refused_naming_the_key(tmp_path, demos):
     loop.Trainer(_opts(tmp_path / "first", demos, pretrain_updates=0, steps=0))  # the demos, generated once
     with pytest.raises(ConfigError, match=r"option 'demos': .* has rays of shape \(0,\), this run needs \(32,\)"):
         loop.Trainer(_opts(tmp_path / "second", demos, env="obstacle_base", pretrain_updates=0, steps=0))
+
+
+@pytest.mark.filterwarnings("ignore:wm.amp=true on a CPU")
+def test_wm_amp_auto_is_chosen_once_per_run_and_kept_on_resume(tmp_path, demos, monkeypatch, capsys):
+    """wm.amp=auto: bf16 where oneDNN has bf16 kernels (or CUDA), fp32 elsewhere, resolved when
+    the run is created and stored in worldmodel.json; a resume on a machine that would choose
+    otherwise keeps the stored choice and says so; a folder written when amp was a JSON boolean
+    reads as its word, with no difference named."""
+    from mmdirector.train.options import option_differences, run_wm_config
+    from mmdirector.worldmodel import model
+    from mmdirector.worldmodel.presets import resolve
+    assert model.amp_on("auto", "cuda") and not model.amp_on("auto", "meta")
+    assert model.amp_on("true", "cpu") and model.amp_on(True, "cpu") and not model.amp_on("false", "cuda")
+    with pytest.raises(ConfigError, match="option 'amp' must be one of true, false, auto, got 'maybe'"):
+        resolve("tiny", override(TrainOptions(**TINY), {"wm.amp": "maybe"}).wm)
+    for fast in (True, False):
+        monkeypatch.setattr(model, "cpu_has_fast_bf16", lambda fast=fast: fast)
+        opts = override(_opts(tmp_path / str(fast), demos, steps=0, pretrain_updates=0), {"wm.amp": "auto"})
+        trainer = loop.Trainer(opts)
+        word = "true" if fast else "false"
+        assert json.loads((tmp_path / str(fast) / "run" / "worldmodel.json").read_text())["amp"] == word
+        assert trainer.agent.wm.amp is fast and trainer.wm_cfg.amp == word
+        monkeypatch.setattr(model, "cpu_has_fast_bf16", lambda fast=fast: not fast)  # the other CPU kind
+        capsys.readouterr()
+        again = loop.Trainer(opts)
+        assert again.agent.wm.amp is fast  # the stored choice, not this machine's
+        assert f"wm.amp=auto chose {word} when" in capsys.readouterr().out
+        assert option_differences(opts.run_dir, opts) == []
+    run = tmp_path / "True" / "run"
+    path = run / "worldmodel.json"
+    path.write_text(json.dumps({**json.loads(path.read_text()), "amp": True}))  # as older folders hold it
+    opts = override(_opts(tmp_path / "True", demos, steps=0, pretrain_updates=0), {"wm.amp": "auto"})
+    assert option_differences(str(run), opts) == [] and run_wm_config(str(run), opts, "cpu").amp == "true"

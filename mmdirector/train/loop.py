@@ -41,9 +41,10 @@ from mmdirector.logger import CURVE_TAGS, Logger, filter_jsonl
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.train.episodes import evaluation_episodes, run_episode, save_traces, selection_metrics
 from mmdirector.train.options import (TrainOptions, as_trained, load_run_options, option_differences,
-                                      resolve_behavior, with_legacy_behavior, write_option_files)
+                                      resolve_behavior, run_wm_config, with_legacy_behavior,
+                                      write_option_files)
 from mmdirector.train.variants import get_variant
-from mmdirector.worldmodel.presets import optional_fields, resolve
+from mmdirector.worldmodel.presets import optional_fields
 
 def resolve_device(name):
     if name == "auto":
@@ -177,10 +178,10 @@ class Trainer:
         opts = with_legacy_behavior(opts.run_dir, opts)  # a run made before a preset value changed
         self.opts = opts
         self.run = opts.run_dir
-        self.wm_cfg = resolve(opts.preset, opts.wm)
         self.beh_cfg = resolve_behavior(opts)
         self.variant = get_variant(opts.agent, opts.env)
         self.device = resolve_device(opts.device)
+        self.wm_cfg = run_wm_config(self.run, opts, self.device)  # wm.amp=auto: chosen once per run
         if opts.threads:
             torch.set_num_threads(opts.threads)
         else:  # not every core when other runs already hold them (mmdirector/cores.py)
@@ -199,7 +200,7 @@ class Trainer:
             _check_budget(self.run, given)
             for f in remove_partial_writes(os.path.join(self.run, "checkpoint.pt")):  # of a killed attempt
                 print(f"train: removed {f}, a checkpoint write that was cut short (checkpoint.pt is the last whole one)")
-            write_option_files(self.run, given, opts)
+            write_option_files(self.run, given, opts, self.wm_cfg)
         res = self.wm_cfg.resolution
         self.env = MMDirectorEnv(opts.env, resolution=res, mode="train", start_area=opts.start_area,
                                  max_steps=opts.episode_length or None)

@@ -167,7 +167,34 @@ def with_legacy_behavior(folder: str, opts: TrainOptions) -> TrainOptions:
     return dataclasses.replace(opts, beh=dataclasses.replace(opts.beh, **fill)) if fill else opts
 
 
-def write_option_files(folder: str, given: TrainOptions, opts: TrainOptions):
+def _saved_amp(folder: str):
+    """The run folder's stored wm.amp ("true" / "false"; a JSON bool of older folders as its word),
+    None where it has no worldmodel.json."""
+    try:
+        with open(os.path.join(folder, "worldmodel.json")) as f:
+            saved = json.load(f).get("amp", False)
+    except OSError:
+        return None
+    return str(saved).lower()
+
+
+def run_wm_config(folder: str, opts: TrainOptions, device):
+    """The run's WorldModelConfig with wm.amp a concrete "true" / "false": as given; auto resolved
+    for `device` where the folder is new, else the choice stored when the run was created (a run
+    keeps its precision wherever it resumes, with a warning where this machine would choose other)."""
+    from mmdirector.worldmodel.model import amp_on
+    cfg = resolve(opts.preset, opts.wm)
+    if str(cfg.amp).lower() != "auto":
+        return dataclasses.replace(cfg, amp=str(cfg.amp).lower())
+    here = "true" if amp_on("auto", device) else "false"
+    saved = _saved_amp(folder)
+    if saved is not None and saved != here:
+        print(f"train: warning: wm.amp=auto chose {saved} when {folder} was created; on this machine "
+              f"({device}) it would choose {here}; the run keeps {saved}")
+    return dataclasses.replace(cfg, amp=saved or here)
+
+
+def write_option_files(folder: str, given: TrainOptions, opts: TrainOptions, wm_cfg=None):
     """config.json (the options as given), worldmodel.json and behavior.json (as opts resolves
     them), atomically. opts is given with_legacy_behavior; the keys it filled in from
     LEGACY_BEHAVIOR stay out of both files, so the folder reads as made before them on every
@@ -178,7 +205,7 @@ def write_option_files(folder: str, given: TrainOptions, opts: TrainOptions):
         import shutil
         shutil.copyfile(given.env, os.path.join(folder, "scene.json.tmp"))
         os.replace(os.path.join(folder, "scene.json.tmp"), os.path.join(folder, "scene.json"))
-    config.save_json(resolve(opts.preset, opts.wm), os.path.join(folder, "worldmodel.json"))
+    config.save_json(wm_cfg or resolve(opts.preset, opts.wm), os.path.join(folder, "worldmodel.json"))
     config.save_json(resolve_behavior(opts), os.path.join(folder, "behavior.json"), leave_out=legacy)
 
 
@@ -191,7 +218,12 @@ def _resolved_files(folder: str, opts: TrainOptions):
         if os.path.exists(path):
             with open(path) as f:
                 saved = json.load(f)
-            yield prefix, name, saved, config.to_dict(resolved())
+            now = config.to_dict(resolved())
+            if prefix == "wm" and "amp" in now:  # a stored choice is what "auto" resolves to for this run
+                saved["amp"] = str(saved.get("amp", False)).lower()
+                if now["amp"] == "auto":
+                    now["amp"] = saved["amp"]
+            yield prefix, name, saved, now
 
 
 def as_trained(folder: str, opts: TrainOptions) -> TrainOptions:

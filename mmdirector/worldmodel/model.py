@@ -41,6 +41,16 @@ def cpu_has_fast_bf16() -> bool:
         return False
 
 
+def amp_on(value, device) -> bool:
+    """wm.amp's bf16 choice on `device`: true / false as given (a bool or its word); auto = bf16
+    on CUDA and on CPUs with oneDNN bf16 kernels (cpu_has_fast_bf16), fp32 elsewhere."""
+    word = str(value).lower()
+    if word != "auto":
+        return word == "true"
+    kind = torch.device(device).type
+    return kind == "cuda" or (kind == "cpu" and cpu_has_fast_bf16())
+
+
 class WorldModel(nn.Module):
     def __init__(self, cfg: WorldModelConfig, num_rays: int, device="cpu"):
         super().__init__()
@@ -61,12 +71,13 @@ class WorldModel(nn.Module):
         self.register_buffer("kl_scale", torch.tensor(float(c.kl_scale)))  # beta (adaptive option)
         self.to(device)
         self.device = torch.device(device)
+        self.amp = amp_on(c.amp, self.device)  # bf16 autocast (wm.amp, auto resolved for this device)
         self.opt = torch.optim.AdamW(self.parameters(), lr=c.lr, eps=c.eps, weight_decay=c.weight_decay)
         # Plain dicts so that neither the compiled wrappers nor the part lists enter the state_dict.
         self._nets = {"image_encoder": self.image_encoder, "image_decoder": self.image_decoder}
         if c.compile:
             self._compile()
-        if c.amp and self.device.type == "cpu" and not cpu_has_fast_bf16():
+        if self.amp and self.device.type == "cpu" and not cpu_has_fast_bf16():
             warnings.warn("wm.amp=true on a CPU without oneDNN bf16 support: the convolutions fall back to slow "
                           "reference kernels (measured here: a training iteration 5.8x slower, "
                           "results/train_iteration_amp/); set wm.amp=false", stacklevel=2)
@@ -239,7 +250,7 @@ class WorldModel(nn.Module):
 
     # ----------------------------------------------------------------------------- helpers
     def autocast(self):
-        if not self.cfg.amp:
+        if not self.amp:
             return contextlib.nullcontext()
         return torch.autocast(device_type=self.device.type, dtype=torch.bfloat16)
 

@@ -13,6 +13,9 @@ from dataclasses import dataclass, field
 from mmdirector.config import ConfigError, option
 
 
+AMP_VALUES = ("true", "false", "auto")  # wm.amp (a JSON true / false of older run folders reads as "true" / "false")
+
+
 @dataclass(frozen=True)
 class WorldModelConfig:
     # sizes
@@ -45,7 +48,9 @@ class WorldModelConfig:
     grad_clip: float = option(100.0, "global-norm gradient clip (Director: 100)")
     weight_decay: float = option(1e-2, "decoupled weight decay (Director: 1e-2)")
     # execution
-    amp: bool = option(False, "bf16 autocast of the world model and of the behaviour networks (CPU and CUDA; on CPUs without oneDNN bf16 kernels it is slower)")
+    amp: str = option("false", "bf16 autocast of the world model and of the behaviour networks: true, false or auto "
+                      "(bf16 on CUDA and on CPUs with oneDNN bf16 kernels, fp32 elsewhere, where bf16 is slower); "
+                      "a run stores what auto chose when it is created (worldmodel.json) and keeps it")
     compile: bool = option(False, "torch.compile the per-step networks (slow to start)")
 
     def validate(self):
@@ -62,6 +67,8 @@ class WorldModelConfig:
             raise ConfigError(f"option 'kl_balance' must be in [0, 1], got {self.kl_balance}")
         if not 0.0 <= self.unimix < 1.0:
             raise ConfigError(f"option 'unimix' must be in [0, 1), got {self.unimix}")
+        if str(self.amp).lower() not in AMP_VALUES:
+            raise ConfigError(f"option 'amp' must be one of {', '.join(AMP_VALUES)}, got {self.amp!r}")
         if self.mlp_layers < 1:
             raise ConfigError(f"option 'mlp_layers' must be >= 1, got {self.mlp_layers}")
 
