@@ -1,5 +1,6 @@
 """A tiny end-to-end run through pre-training, RL, evaluation, figures and resume (also after a kill)."""
 import json
+import re
 import os
 
 import numpy as np
@@ -569,35 +570,62 @@ def test_a_run_folder_held_by_another_trainer_is_refused(tmp_path, demos):
 
 def test_a_run_made_before_a_preset_value_changed_keeps_its_value(tmp_path):
     """The cpu preset's goal autoencoder became Director's (goal_units etc.) and predictive
-    reachability's collision window changed; a run folder whose behavior.json predates those keys
-    resumes with the legacy values, on every resume, and setting them otherwise is named as a
-    difference."""
+    reachability's collision window changed; a run folder of format 1 (no run.json) whose
+    behavior.json predates those keys is read with the legacy values (eval, report, analyze), and
+    setting them otherwise is named as a difference; train refuses to go on with it in one line."""
     import dataclasses
     from mmdirector import config
-    from mmdirector.train.options import (LEGACY_BEHAVIOR, BehaviorOverrides, option_differences, resolve_behavior,
-                                          with_legacy_behavior, write_option_files)
+    from mmdirector.train.options import (LEGACY_BEHAVIOR, BehaviorOverrides, check_resumable, option_differences,
+                                          resolve_behavior, run_format, with_legacy_behavior, write_option_files)
     opts = TrainOptions(preset="cpu", run=str(tmp_path))
     assert resolve_behavior(opts).goal_units == 512  # the value for new runs
     old_beh = dataclasses.asdict(resolve_behavior(dataclasses.replace(opts, beh=BehaviorOverrides(**LEGACY_BEHAVIOR))))
     config.save_json(opts, str(tmp_path / "config.json"))
     (tmp_path / "behavior.json").write_text(json.dumps({k: v for k, v in old_beh.items() if k not in LEGACY_BEHAVIOR}))
-    assert option_differences(str(tmp_path), opts) == []
+    assert run_format(str(tmp_path)) == 1 and option_differences(str(tmp_path), opts) == []
     cfg = resolve_behavior(with_legacy_behavior(str(tmp_path), opts))
     assert (cfg.goal_units, cfg.goal_layers, cfg.goal_kl_target) == (0, 0, 0.0)
     assert resolve_behavior(opts).collision_until_success and not cfg.collision_until_success  # the paper's rule
-    # resuming writes the option files (as Trainer does); the folder still reads as old afterwards
-    for _ in range(2):
-        write_option_files(str(tmp_path), opts, with_legacy_behavior(str(tmp_path), opts))
-        assert option_differences(str(tmp_path), opts) == []
-        assert not resolve_behavior(with_legacy_behavior(str(tmp_path), opts)).collision_until_success
-        assert "collision_until_success" not in json.loads((tmp_path / "behavior.json").read_text())
+    other = dataclasses.replace(opts, beh=BehaviorOverrides(goal_units=512))
+    assert any(d.startswith("beh.goal_units=0 here, 512 now") for d in option_differences(str(tmp_path), other))
+    with pytest.raises(ConfigError, match=r"a run folder of format 1 whose behavior.json predates goal_units, "
+                                          r"goal_layers, goal_kl_target, collision_until_success: eval, report"):
+        check_resumable(str(tmp_path))
     new = tmp_path / "new"
     new.mkdir()
     write_option_files(str(new), opts, with_legacy_behavior(str(new), opts))  # a new run: today's values
     assert json.loads((new / "behavior.json").read_text())["collision_until_success"] is True
-    other = dataclasses.replace(opts, beh=BehaviorOverrides(goal_units=512))
-    assert any(d.startswith("beh.goal_units=0 here, 512 now") for d in option_differences(str(tmp_path), other))
+    assert run_format(str(new)) == 2
+    check_resumable(str(new))
     assert with_legacy_behavior(str(tmp_path / "none"), opts) is opts
+
+
+def test_the_run_folder_format_is_written_read_and_a_newer_one_refused(tmp_path, demos, capsys):
+    """run.json holds the format: a new run writes it, a format-1 folder that needs no legacy
+    value resumes and gets it, and every command refuses a format newer than it knows, in one line."""
+    from mmdirector.experiments.runs import load_run
+    from mmdirector.runfolder import RUN_FORMAT, run_format
+    from mmdirector.train.options import load_run_options
+    opts = _opts(tmp_path, demos, steps=0, pretrain_updates=0)
+    loop.Trainer(opts)
+    run = tmp_path / "run"
+    assert json.loads((run / "run.json").read_text())["format"] == RUN_FORMAT == 2
+    (run / "run.json").unlink()  # a format-1 folder that lacks no key: it resumes, and is format 2 after
+    loop.Trainer(opts)
+    assert run_format(str(run)) == 2
+    (run / "run.json").write_text(json.dumps({"format": RUN_FORMAT + 1}))
+    message = f"run-folder format {RUN_FORMAT + 1} is newer than this mmdirector's ({RUN_FORMAT})"
+    for call in (lambda: loop.Trainer(opts), lambda: load_run_options(str(run))):
+        with pytest.raises(ConfigError, match=re.escape(message)):
+            call()
+    skipped = []
+    assert load_run(str(tmp_path), str(run), skipped=skipped) is None and message in skipped[0][1]
+    capsys.readouterr()
+    assert main(["eval", f"run={run}", "episodes=1"]) == 2
+    assert message in capsys.readouterr().err
+    (run / "run.json").write_text("{")
+    with pytest.raises(ConfigError, match="run.json: unreadable run-folder format file"):
+        run_format(str(run))
 
 
 def test_unknown_and_ill_typed_options_are_named():

@@ -28,11 +28,12 @@ from mmdirector.config import ConfigError, loads_metrics
 from mmdirector.logger import CURVE_TAGS  # the training run's own evaluations (not `mmdirector eval`)
 from mmdirector.sim.scenes import is_scene_file, scene_name
 from mmdirector.train.variants import infer_recipe
+from mmdirector.runfolder import run_format
 
 SKIP_DIRS = {"report", "demos", "episodes", "eval_traces"}
 # What `export_runs` copies of a run folder: what a report reads, what a sweep needs to skip the
 # finished run, and the small outputs (options, curves, figures); never checkpoints or episodes.
-EXPORT_FILES = ("config.json", "behavior.json", "worldmodel.json", "eval.jsonl", "final_eval.json", "eval_latest.json",
+EXPORT_FILES = ("run.json", "config.json", "behavior.json", "worldmodel.json", "eval.jsonl", "final_eval.json", "eval_latest.json",
                 "metrics.jsonl", "episode_lengths.json", "random_policy.json", "reachability_map.npz", "scene.json")
 EVALUATIONS = ("final", "eval")  # which evaluation a report reads: the training run's final one, or `mmdirector eval`'s
 EXPORT_ROOT_FILES = ("sweep.json", "status.json")
@@ -182,6 +183,12 @@ def load_run(root: str, folder: str, evaluation: str = "final", skipped: list | 
     folder and why appended to `skipped` where given); what else could not be read is in
     RunData.problems."""
     name = os.path.relpath(folder, root)
+    try:
+        run_format(folder)
+    except ConfigError as e:
+        if skipped is not None:
+            skipped.append((name, str(e).replace(folder + os.sep, "")))
+        return None
     cfg, why = _read_json(os.path.join(folder, "config.json"))
     if not isinstance(cfg, dict):
         if skipped is not None:

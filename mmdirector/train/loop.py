@@ -40,8 +40,8 @@ from mmdirector.data.replay import Replay
 from mmdirector.logger import CURVE_TAGS, Logger, filter_jsonl
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.train.episodes import evaluation_episodes, run_episode, save_traces, selection_metrics
-from mmdirector.train.options import (TrainOptions, as_trained, load_run_options, option_differences,
-                                      resolve_behavior, run_wm_config, with_legacy_behavior,
+from mmdirector.train.options import (TrainOptions, as_trained, check_resumable, load_run_options, option_differences,
+                                      resolve_behavior, run_format, run_wm_config, with_legacy_behavior,
                                       write_option_files)
 from mmdirector.train.variants import get_variant
 from mmdirector.worldmodel.presets import optional_fields
@@ -59,6 +59,7 @@ def _check_resume(run, opts):
     path = os.path.join(run, "config.json")
     if not os.path.exists(path):
         return
+    check_resumable(run)
     diff = option_differences(run, opts)
     if diff:
         raise ConfigError(f"{path}: the run folder holds a run with other options ({', '.join(diff)}); "
@@ -175,7 +176,7 @@ class Trainer:
         as_trained, and the run's option files are neither checked nor rewritten."""
         opts.validate()
         given = opts
-        opts = with_legacy_behavior(opts.run_dir, opts)  # a run made before a preset value changed
+        opts = with_legacy_behavior(opts.run_dir, opts)  # evaluating a format-1 run (train refuses: _check_resume)
         self.opts = opts
         self.run = opts.run_dir
         self.beh_cfg = resolve_behavior(opts)
@@ -496,6 +497,7 @@ def eval_command(opts: EvalOptions) -> int:
     path = os.path.join(opts.run, "config.json")
     if not os.path.exists(path):
         raise ConfigError(f"{path}: no such file; is {opts.run!r} a run folder of `mmdirector train`?")
+    run_format(opts.run)  # a newer format: refused before anything else
     if not os.path.exists(os.path.join(opts.run, "checkpoint.pt")):
         raise ConfigError(f"{opts.run}: no checkpoint.pt yet")
     if opts.episodes < 1:

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from mmdirector.behavior.config import BehaviorConfig
 from mmdirector import config
 from mmdirector.config import ConfigError, option
+from mmdirector.runfolder import run_format, write_run_format
 from mmdirector.sim.scenes import is_scene_file, scene_name, scene_option
 from mmdirector.train.variants import DEFAULT_RECIPE, RECIPES, check_recipe, infer_recipe
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, optional_fields, resolve
@@ -135,9 +136,24 @@ EXECUTION_KEYS = {"run", "steps", "eval_every", "eval_episodes", "final_eval_epi
                   "device", "threads", "tensorboard", "figures"}
 
 
+def check_resumable(folder: str):
+    """A ConfigError in one line where train cannot go on in the existing run folder: a format-1
+    folder that needs LEGACY_BEHAVIOR values (its behavior.json lacks their keys)."""
+    if run_format(folder) >= 2 or not os.path.exists(os.path.join(folder, "config.json")):
+        return
+    saved = _behavior_json(folder)
+    missing = [k for k in LEGACY_BEHAVIOR if saved is not None and k not in saved]
+    if missing:
+        raise ConfigError(f"{folder}: a run folder of format 1 whose behavior.json predates "
+                          f"{', '.join(missing)}: eval, report and analyze read it, train does not go on "
+                          f"with it; start a new run= folder")
+
+
 def load_run_options(folder: str) -> TrainOptions:
     """The TrainOptions of a run folder's config.json. A folder made before `recipe=` existed gets
-    the recipe its behavior.json shows (train/variants.py infer_recipe), not today's default."""
+    the recipe its behavior.json shows (train/variants.py infer_recipe), not today's default.
+    A folder of a newer run-folder format is a ConfigError (run_format)."""
+    run_format(folder)
     path = os.path.join(folder, "config.json")
     opts = config.load_json(TrainOptions, path)
     with open(path) as f:
@@ -195,18 +211,16 @@ def run_wm_config(folder: str, opts: TrainOptions, device):
 
 
 def write_option_files(folder: str, given: TrainOptions, opts: TrainOptions, wm_cfg=None):
-    """config.json (the options as given), worldmodel.json and behavior.json (as opts resolves
-    them), atomically. opts is given with_legacy_behavior; the keys it filled in from
-    LEGACY_BEHAVIOR stay out of both files, so the folder reads as made before them on every
-    later resume, not only on the first."""
-    legacy = [k for k in LEGACY_BEHAVIOR if getattr(opts.beh, k) != getattr(given.beh, k)]
+    """config.json (the options as given), worldmodel.json (wm_cfg, or as opts resolves it),
+    behavior.json (as opts resolves it) and run.json (the format), each atomically."""
     config.save_json(given, os.path.join(folder, "config.json"))
     if is_scene_file(given.env):  # the scene file as trained, for reports made where the file is not
         import shutil
         shutil.copyfile(given.env, os.path.join(folder, "scene.json.tmp"))
         os.replace(os.path.join(folder, "scene.json.tmp"), os.path.join(folder, "scene.json"))
     config.save_json(wm_cfg or resolve(opts.preset, opts.wm), os.path.join(folder, "worldmodel.json"))
-    config.save_json(resolve_behavior(opts), os.path.join(folder, "behavior.json"), leave_out=legacy)
+    config.save_json(resolve_behavior(opts), os.path.join(folder, "behavior.json"))
+    write_run_format(folder)
 
 
 def _resolved_files(folder: str, opts: TrainOptions):
