@@ -27,11 +27,32 @@ def _opts(tmp_path, demos, **kw):
     return TrainOptions(**{**TINY, "run": str(tmp_path / "run"), "demos": demos, **kw})
 
 
-def test_end_to_end_and_resume(tmp_path, demos):
-    final = loop.Trainer(_opts(tmp_path, demos)).train()
-    run = tmp_path / "run"
-    for name in ("config.json", "worldmodel.json", "behavior.json", "checkpoint.pt", "metrics.jsonl", "eval.jsonl",
-                 "final_eval.json", "success_curve.png", "arm_selections.png", "imagined_rollouts.png",
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory, demos):
+    """A tiny run trained to its 60-step budget: (run folder, its final evaluation). Tests read it
+    and do not change it."""
+    root = tmp_path_factory.mktemp("trained")
+    final = loop.Trainer(_opts(root, demos)).train()
+    return root / "run", final
+
+
+@pytest.fixture(scope="module")
+def resumed(tmp_path_factory, trained, demos):
+    """A copy of `trained` rerun with a larger budget (90 steps): (run folder, the counters at the
+    resume, the counters at its end). The eval tests write their own tags into it."""
+    import shutil
+    root = tmp_path_factory.mktemp("resumed")
+    shutil.copytree(trained[0], root / "run")
+    t = loop.Trainer(_opts(root, demos, steps=90))
+    start = dict(t.counters)
+    t.train()
+    return root / "run", start, dict(t.counters)
+
+
+def test_a_run_writes_its_files_and_final_evaluation(trained):
+    run, final = trained
+    for name in ("run.json", "config.json", "worldmodel.json", "behavior.json", "checkpoint.pt", "metrics.jsonl",
+                 "eval.jsonl", "final_eval.json", "success_curve.png", "arm_selections.png", "imagined_rollouts.png",
                  "eval_episode.gif", "episode_lengths.json"):
         assert (run / name).exists(), name
     for key in ("success_rate", "collision_rate", "episode_length", "arm_near_share", "arm_near_mean", "first_arm_ratio",
@@ -46,22 +67,33 @@ def test_end_to_end_and_resume(tmp_path, demos):
     tags = [json.loads(line)["tag"] for line in open(run / "eval.jsonl")]
     assert tags[0] == "pretrained" and tags[-1] == "final"
     assert len(os.listdir(run / "episodes")) == 2  # two 30-step episodes
-    # rerunning with a larger budget resumes from the checkpoint and continues
-    t = loop.Trainer(_opts(tmp_path, demos, steps=90))
-    assert t.counters["env_steps"] == 60 and t.counters["pretrain_updates"] == 3
-    updates = t.counters["updates"]
-    t.train()
-    assert t.counters["env_steps"] == 90 and t.counters["updates"] > updates
+
+
+def test_a_larger_budget_resumes_from_the_checkpoint(resumed):
+    run, start, end = resumed
+    assert start["env_steps"] == 60 and start["pretrain_updates"] == 3
+    assert end["env_steps"] == 90 and end["updates"] > start["updates"]
     assert len(os.listdir(run / "episodes")) == 3
-    # `mmdirector eval run=...` evaluates the latest checkpoint
+
+
+def test_eval_evaluates_the_latest_checkpoint(resumed, tmp_path):
+    run = resumed[0]
     assert main(["eval", f"run={run}", "episodes=2", "figures=false"]) == 0
     latest = json.load(open(run / "eval_latest.json"))
     assert latest["env_steps"] == 90 and "success_rate" in latest
     assert main(["eval", f"run={tmp_path / 'nothing'}"]) == 2
-    # another selection rule under its own tag: the tag's traces carry the imagined arm values,
-    # and the run's own evaluation (eval_latest.json, eval traces) stays as it was
+    assert main(["eval", f"run={run}", "episodes=1", "tag=final"]) == 2
+    assert main(["eval", f"run={run}", "episodes=0"]) == 2
+
+
+def test_eval_with_imagined_selection_keeps_the_runs_own_evaluation(resumed):
+    """Another selection rule under its own tag: the tag's traces carry the imagined arm values,
+    and the run's own evaluation (eval_latest.json, eval traces) stays as it was."""
+    run = resumed[0]
+    before = (run / "eval_latest.json").read_text() if (run / "eval_latest.json").exists() else None
     assert main(["eval", f"run={run}", "episodes=1", "figures=false", "beh.select_rollouts=4", "tag=imagined"]) == 0
-    assert json.load(open(run / "eval_latest.json")) == latest
+    after = (run / "eval_latest.json").read_text() if (run / "eval_latest.json").exists() else None
+    assert after == before
     with np.load(run / "eval_traces" / "imagined_00000090.npz") as d:
         assert len(d["arm_value"]) == len(d["selected"]) and set(np.unique(d["arm_value"])) <= {-1.0, -0.25, 0.5, 1.25, 2.0}
         assert np.all(d["selected"] == (d["arm_value"] > 0))  # the arm exactly where the imagined value beats the base's 0
@@ -74,7 +106,11 @@ def test_end_to_end_and_resume(tmp_path, demos):
     with np.load(run / "eval_traces" / "imagined_greedy_00000090.npz") as d:
         assert np.all(d["selected"] == (d["arm_value"] > 0))
     assert main(["eval", f"run={run}", "episodes=1", "beh.select_greedy=true"]) == 2  # without select_rollouts: refused
-    # the first arm selection held (beh.arm_latch): no base selection after an arm one, and the rule is logged
+
+
+def test_eval_with_the_arm_latched(resumed):
+    """The first arm selection held (beh.arm_latch): no base selection after an arm one, and the rule is logged."""
+    run = resumed[0]
     assert main(["eval", f"run={run}", "episodes=2", "figures=false", "beh.arm_latch=true", "tag=latch"]) == 0
     with np.load(run / "eval_traces" / "latch_00000090.npz") as d:
         for e in range(2):
@@ -82,10 +118,12 @@ def test_end_to_end_and_resume(tmp_path, demos):
             assert not np.any(np.diff(sel) < 0)  # never arm -> base
     assert [r.get("arm_latch") for r in map(json.loads, open(run / "eval.jsonl")) if r["tag"] == "latch"] == [True]
     assert json.load(open(run / "latch_latest.json"))["arm_latch"] is True  # the summary a report reads says so too
-    assert main(["eval", f"run={run}", "episodes=1", "tag=final"]) == 2
-    assert main(["eval", f"run={run}", "episodes=0"]) == 2
-    # levels that sample in evaluation (Director's: the manager): each episode's draws follow its
-    # seed, so the same command gives the same traces; an unknown level is refused
+
+
+def test_eval_with_sampling_levels_follows_each_episodes_seed(resumed):
+    """Levels that sample in evaluation (Director's: the manager): each episode's draws follow its
+    seed, so the same command gives the same traces; an unknown level is refused."""
+    run = resumed[0]
     for tag in ("sampled", "sampled_again"):
         assert main(["eval", f"run={run}", "episodes=2", "figures=false", "beh.eval_sample=manager", f"tag={tag}"]) == 0
     with np.load(run / "eval_traces" / "sampled_00000090.npz") as a, \
@@ -93,8 +131,14 @@ def test_end_to_end_and_resume(tmp_path, demos):
         assert all(np.array_equal(a[k], b[k]) for k in a.files)
     assert json.loads(next(line for line in open(run / "eval.jsonl") if '"sampled"' in line))["eval_sample"] == "manager"
     assert main(["eval", f"run={run}", "episodes=1", "beh.eval_sample=critic"]) == 2
-    # a preset value changed since the run trained (here: its resolved file edited): eval uses the
-    # run's value and leaves its option files as they are (training would refuse, see below)
+
+
+def test_eval_uses_the_runs_resolved_values(resumed, tmp_path, demos):
+    """A preset value changed since the run trained (here: its resolved file edited): eval uses the
+    run's value and leaves its option files as they are (training would refuse it)."""
+    import shutil
+    run = tmp_path / "run"
+    shutil.copytree(resumed[0], run)
     path = run / "worldmodel.json"
     saved, options = json.loads(path.read_text()), (run / "config.json").read_text()
     path.write_text(json.dumps({**saved, "reward_scale": 3.0}))
@@ -102,17 +146,24 @@ def test_end_to_end_and_resume(tmp_path, demos):
     assert any(d.startswith("wm.reward_scale=3.0 here") for d in loop.option_differences(str(run), _opts(tmp_path, demos)))
     assert main(["eval", f"run={run}", "episodes=1", "figures=false"]) == 0
     assert json.loads(path.read_text())["reward_scale"] == 3.0 and (run / "config.json").read_text() == options
-    path.write_text(json.dumps(saved))
-    _check_worker_inputs_script(str(run))
-    _check_stuck_base_script(str(run))
-    _check_forced_arm_script(str(run))
-    _check_imagined_reachability_script(str(run), tmp_path)
-    _check_held_arm_script(str(run))
-    # scripts/wm_quality.py on a training run: its world model after RL, on the run's demos
+
+
+@pytest.mark.parametrize("check", ["worker_inputs", "stuck_base", "forced_arm", "held_arm"])
+def test_a_diagnostic_script_on_a_trained_run(resumed, check):
+    globals()[f"_check_{check}_script"](str(resumed[0]))
+
+
+def test_imagined_reachability_script_on_a_trained_run(resumed, tmp_path):
+    _check_imagined_reachability_script(str(resumed[0]), tmp_path)
+
+
+def test_wm_quality_script_on_a_trained_run(resumed, demos):
+    """scripts/wm_quality.py on a training run: its world model after RL, on the run's demos."""
     from mmdirector.data.episodes import list_episodes, load_dataset
+    run, _, end = resumed
     quality = load_script("wm_quality").main(str(run), demos)
     probes = len(list_episodes(os.path.join(demos, "probes")))
-    assert (quality["env_steps"], quality["updates"], quality["demos"]) == (90, t.counters["updates"], 2)
+    assert (quality["env_steps"], quality["updates"], quality["demos"]) == (90, end["updates"], 2)
     assert quality["probes"] == quality["near_miss"]["episodes"] == probes > 0
     successes = sum(int((ep["reward"] > 0.5).sum()) for ep in load_dataset(demos))
     assert quality["success_step_prediction"]["steps"] == quality["reward_demos_only"]["posterior"]["true_steps"] == successes
