@@ -40,6 +40,43 @@ def test_collect_writes_the_cells_and_tables(tmp_path, capsys):
     for name in ("table2.md", "table2.csv", "runs.csv", "cells.md", "paper_success_empty.png", "assisted_success_empty.png"):
         assert os.path.getsize(out / name) > 0, name
     assert "| empty | mmdirector | paper | 0, 1 | 100 |" in open(out / "cells.md").read()
-    assert sorted(os.listdir(out)) == sorted(["cells.json", "cells.md", "table2.md", "table2.csv", "runs.csv",
+    assert sorted(os.listdir(out)) == sorted(["cells.json", "cells.md", "summary.md", "table2.md", "table2.csv", "runs.csv",
                                               "paper_success_empty.png", "assisted_success_empty.png"])
     assert main(["reproduce", "collect=true", f"runs={tmp_path / 'none'}", f"results={out}"]) == 2
+
+
+def test_the_summary_goes_into_a_readme_between_its_markers(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    for seed in (0, 1):
+        fake_run(str(runs), f"empty_mmdirector_paper_s{seed}", "empty", "mmdirector", seed, eps=MMD[seed], recipe="paper")
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# title\n\n{reproduce.README_BEGIN}\nold table\n{reproduce.README_END}\n\nafter\n")
+    out = tmp_path / "paper"
+    assert main(["reproduce", "collect=true", f"runs={runs}", f"results={out}", f"readme={readme}"]) == 0
+    block = (out / "summary.md").read_text()
+    rows = [line for line in block.splitlines() if line.startswith("| empty")]
+    # 4 trajectories, 2 successes; 3 select the arm, near shares 1, 1/2, 1/2 (pooled 4 of 6), first
+    # arms at 2/4, 3/5, 1/4 of the trajectory; no analysis at fixed poses yet
+    assert rows == ["| empty | mmdirector | paper | 2 | 0.500 | 3 / 4 | 0.667 | 0.667 | 0.450 | – / – (0) |"]
+    text = readme.read_text()
+    assert text == f"# title\n\n{reproduce.README_BEGIN}\n{block}{reproduce.README_END}\n\nafter\n"
+    from mmdirector.experiments.runs import load_runs
+    loaded = load_runs(str(runs))
+    scores = {r.folder: {"scores": {"vs_path_reachable": {"precision": p, "recall": q}}}
+              for r, (p, q) in zip(sorted(loaded, key=lambda r: r.seed), [(0.8, 0.5), (0.6, None)])}
+    table2 = [{"env": "empty", "agent": "mmdirector", "recipe": "paper", "success_rate": "0.5", "trajectories": "4",
+               "first_arm_trajectories": "3", "arm_near_mean": "", "arm_near_share": "0.25", "first_arm_ratio": "0.5"}]
+    line = reproduce.summary(reproduce.cells(loaded), table2, scores, loaded).splitlines()[2]
+    assert line == "| empty | mmdirector | paper | 2 | 0.500 | 3 / 4 | – | 0.250 | 0.500 | 0.700 / 0.500 (2) |"
+    readme.write_text("no markers\n")
+    assert main(["reproduce", "collect=true", f"runs={runs}", f"results={out}", f"readme={readme}"]) == 2
+    assert "needs one line" in capsys.readouterr().err
+
+
+def test_the_readme_shows_the_canonical_summary():
+    """The README's results table is results/paper/summary.md, as `mmdirector reproduce
+    collect=true readme=README.md` wrote it (a hand edit of either is caught)."""
+    root = os.path.join(os.path.dirname(__file__), "..")
+    text = open(os.path.join(root, "README.md")).read()
+    block = text.split(reproduce.README_BEGIN)[1].split(reproduce.README_END)[0]
+    assert block == "\n" + open(os.path.join(root, "results", "paper", "summary.md")).read()

@@ -11,7 +11,10 @@ area. The runs go to `runs=` (default runs/reproduce/, a sweep folder: `mmdirect
 resume, skip and retry rules hold); after the sweep, `mmdirector report` of that folder gives
 results/paper/ (only small files: table2.md / .csv, runs.csv, one success-curve figure per
 environment and recipe, and cells.md / cells.json: which cells of the grid have finished runs,
-how many seeds, at what budget and from which code version).
+how many seeds, at what budget and from which code version). With `selection=true` each finished
+run's `mmdirector analyze selection` (selection at fixed base poses) is made where missing and
+summarised too; summary.md is the table the README shows (`readme=README.md` writes it there,
+between the README_BEGIN and README_END markers).
 """
 from __future__ import annotations
 
@@ -49,6 +52,10 @@ class ReproduceOptions:
     num_cpus: float = option(1.0, "Ray: CPUs per run")
     num_gpus: float = option(0.0, "Ray: GPUs per run")
     collect: bool = option(False, "run nothing: only write results/ from the runs already there")
+    selection: bool = option(False, "also make each finished run's `analyze selection` where missing (minutes a run); "
+                                    "without it, those already made are summarised")
+    readme: str = option("", "a README whose block between the README_BEGIN and README_END markers becomes "
+                             "summary.md (the project's own: README.md); empty = none")
     dry_run: bool = option(False, "print the runs and their commands, run nothing")
 
     def validate(self):
@@ -101,6 +108,77 @@ def cells(runs: list) -> list:
     return rows
 
 
+README_BEGIN = "<!-- results/paper/summary.md: written by `mmdirector reproduce collect=true readme=README.md` -->"
+README_END = "<!-- end of results/paper/summary.md -->"
+
+
+def selection_scores(runs: list, compute: bool) -> dict:
+    """{run folder: its selection.json} for the finished runs whose `analyze selection` (default
+    paths) is there for their present checkpoint, or is made now where compute."""
+    from mmdirector.experiments.selection import AnalyzeOptions, analyze_run, reusable
+    out = {}
+    for r in runs:
+        if r.final is None:
+            continue
+        opts = AnalyzeOptions(run=r.folder)
+        found = reusable(r.folder, opts)
+        if found is None and compute:
+            found = analyze_run(r.folder, opts, os.path.join(r.folder, "analysis", "selection"))
+        if found is not None:
+            out[r.folder] = found
+    return out
+
+
+def summary(rows: list, table2: list, selections: dict, runs: list) -> str:
+    """summary.md: per filled cell, success, arm-selecting trajectories, near share (per trajectory,
+    pooled), first-arm ratio (table2.csv) and the fixed-pose precision / recall against
+    path_reachable (mean over the seeds analysed)."""
+    from mmdirector.experiments.tables import fmt
+    from mmdirector.sim.scenes import scene_name
+    t2 = {(t["env"], t["agent"], t["recipe"]): t for t in table2}
+    fixed = {}
+    for r in runs:
+        if r.folder in selections:
+            fixed.setdefault((r.env, r.agent, r.recipe), []).append(selections[r.folder]["scores"]["vs_path_reachable"])
+    lines = ["| env | agent | recipe | seeds | success | trajectories with arm | near share | pooled near share | "
+             "first-arm ratio | fixed poses: precision / recall (seeds) |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for c in rows:
+        key = (scene_name(c["env"]), c["agent"], c["recipe"])
+        if not c["seeds"] or key not in t2:
+            continue
+        t, f = t2[key], fixed.get(key, [])
+
+        def mean(k):
+            vals = [float(v[k]) for v in f if v.get(k) is not None]
+            return fmt(sum(vals) / len(vals)) if vals else "–"
+        def num(k):  # a table2.csv cell: a number, or empty for none
+            try:
+                return float(t[k])
+            except (TypeError, ValueError):
+                return None
+        arm = f"{t['first_arm_trajectories']} / {t['trajectories']}"
+        lines.append(f"| {c['env']} | {c['agent']} | {c['recipe']} | {len(c['seeds'])} | {fmt(num('success_rate'))} | "
+                     f"{arm} | {fmt(num('arm_near_mean'))} | {fmt(num('arm_near_share'))} | {fmt(num('first_arm_ratio'))} | "
+                     f"{mean('precision')} / {mean('recall')} ({len(f)}) |")
+    return "\n".join(lines) + "\n"
+
+
+def write_readme_block(readme: str, block: str):
+    """Replace the text between README_BEGIN and README_END in readme by block (atomically)."""
+    try:
+        with open(readme) as f:
+            text = f.read()
+    except OSError as e:
+        raise ConfigError(f"option 'readme': {readme}: {e.strerror}") from None
+    if text.count(README_BEGIN) != 1 or text.count(README_END) != 1:
+        raise ConfigError(f"option 'readme': {readme} needs one line {README_BEGIN!r} and one line {README_END!r}")
+    head, rest = text.split(README_BEGIN)
+    _, tail = rest.split(README_END)
+    with open(readme + ".tmp", "w") as f:
+        f.write(head + README_BEGIN + "\n" + block + README_END + tail)
+    os.replace(readme + ".tmp", readme)
+
+
 def collect(opts: ReproduceOptions) -> dict:
     """results/paper/ from the runs folder: the report's tables and curves, and the filled cells."""
     from mmdirector.experiments.report import ReportOptions, write_report
@@ -127,6 +205,16 @@ def collect(opts: ReproduceOptions) -> dict:
     filled = sum(bool(r["seeds"]) for r in rows)
     info = {"code_version": version, "grid": {k: list(v) if isinstance(v, tuple) else v for k, v in GRID.items()},
             "filled_cells": filled, "cells": rows}
+    import csv
+    with open(os.path.join(opts.results, "table2.csv")) as f:
+        table2 = list(csv.DictReader(f))
+    selections = selection_scores(runs, opts.selection)
+    info["selection_runs"] = sorted(os.path.relpath(p, opts.runs) for p in selections)
+    block = summary(rows, table2, selections, runs)
+    with open(os.path.join(opts.results, "summary.md"), "w") as f:
+        f.write(block)
+    if opts.readme:
+        write_readme_block(opts.readme, block)
     config.write_json(os.path.join(opts.results, "cells.json"), info)
     lines = [f"# The grid's cells: {filled} of {len(rows)} with finished runs", "",
              f"Written by `mmdirector reproduce` (code {version}) from {opts.runs}; the runs' own numbers are in "

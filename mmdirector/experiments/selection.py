@@ -491,7 +491,7 @@ def analyze_run(run: str, opts: AnalyzeOptions, out: str = "", progress: bool = 
     return result
 
 
-def _reusable(run: str, opts: AnalyzeOptions) -> dict | None:
+def reusable(run: str, opts: AnalyzeOptions) -> dict | None:
     """The run's RUN/analysis/selection/selection.json where it was made with opts' paths and bins
     from the run's present checkpoint (the same env steps and updates), else None."""
     from mmdirector.checkpoint import CheckpointError, load_checkpoint
@@ -574,7 +574,7 @@ def analyze_command(opts: AnalyzeOptions) -> int:
         raise ConfigError("option 'out' is required with runs=: the folder of the combined figure and table")
     results = []
     for run in opts.runs:
-        old = None if opts.redo else _reusable(run, opts)
+        old = None if opts.redo else reusable(run, opts)
         if old is not None:
             print(f"analyze selection: {run}: its analysis/selection/selection.json has these paths and this "
                   f"checkpoint; reused")
