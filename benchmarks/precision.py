@@ -28,7 +28,7 @@ from torch.utils.flop_counter import FlopCounterMode
 from mmdirector.agent import Agent
 from mmdirector.behavior.config import BehaviorConfig
 from mmdirector.data.replay import to_torch
-from mmdirector.train.options import BEHAVIOR_PRESETS
+from mmdirector.train.configuration import BEHAVIOR_PRESETS
 from mmdirector.worldmodel.presets import resolve
 
 from train_iteration import synthetic_batch

@@ -24,7 +24,8 @@ from mmdirector.behavior.config import BehaviorConfig
 from mmdirector.data.replay import to_torch
 from mmdirector.experiments.tables import count
 from mmdirector.sim import actions
-from mmdirector.train.options import BEHAVIOR_PRESETS, TrainOptions
+from mmdirector.train.configuration import BEHAVIOR_PRESETS
+from mmdirector.train.options import TrainOptions
 from mmdirector.worldmodel.presets import resolve
 
 

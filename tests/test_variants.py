@@ -11,7 +11,7 @@ from mmdirector.behavior.actor_critic import SplitActorCritic
 from mmdirector.config import ConfigError
 from mmdirector.sim import actions
 from mmdirector.train.options import TrainOptions, resolve_behavior
-from mmdirector.train.variants import VARIANTS, get_variant
+from mmdirector.train.configuration import VARIANTS, get_variant
 from mmdirector.worldmodel.presets import resolve
 
 
@@ -391,7 +391,7 @@ def test_old_run_folders_get_the_recipe_their_imitation_shows(tmp_path):
     from mmdirector import config
     from mmdirector.experiments.runs import load_run
     from mmdirector.train.options import load_run_options
-    from mmdirector.train.variants import infer_recipe, ours_choices
+    from mmdirector.train.configuration import infer_recipe, ours_choices
     for name, behavior, expected in (("a", {"worker_imitation": 1.0, "worker_imitation_on": "all"}, "assisted"),
                                      ("p", {"worker_imitation": 0.0, "worker_imitation_on": "all"}, "paper"),
                                      ("m", {"worker_imitation": 1.0, "worker_imitation_on": "arm"}, "paper"),

@@ -42,7 +42,7 @@ from mmdirector import paper
 from mmdirector.experiments import metrics, plots
 from mmdirector.experiments.runs import export_runs, load_runs
 from mmdirector.experiments.tables import Table
-from mmdirector.train.variants import RECIPES, ours_choices
+from mmdirector.train.configuration import RECIPES, ours_choices
 
 MAIN_AREA = "far"
 AGENT_ORDER = ("mmdirector", "director", "director_relaxed", "dreamerv2", "dreamerv2_relaxed", "de", "dg", "no", "flat",

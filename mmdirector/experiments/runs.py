@@ -27,7 +27,7 @@ import numpy as np
 from mmdirector.config import ConfigError, loads_metrics
 from mmdirector.logger import CURVE_TAGS  # the training run's own evaluations (not `mmdirector eval`)
 from mmdirector.sim.scenes import is_scene_file, scene_name
-from mmdirector.train.variants import infer_recipe
+from mmdirector.train.configuration import infer_recipe
 from mmdirector.runfolder import run_format
 
 SKIP_DIRS = {"report", "demos", "episodes", "eval_traces"}
@@ -58,7 +58,7 @@ class RunData:
     @property
     def recipe(self) -> str:
         """train's recipe= (the loss terms); for a folder made before it existed, inferred from
-        behavior.json (train/variants.py infer_recipe)."""
+        behavior.json (train/configuration.py infer_recipe)."""
         return self.config.get("recipe") or infer_recipe(self.behavior)
 
     @property

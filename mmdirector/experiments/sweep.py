@@ -41,7 +41,7 @@ from mmdirector.checkpoint import FolderBusyError, lock_folder
 from mmdirector.config import ConfigError, option
 from mmdirector.experiments.runners import Job, LocalRunner, RayRunner
 from mmdirector.experiments.tables import count
-from mmdirector.train.variants import DEFAULT_RECIPE, check_recipe, protocol_agents
+from mmdirector.train.configuration import DEFAULT_RECIPE, check_recipe, protocol_agents
 
 # TrainOptions fields that the sweep sets per run (and the sweep option that sets each)
 GRID_KEYS = {"env": "envs", "agent": "agents", "seed": "seeds", "start_area": "start_areas", "preset": "preset",

@@ -43,7 +43,7 @@ from mmdirector.train.episodes import evaluation_episodes, run_episode, save_tra
 from mmdirector.train.options import (TrainOptions, as_trained, check_resumable, load_run_options, option_differences,
                                       resolve_behavior, run_format, run_wm_config, with_legacy_behavior,
                                       write_option_files)
-from mmdirector.train.variants import get_variant
+from mmdirector.train.configuration import get_variant
 from mmdirector.worldmodel.presets import optional_fields
 
 def resolve_device(name):

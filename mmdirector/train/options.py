@@ -11,33 +11,13 @@ from mmdirector import config
 from mmdirector.config import ConfigError, option
 from mmdirector.runfolder import run_format, write_run_format
 from mmdirector.sim.scenes import is_scene_file, scene_name, scene_option
-from mmdirector.train.variants import DEFAULT_RECIPE, RECIPES, check_recipe, infer_recipe
+from mmdirector.train.configuration import (DEFAULT_RECIPE, LEGACY_BEHAVIOR, check_recipe, infer_recipe,
+                                           resolve_behavior)
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, optional_fields, resolve
 
 BehaviorOverrides = optional_fields(BehaviorConfig, "BehaviorOverrides")
 BehaviorOverrides.__module__ = __name__
 
-# Policy sizes per preset, and the optimiser settings that go with them (Director: 4 x 512 MLPs;
-# cpu and tiny: sized for 2 cores and for tests). A preset sets sizes (units, layers, goal_*),
-# imagination starts and the slow-critic period; the world-model presets (worldmodel/presets.py)
-# set the world model's sizes, batch shape and learning rate. Which loss terms train the policies
-# (imitation, the selector's actor objective, the collision rule, the actor learning rate) is the
-# recipe's (`recipe=`, RECIPES in train/variants.py), not the preset's.
-BEHAVIOR_PRESETS = {
-    # paper, cpu: Director's goal autoencoder (4 x 512 MLPs, KL weight adapted towards 10 nats).
-    # With the policies' 2 x 256 its relative reconstruction error of demo states was 0.5 and the
-    # worker, imitating through it, played the demos' arm action at 43 % of the arm steps; with
-    # Director's shape 0.3 and 99 % (studies/sweep_empty30k_v2/README.md).
-    "paper": {"units": 512, "layers": 4, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
-    # cpu: half of the 16 x 32 posterior states as imagination starts (halves imagination).
-    "cpu": {"units": 256, "layers": 2, "starts": 256, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
-    "tiny": {"units": 32, "layers": 1, "slow_every": 10},
-}
-
-# Behaviour options whose preset values changed after runs were made: the values those runs were
-# made with. A run folder whose behavior.json lacks one of these keys (it was written before the key
-# existed) resumes and evaluates with the value here unless the command sets the key.
-LEGACY_BEHAVIOR = {"goal_units": 0, "goal_layers": 0, "goal_kl_target": 0.0, "collision_until_success": False}
 
 
 @dataclass(frozen=True)
@@ -80,7 +60,7 @@ class TrainOptions:
     beh: BehaviorOverrides = field(default_factory=BehaviorOverrides, metadata={"help": "behaviour overrides"})
 
     def validate(self):
-        from mmdirector.train.variants import get_variant
+        from mmdirector.train.configuration import get_variant
         scene_option(self.env)
         get_variant(self.agent)
         check_recipe(self.recipe)
@@ -118,19 +98,6 @@ class TrainOptions:
         return f"data/demos/{scene_name(self.env)}" + ("" if res == 64 else f"_{res}px")
 
 
-def resolve_behavior(opts: TrainOptions) -> BehaviorConfig:
-    """Preset sizes, then the recipe's loss terms, then the agent variant's settings (with the
-    environment's protocol), then the user's beh.* overrides."""
-    from mmdirector.train.variants import get_variant
-    cfg = dataclasses.replace(BehaviorConfig(), **BEHAVIOR_PRESETS[opts.preset])
-    cfg = dataclasses.replace(cfg, **RECIPES[check_recipe(opts.recipe)])
-    cfg = dataclasses.replace(cfg, **get_variant(opts.agent, opts.env)["behavior"])
-    user = {k: v for k, v in dataclasses.asdict(opts.beh).items() if v is not None}
-    cfg = dataclasses.replace(cfg, **user)
-    cfg.validate()
-    return cfg
-
-
 # Options that only change how a run executes or how far it goes: they may differ on resume.
 EXECUTION_KEYS = {"run", "steps", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_minutes",
                   "device", "threads", "tensorboard", "figures"}
@@ -151,7 +118,7 @@ def check_resumable(folder: str):
 
 def load_run_options(folder: str) -> TrainOptions:
     """The TrainOptions of a run folder's config.json. A folder made before `recipe=` existed gets
-    the recipe its behavior.json shows (train/variants.py infer_recipe), not today's default.
+    the recipe its behavior.json shows (train/configuration.py infer_recipe), not today's default.
     A folder of a newer run-folder format is a ConfigError (run_format)."""
     run_format(folder)
     path = os.path.join(folder, "config.json")

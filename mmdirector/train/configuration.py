@@ -1,11 +1,51 @@
-"""Baselines and ablations as configurations of the same agent (the paper's Method Implementation).
+"""The behaviour configuration of a run, in one place: named blocks composed in one order.
 
-Each entry: behaviour overrides, and whether the demonstrations enter the replay / pre-training
-("experience") and whether stg1/stg2 are policy inputs and the progress reward ("goals").
+`resolve_behavior(opts)` builds a run's BehaviorConfig from, in this order (a later block wins):
+
+1. BehaviorConfig's defaults (mmdirector/behavior/config.py; the paper's values, or Director's
+   where the paper is silent, each "(ours)" where neither gives one);
+2. BEHAVIOR_PRESETS[preset]: the policy sizes and the optimiser settings that go with them
+   (units, layers, goal autoencoder shape, imagination starts, slow-critic period);
+3. RECIPES[recipe]: which loss terms train the policies (imitation, the selector's actor
+   objective, the collision rule, the actor learning rate);
+4. VARIANTS[agent]["behavior"], then ENV_PROTOCOL[env][agent]: the baseline or ablation (the
+   paper's Method Implementation), then the paper's per-environment protocol;
+5. the command's `beh.*` overrides.
+
+The world model's sizes are worldmodel/presets.py's (PRESETS, the same preset names). A run folder
+stores the result (behavior.json) and evaluates with it whatever these blocks say later;
+LEGACY_BEHAVIOR holds the values of keys that older folders predate.
+
+VARIANTS entries: behaviour overrides, and whether the demonstrations enter the replay and
+pre-training ("experience"); whether stg1/stg2 are policy inputs and the progress reward is
+BehaviorConfig.demos_as_goals.
 """
 from __future__ import annotations
 
+import dataclasses
+
+from mmdirector.behavior.config import BehaviorConfig
 from mmdirector.config import ConfigError
+
+# 2. Policy sizes per preset, and the optimiser settings that go with them (Director: 4 x 512
+# MLPs; cpu and tiny: sized for 2 cores and for tests).
+BEHAVIOR_PRESETS = {
+    # paper, cpu: Director's goal autoencoder (4 x 512 MLPs, KL weight adapted towards 10 nats).
+    # With the policies' 2 x 256 its relative reconstruction error of demo states was 0.5 and the
+    # worker, imitating through it, played the demos' arm action at 43 % of the arm steps; with
+    # Director's shape 0.3 and 99 % (studies/sweep_empty30k_v2/README.md).
+    "paper": {"units": 512, "layers": 4, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
+    # cpu: half of the 16 x 32 posterior states as imagination starts (halves imagination).
+    "cpu": {"units": 256, "layers": 2, "starts": 256, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
+    "tiny": {"units": 32, "layers": 1, "slow_every": 10},
+}
+
+# Behaviour options whose preset values changed after runs were made: the values those runs were
+# made with. A run folder of format 1 (mmdirector/runfolder.py) whose behavior.json lacks one of
+# these keys evaluates with the value here unless the command sets the key; it does not resume.
+LEGACY_BEHAVIOR = {"goal_units": 0, "goal_layers": 0, "goal_kl_target": 0.0, "collision_until_success": False}
+
+# 4. The agents.
 
 VARIANTS = {
     # the reference: demos as experience and as goals
@@ -46,8 +86,8 @@ ENV_PROTOCOL = {
 PROTOCOL_RUNS = {"obstacle_base": {"director": "director_relaxed", "dreamerv2": "dreamerv2_relaxed"}}
 
 
-# The recipe: which loss terms train the policies, apart from the sizes (`recipe=` of train and
-# sweep; the sizes and the optimiser settings that go with them are the preset's, train/options.py).
+# 3. The recipe: which loss terms train the policies, apart from the sizes (`recipe=` of train and
+# sweep; the sizes and the optimiser settings that go with them are BEHAVIOR_PRESETS').
 RECIPES = {
     # The paper's losses wherever the paper specifies them: imitation only where the paper uses it
     # (the modified model's worker on the demos' arm actions, the manager in ObstacleBase:
@@ -117,3 +157,15 @@ def get_variant(name: str, env: str | None = None) -> dict:
     v = VARIANTS[name]
     extra = ENV_PROTOCOL.get(env, {}).get(name, {})
     return {**v, "behavior": {**v["behavior"], **extra}}
+
+
+def resolve_behavior(opts) -> BehaviorConfig:
+    """The run's BehaviorConfig from opts (TrainOptions: preset, recipe, agent, env, beh), the
+    blocks composed in the order of the module docstring, validated."""
+    cfg = dataclasses.replace(BehaviorConfig(), **BEHAVIOR_PRESETS[opts.preset])
+    cfg = dataclasses.replace(cfg, **RECIPES[check_recipe(opts.recipe)])
+    cfg = dataclasses.replace(cfg, **get_variant(opts.agent, opts.env)["behavior"])
+    user = {k: v for k, v in dataclasses.asdict(opts.beh).items() if v is not None}
+    cfg = dataclasses.replace(cfg, **user)
+    cfg.validate()
+    return cfg
