@@ -2,11 +2,13 @@
 may use, shared with the other `mmdirector train` / `pretrain` / `eval` runs already going on the
 machine. Two torch processes that each use every core slow each other many times over (both
 spin on all cores); one thread each side by side makes about 1.4x the steps of one run alone
-(results/parallel_runs/).
+(results/parallel_runs/). A run keeps its share up to date (SharedThreads): it drops to its
+share when another run starts beside it and takes every core again when that one ends.
 """
 from __future__ import annotations
 
 import os
+import time
 
 COMMANDS = ("train", "pretrain", "eval")  # the mmdirector commands that run torch for long
 
@@ -50,3 +52,33 @@ def auto_threads(others: int | None = None) -> tuple[int, str]:
     return threads, (f"{len(pids)} other mmdirector run(s) on this machine{' (pid ' + ', '.join(map(str, pids)) + ')' if others is None else ''}: "
                      f"this one takes {threads} of the {cores} cores (threads=0); give each run threads=N "
                      f"to choose, e.g. threads={max(1, cores // (len(pids) + 1))} for all of them")
+
+
+class SharedThreads:
+    """threads=0, kept up to date: torch's thread count is auto_threads()'s when made and again at
+    `check()`s at least `every` seconds apart, so that a run that started alone gives up cores to
+    a run started beside it (and takes them back when it ends); each change is said once."""
+
+    def __init__(self, every: float = 15.0, say=print, prefix: str = "train"):
+        self.every, self.say, self.prefix = every, say, prefix
+        self.last = time.monotonic()
+        self.apply(first=True)
+
+    def apply(self, first: bool = False, others: int | None = None):
+        import torch
+        threads, note = auto_threads(others)
+        changed = threads != torch.get_num_threads()
+        if changed:
+            torch.set_num_threads(threads)
+        if first and note:
+            self.say(f"{self.prefix}: note: {note}")
+        elif changed and not first:
+            self.say(f"{self.prefix}: note: now {threads} torch thread(s): "
+                     + (note or "no other mmdirector run on this machine any more"))
+        return threads
+
+    def check(self):
+        now = time.monotonic()
+        if now - self.last >= self.every:
+            self.last = now
+            self.apply()

@@ -784,6 +784,34 @@ def test_threads_0_shares_the_cores_with_the_other_runs(tmp_path):
     assert threads == max(1, n // 2) and "1 other mmdirector run" in note and f"threads={threads}" in note
 
 
+def test_threads_0_follows_the_other_runs_as_they_come_and_go(monkeypatch):
+    """A run that started alone gives up cores when another starts beside it, and takes them back
+    when it ends; each change is said once, and checks come at most every `every` seconds."""
+    from mmdirector import cores
+    before = torch.get_num_threads()
+    others = {"n": 0}
+    monkeypatch.setattr(cores, "auto_threads", lambda o=None: (2 if others["n"] == 0 else 1,
+                                                                "" if others["n"] == 0 else "1 other mmdirector run"))
+    said = []
+    try:
+        shared = cores.SharedThreads(every=0.0, say=said.append)
+        assert torch.get_num_threads() == 2 and said == []
+        others["n"] = 1
+        shared.check()
+        assert torch.get_num_threads() == 1 and said == ["train: note: now 1 torch thread(s): 1 other mmdirector run"]
+        shared.check()
+        assert len(said) == 1  # no change, nothing said
+        others["n"] = 0
+        shared.check()
+        assert torch.get_num_threads() == 2 and said[-1].endswith("no other mmdirector run on this machine any more")
+        slow = cores.SharedThreads(every=3600.0, say=said.append)
+        others["n"] = 1
+        slow.check()
+        assert torch.get_num_threads() == 2  # not yet due
+    finally:
+        torch.set_num_threads(before)
+
+
 def test_demos_of_another_scene_are_refused_naming_the_key(tmp_path, demos):
     """Empty's demos (no laser) for ObstacleBase (32 rays): a one-line error naming the folder and
     the key, before pre-training."""

@@ -183,14 +183,12 @@ class Trainer:
         self.variant = get_variant(opts.agent, opts.env)
         self.device = resolve_device(opts.device)
         self.wm_cfg = run_wm_config(self.run, opts, self.device)  # wm.amp=auto: chosen once per run
+        self.shared_threads = None
         if opts.threads:
             torch.set_num_threads(opts.threads)
-        else:  # not every core when other runs already hold them (mmdirector/cores.py)
-            from mmdirector.cores import auto_threads
-            threads, note = auto_threads()
-            torch.set_num_threads(threads)
-            if note:
-                print(f"train: note: {note}")
+        else:  # not every core when other runs hold them, followed as they come and go (mmdirector/cores.py)
+            from mmdirector.cores import SharedThreads
+            self.shared_threads = SharedThreads(prefix="eval" if evaluation else "train")
         os.makedirs(self.run, exist_ok=True)
         if not evaluation:
             try:  # one trainer per run folder: a second would overwrite its checkpoint and episodes
@@ -340,6 +338,8 @@ class Trainer:
     # ---------------------------------------------------------------------- updates
     def update(self, pretrain: bool):
         c = self.counters
+        if self.shared_threads is not None:
+            self.shared_threads.check()
         if c["updates"] % self.opts.stage_goal_every == 0 and self.beh_cfg.demos_as_goals:  # de, no: no stage goals
             self.agent.update_stage_goals(self.demos)
         if pretrain:
