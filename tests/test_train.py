@@ -847,6 +847,9 @@ def test_wm_amp_auto_is_chosen_once_per_run_and_kept_on_resume(tmp_path, demos, 
         assert f"wm.amp=auto chose {word} when" in capsys.readouterr().out
         assert option_differences(opts.run_dir, opts) == []
     run = tmp_path / "True" / "run"
+    for given, same in (("true", True), ("false", False)):  # compared by what they resolve to, not as given
+        other = override(_opts(tmp_path / "True", demos, steps=0, pretrain_updates=0), {"wm.amp": given})
+        assert (option_differences(str(run), other) == []) is same
     path = run / "worldmodel.json"
     path.write_text(json.dumps({**json.loads(path.read_text()), "amp": True}))  # as older folders hold it
     opts = override(_opts(tmp_path / "True", demos, steps=0, pretrain_updates=0), {"wm.amp": "auto"})

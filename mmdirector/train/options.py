@@ -222,7 +222,9 @@ def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS, p
     from opts, except the top-level keys in ignore, and for the keys in presence (locations, such
     as a probe folder) only whether they are set: the options as given (config.json) and, so that
     a preset or variant default changed since the run started is not taken over silently, the
-    resolved world-model and behaviour options (worldmodel.json, behavior.json) where present.
+    resolved world-model and behaviour options (worldmodel.json, behavior.json) where present; a
+    wm.* or beh.* option is then compared by what it resolved to, not as given (wm.amp=true given
+    and wm.amp=auto resolving to true are the same run).
     Keys a folder predates count with their LEGACY_BEHAVIOR values (with_legacy_behavior)."""
     old = with_legacy_behavior(folder, load_run_options(folder))
     opts = with_legacy_behavior(folder, opts)
@@ -230,10 +232,12 @@ def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS, p
     def differs(k):
         return bool(old[k]) != bool(new.get(k)) if k in presence else old[k] != new.get(k)
 
-    given = [k for k in sorted(old) if k.split(".")[0] not in ignore and differs(k)]
+    files = list(_resolved_files(folder, opts))
+    covered = {f"{prefix}.{k}" for prefix, _, saved, _ in files for k in saved}  # compared as resolved, below
+    given = [k for k in sorted(old) if k.split(".")[0] not in ignore and k not in covered and differs(k)]
     diff = [f"{k}={old[k]!r} here, {new.get(k)!r} now" for k in given]
-    for prefix, name, saved, now in _resolved_files(folder, opts):
+    for prefix, name, saved, now in files:
         if prefix not in ignore:
             diff += [f"{prefix}.{k}={saved[k]!r} here, {now[k]!r} now (resolved, {name})" for k in sorted(saved)
-                     if k in now and saved[k] != now[k] and f"{prefix}.{k}" not in given]
+                     if k in now and saved[k] != now[k]]
     return diff
