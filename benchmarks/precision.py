@@ -1,6 +1,6 @@
 """fp32 against bf16 autocast (`wm.amp`), part by part, interleaved, with the FLOPs behind each part.
 
-    .venv/bin/python benchmarks/precision.py [--preset cpu] [--threads 2] [--rounds 5] [--out results]
+    .venv/bin/python benchmarks/precision.py [--preset cpu] [--threads 2] [--rounds 5] [--out results] [--device cuda]
 
 One agent per precision, the same initial weights and the same synthetic replay batch (the
 preset's shape; the cost does not depend on the pixel values). Each round times, for fp32 and then
@@ -72,16 +72,22 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--out", default="results")
+    ap.add_argument("--device", default="cpu", help="cpu or cuda (benchmarks/gpu_check.sh)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     kind, model = cpu_kind()
+    cuda = args.device.startswith("cuda")
+    if cuda:  # the GPU's name for the file and the page; times wait for the kernels (synchronize)
+        model = torch.cuda.get_device_name(args.device)
+        kind = "cuda_" + "".join(c if c.isalnum() else "_" for c in model).strip("_").lower()
+    sync = torch.cuda.synchronize if cuda else (lambda: None)
     agents, fns = {}, {}
     for name, amp in (("fp32", False), ("bf16", True)):
         torch.manual_seed(0)
         cfg = dataclasses.replace(resolve(args.preset), amp=amp)
         beh = dataclasses.replace(BehaviorConfig(), **BEHAVIOR_PRESETS[args.preset])
-        agents[name] = Agent(cfg, beh, 0)
-        batch = to_torch(synthetic_batch(cfg, 0, np.random.default_rng(0)))
+        agents[name] = Agent(cfg, beh, 0, args.device)
+        batch = to_torch(synthetic_batch(cfg, 0, np.random.default_rng(0)), args.device)
         fns[name] = parts(agents[name], batch, beh.starts)
         for fn in fns[name].values():  # warm-up (oneDNN primitives, allocator)
             fn()
@@ -100,8 +106,10 @@ def main():
     for _ in range(args.rounds):  # interleaved: fp32 then bf16 within each round
         for name in fns:
             for part, fn in fns[name].items():
+                sync()
                 t = time.perf_counter()
                 fn()
+                sync()
                 times[name][part].append(time.perf_counter() - t)
     rows = []
     for part in fns["fp32"]:
@@ -114,7 +122,7 @@ def main():
                  bf16_gflops=total["gflop"] / total["bf16_s"], speedup=total["fp32_s"] / total["bf16_s"])
     rows.append(total)
     meta = {"command": f"python benchmarks/precision.py --preset {args.preset} --threads {args.threads} "
-                       f"--rounds {args.rounds}", "preset": args.preset, "threads": args.threads,
+                       f"--rounds {args.rounds}" + (f" --device {args.device}" if cuda else ""), "device": args.device, "preset": args.preset, "threads": args.threads,
             "rounds": args.rounds, "cpu_kind": kind, "cpu_model": model, "torch": torch.__version__,
             "mkldnn_bf16": bool(torch.ops.mkldnn._is_mkldnn_bf16_supported()) if hasattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported") else None}
     os.makedirs(args.out, exist_ok=True)
@@ -122,9 +130,11 @@ def main():
     with open(base + ".json", "w") as f:
         json.dump({"meta": meta, "rows": rows, "bf16_gflop": flops["bf16"]}, f, indent=2)
     with open(base + ".md", "w") as f:
+        where = (f"GPU: {model}, torch {torch.__version__} (CUDA {torch.version.cuda})" if cuda else
+                 f"CPU: {model} ({kind}; oneDNN bf16: {meta['mkldnn_bf16']}), {args.threads} threads, torch "
+                 f"{torch.__version__}")
         f.write(f"# fp32 against bf16 autocast, preset `{args.preset}`\n\n`{meta['command']}`\n\n"
-                f"CPU: {model} ({kind}; oneDNN bf16: {meta['mkldnn_bf16']}), {args.threads} threads, torch "
-                f"{torch.__version__}. Medians of {args.rounds} interleaved rounds; GFLOP from FlopCounterMode "
+                f"{where}. Medians of {args.rounds} interleaved rounds; GFLOP from FlopCounterMode "
                 f"(forward and backward, fp32 run).\n\n"
                 "First layers: the GFLOP of the first dense layer of every MLP in the part (for the policies: over the 1024-wide state "
                 "features and the goal, in every actor, critic and slow critic), forward and backward.\n\n"
