@@ -35,8 +35,8 @@ COMMANDS = {
                "curves, arm-selection maps, Table II, failures, ablations of a sweep folder -> report/index.html"),
     "reproduce": ("mmdirector.experiments.reproduce", "ReproduceOptions", "reproduce_command",
                   "the paper's comparison as one declared grid (sweep), its canonical results -> results/paper/"),
-    "analyze": (None, None, None, "analyze NAME ...: selection (arm selection at fixed base poses against the "
-                                  "oracle), paired (two evaluations, sign test), failures (the failure breakdown)"),
+    "analyze": (None, None, None, "analyze NAME ...: selection, paired, failures, far-arm, first-arm, "
+                                  "selection-sequences, compare, demo-stats, wm-quality (`mmdirector analyze` lists them)"),
 }
 # `mmdirector analyze NAME`: name -> (module, options dataclass, function, one-line help)
 ANALYSES = {
@@ -46,6 +46,18 @@ ANALYSES = {
                "two evaluations on the same start poses: successes, the episodes only one solved, the sign test"),
     "failures": ("mmdirector.experiments.analyses", "FailuresOptions", "failures_command",
                  "the paper's failure breakdown of evaluation traces files (held=true: held base, stalled arm)"),
+    "far-arm": ("mmdirector.experiments.analyses", "FarArmOptions", "far_arm_command",
+                "the arm selections at 0.8 m or more from the goal in traces files, and which the oracle accepts"),
+    "first-arm": ("mmdirector.experiments.analyses", "FirstArmOptions", "first_arm_command",
+                  "success by the base-goal distance of the first arm selection (yaw=true: and by its aim)"),
+    "selection-sequences": ("mmdirector.experiments.analyses", "SelectionSequencesOptions", "selection_sequences_command",
+                            "each evaluation episode's selections as one line of characters, failures by shape"),
+    "compare": ("mmdirector.experiments.analyses", "CompareOptions", "compare_command",
+                "several training runs' success curves on one plot (out=PNG runs=A=label,B)"),
+    "demo-stats": ("mmdirector.experiments.analyses", "DemoStatsOptions", "demo_stats_command",
+                   "the demonstration table of a folder of datasets (root=), or the expert's hand-over (handover=)"),
+    "wm-quality": ("mmdirector.experiments.wm_quality", "WmQualityOptions", "wm_quality_command",
+                   "a run's reward / collision predictions on held-out demos and probes (run=RUN demos=DIR|split)"),
 }
 
 
@@ -57,7 +69,8 @@ def _load(entry):
 
 def analyses_usage() -> str:
     lines = ["usage: mmdirector analyze NAME [key=value ...]", "", "analyses:"]
-    lines += [f"  {n:<12} {h}" for n, (_, _, _, h) in ANALYSES.items()]
+    width = max(map(len, ANALYSES)) + 1
+    lines += [f"  {n:<{width}} {h}" for n, (_, _, _, h) in ANALYSES.items()]
     lines += ["", "`mmdirector analyze NAME --help` lists an analysis' options."]
     return "\n".join(lines)
 

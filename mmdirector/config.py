@@ -16,9 +16,11 @@ import re
 import typing
 
 
-def option(default, text: str, **kw):
-    """A dataclass field with its help text (shown by `mmdirector COMMAND --help`)."""
-    return dataclasses.field(default=default, metadata={"help": text}, **kw)
+def option(default, text: str, file: bool = False, **kw):
+    """A dataclass field with its help text (shown by `mmdirector COMMAND --help`); file=True marks
+    an option that names a file to write (out=FILE.json), which check_folder_options leaves alone
+    whatever its name."""
+    return dataclasses.field(default=default, metadata={"help": text, **({"file": True} if file else {})}, **kw)
 
 
 class ConfigError(ValueError):
@@ -40,7 +42,8 @@ def check_seed_threads(opts):
 
 
 # Options that name a folder (a command writes into or reads from it): one that is an existing
-# file, or lies under one, is a one-line error before the command starts (mmdirector/cli.py).
+# file, or lies under one, is a one-line error before the command starts (mmdirector/cli.py); an
+# option declared with option(..., file=True) names a file and is not checked.
 FOLDER_OPTIONS = ("out", "run", "demos", "probes", "dir", "export")
 
 
@@ -49,7 +52,7 @@ def check_folder_options(opts):
     is a file or lies under one (it cannot be a folder: the command would crash when it makes it)."""
     for f in dataclasses.fields(opts):
         value = getattr(opts, f.name)
-        if f.name not in FOLDER_OPTIONS or not isinstance(value, str) or not value:
+        if f.name not in FOLDER_OPTIONS or f.metadata.get("file") or not isinstance(value, str) or not value:
             continue
         path = os.path.normpath(value)
         while path and path not in (os.sep, "."):

@@ -17,7 +17,7 @@ from mmdirector.sim import actions as action_table
 from mmdirector.train.episodes import BASE_MASK, evaluation_episodes
 from mmdirector.train.loop import trainer_on_copy
 
-BINS = ((0.0, 0.5), (0.5, 0.6), (0.6, 0.7), (0.7, 0.8), (0.8, np.inf))  # metres, as first_arm_distance.py
+BINS = ((0.0, 0.5), (0.5, 0.6), (0.6, 0.7), (0.7, 0.8), (0.8, np.inf))  # metres, as `mmdirector analyze first-arm`
 
 
 def delay_arm(agent, delay: int):

@@ -30,8 +30,14 @@ report_one() {
 # counts FOLDER TRACES...: FOLDER/failure_counts.txt (with the held base, scripts/failure_counts.py)
 counts() { local f=$1; shift; "$PY" scripts/failure_counts.py --held "$@" 2>&1 | grep -v "argv\[0\]" > "$f/failure_counts.txt"; }
 
-# far_arms FOLDER TRACES...: FOLDER/far_arm_selections.txt (scripts/far_arm_selections.py)
-far_arms() { local f=$1; shift; "$PY" scripts/far_arm_selections.py "$@" 2>&1 | grep -v "argv\[0\]" > "$f/far_arm_selections.txt"; }
+# commas A B ...: "A,B,..." (the comma list of a traces= option; empty arguments left out)
+commas() { local IFS=,; echo "$*"; }
+
+# far_arms FOLDER TRACES...: FOLDER/far_arm_selections.txt (`mmdirector analyze far-arm`, one JSON line a file)
+far_arms() { local f=$1; shift; "$M" analyze far-arm traces="$(commas "$@")" 2>&1 | grep -v "argv\[0\]" > "$f/far_arm_selections.txt"; }
+
+# first_arms FOLDER TRACES...: FOLDER/first_arm_distance.txt (`mmdirector analyze first-arm`)
+first_arms() { local f=$1; shift; "$M" analyze first-arm traces="$(commas "$@")" 2>&1 | grep -v "argv\[0\]" > "$f/first_arm_distance.txt"; }
 
 # near_misses FOLDER TRACES...: FOLDER/near_misses.txt (scripts/near_misses.py --list)
 near_misses() { local f=$1; shift; "$PY" scripts/near_misses.py --list "$@" 2>&1 | grep -v "argv\[0\]\|pybullet build" > "$f/near_misses.txt"; }
@@ -71,8 +77,7 @@ seed2_variant() {
   } > "$f/paired.txt"
   counts "$f" $u/*.npz
   far_arms "$f" $u/final_*.npz $ev
-  "$PY" scripts/first_arm_distance.py $u/final_*.npz $ev $p/final_00030000.npz $p/eval_00030000.npz 2>&1 \
-    | grep -v "argv\[0\]" > "$f/first_arm_distance.txt"
+  first_arms "$f" $u/final_*.npz $ev $p/final_00030000.npz $p/eval_00030000.npz
   if [ -n "$ev" ]; then near_misses "$f" "$ev" "$p/eval_00030000.npz"; fi
 }
 
@@ -133,6 +138,6 @@ variant() {
   pair_seeds "$f/runs/obstacle_base_${agent}_s{s}/eval_traces" "$what" --baseline "" "$base" "$@" > "$f/paired.txt"
   counts "$f" "${traces[@]}" "${others[@]}"
   far_arms "$f" "${traces[@]}" "${others[@]}"
-  "$PY" scripts/first_arm_distance.py "${traces[@]}" "${others[@]}" 2>&1 | grep -v "argv\[0\]" > "$f/first_arm_distance.txt"
+  first_arms "$f" "${traces[@]}" "${others[@]}"
   if [ ${#evals[@]} -gt 0 ]; then near_misses "$f" "${evals[@]}" "${default_evals[@]}"; fi
 }

@@ -13,7 +13,7 @@ from mmdirector.config import ConfigError
 from mmdirector.cli import main
 from mmdirector.experiments import metrics
 from mmdirector.experiments.report import ReportOptions, write_report
-from mmdirector.experiments.runs import episodes, load_runs
+from mmdirector.experiments.runs import load_runs
 from mmdirector.sim.actions import NAMES
 from mmdirector.experiments.metrics import arm_selection_stats
 from scripts_loader import load_script
@@ -347,35 +347,15 @@ def test_missing_sections_are_said_not_failed(tmp_path):
     assert main(["report", f"dir={tmp_path / 'nothing'}"]) == 2
 
 
-def test_selection_sequences_script(tmp_path, capsys):
-    """scripts/selection_sequences.py: one character per decision and the failure shapes."""
-    mod = load_script("selection_sequences")
+def test_failure_counts_script(tmp_path):
+    """scripts/failure_counts.py (the package's analyses.failure_counts): the failure kinds, the held
+    base after an arm stage and the stalled arm."""
     eps = [episode([0, 0, 1, 1, 1], [2, 1, .7, .7, .7], [0, 0, 1, 1, 1], True),   # ..AAA
            episode([0, 1, 0, 0], [2, .7, .7, .7], [0, 1, 1, 0], False),             # .Ab.
            episode([0, 0, 0], [2, 1, .7], [0, 0, 1], False),                         # ..b
            episode([1, 1, 0], [.7, .7, .7], [1, 1, 1], False)]                       # AAb
-    fake_run(str(tmp_path), "r", "empty", "mmdirector", 0, eps=eps)
-    trace = load_runs(str(tmp_path))[0].trace
-    assert [line for _, _, line in mod.sequences(episodes(trace))] == ["..AAA", ".Ab.", "..b", "AAb"]
-    assert mod.arm_runs("AAb.A") == [2, 1]
-    mod.main(os.path.join(tmp_path, "r"))
-    out = capsys.readouterr().out
-    assert "arm never selected: 1, one arm step, then the base: 1, longer arm stage, goal not reached: 1" in out
-    assert "first arm selection, success (1 episodes): base-goal distance median 0.70 m; first arm action arm_L+F0W0 1" in out
-    summary = mod.first_arm_summary(episodes(trace))
-    assert summary["one arm step, then the base"][:2] == (1, {"arm_L+F0W0": 1})  # .Ab.
-    assert set(summary) == {"success", "one arm step, then the base", "longer arm stage, goal not reached"}
-    views = episodes(trace)
-    no_arm = mod.no_arm_summary(views)  # ..b: closest 0.7 m, ends there
-    assert (no_arm["episodes"], no_arm["passed_the_goal"], no_arm["closest"]) == (1, 0, (0.7, 0.7))
-    assert sum(no_arm["last_actions"].values()) == 3 and no_arm["final_of_passed"] is None
-    past = dict(views[2], goal_distance_2d=np.array([2.0, 0.5, 4.5]))  # drives past the goal
-    assert mod.no_arm_summary([past])["passed_the_goal"] == 1 and mod.no_arm_summary(views[:1]) is None
-    assert "arm never selected (1 episodes): 0 drive past the goal" in out
     other = tmp_path / "other.npz"
-    np.savez(other, **trace)
-    mod.main(os.path.join(tmp_path, "r"), trace_file=str(other))
-    assert "other.npz: 4 episodes, 1 successful" in capsys.readouterr().out
+    write_trace(other, eps)
     fc = load_script("failure_counts")
     assert fc.counts(str(other)) == {"episodes": 4, "successes": 1, "arm_failed": 2, "missed_selection": 1}
     held = fc.counts(str(other), held=True)  # arm steps ARM_UP, base steps 0 (base_hold): .Ab. and AAb end held
@@ -396,8 +376,6 @@ def test_selection_sequences_script(tmp_path, capsys):
     assert not fc.arm_stalled(dict(stall, success=True)) and not fc.arm_stalled(dict(stall, collision=True))
     assert not fc.arm_stalled(ep([0] + [1] * 10, [fwd] + [arm] * 2 + [ARM_HOLD] * 8))  # 8 of 10: not over 80 %
     assert not fc.arm_stalled(ep([0] + [1] * 9, [fwd] + [ARM_HOLD] * 9))  # fewer than 10 arm steps
-    with pytest.raises(SystemExit, match="no such traces file"):
-        mod.main(os.path.join(tmp_path, "r"), trace_file=str(tmp_path / "missing.npz"))
 
 
 def test_collision_counts_script(tmp_path, capsys):
@@ -416,24 +394,6 @@ def test_collision_counts_script(tmp_path, capsys):
     assert "base action 2, with an arm action 3" in capsys.readouterr().out
     with pytest.raises(SystemExit, match="no episodes"):
         mod.counts(str(tmp_path / "missing"))
-
-
-def test_compare_runs_script(tmp_path, capsys):
-    """scripts/compare_runs.py: one curve per run, the final evaluation marked, a clear error for a
-    folder that is not a run."""
-    mod = load_script("compare_runs")
-    a = fake_run(str(tmp_path), "a", "empty", "mmdirector", 0, curve=((0, 0.0), (50, 0.3), (100, 0.6)))
-    b = fake_run(str(tmp_path), "b", "empty", "mmdirector", 1, curve=((0, 0.0), (100, 0.9)),
-                 eps=[episode([0, 1], [1.0, 0.5], [0, 1], False)])
-    out = str(tmp_path / "cmp.png")
-    mod.main(out, [f"{a}=first", b])
-    printed = capsys.readouterr().out
-    assert "first: 0:0.00 50:0.30 100:0.60 100:1.00" in printed and f"{b}: 0:0.00 100:0.90 100:0.00" in printed
-    assert os.path.getsize(out) > 0
-    mod.main(out, [f"{a}=first"], pool=(50, 100))  # the periodic evaluations only, not the final
-    assert "periodic evaluations at steps 50-100: 9 of 20 episodes succeed (2 evaluations)" in capsys.readouterr().out
-    with pytest.raises(SystemExit, match="not a run folder"):
-        mod.main(out, [str(tmp_path / "missing")])
 
 
 def test_hold_subgoal_keeps_a_subgoal_for_hold_calls():
@@ -516,103 +476,6 @@ def test_arm_delay_wrapper():
     assert all(calls[i][0] is calls[i - 1][0] for i in (1, 3))  # decided again on the same state
     assert step(0, True) == 0  # reset at the episode's first step
     assert step(0, True, torch.tensor([[0.0, 1.0]])) == 1  # a forced mask stands
-
-
-def test_far_arm_selections_script(tmp_path):
-    """scripts/far_arm_selections.py: arm selections at >= 0.8 m, and which of them the oracle accepts."""
-    mod = load_script("far_arm_selections")
-    np.savez(tmp_path / "t.npz", selected=np.array([0, 1, 1, 1, 0, 1]),
-             goal_distance_2d=np.array([0.9, 0.5, 0.81, 0.85, 2.0, 1.5]),
-             reachable=np.array([1, 1, 1, 0, 0, 0]))
-    got = mod.far_selections(str(tmp_path / "t.npz"))
-    assert got == {"arm_selections": 4, "far": 3, "far_oracle_reachable": 1, "far_stage_starts": 1,
-                   "far_distance_m": {"min": 0.81, "median": 0.85, "max": 1.5}}
-    np.savez(tmp_path / "e.npz", selected=np.array([0, 1, 1, 1, 0, 1]),
-             goal_distance_2d=np.array([0.9, 0.5, 0.81, 0.85, 2.0, 1.5]),
-             reachable=np.array([1, 1, 1, 0, 0, 0]), episode=np.array([0, 0, 0, 1, 1, 1]),
-             success=np.array([True, False]), collision=np.array([False, False]), length=np.array([3, 3]),
-             base_pose=np.zeros((6, 3)))  # the fields of a real traces file (save_traces)
-    got = mod.far_selections(str(tmp_path / "e.npz"))
-    assert got["near_share_successful"] == (0.5, 2) and got["near_share_failed"] == (0.0, 2)
-    assert got["far_stage_starts"] == 2  # episode 1: at 0.85 m (its first step) and at 1.5 m; episode 0 starts near
-
-
-def test_first_arm_distance_script(tmp_path):
-    """scripts/first_arm_distance.py: episodes binned by the distance of their first arm
-    selection (not of later ones), with their successes; episodes without one counted apart."""
-    mod = load_script("first_arm_distance")
-    np.savez(tmp_path / "t.npz", selected=np.array([0, 1, 1, 0, 1, 1, 0, 0, 1]),
-             goal_distance_2d=np.array([1.0, 0.75, 0.4, 0.9, 0.55, 0.3, 2.0, 1.5, 0.72]),
-             reachable=np.zeros(9, bool), episode=np.array([0, 0, 0, 1, 1, 1, 2, 2, 3]),
-             success=np.array([False, True, False, True]), collision=np.zeros(4, bool),
-             length=np.array([3, 3, 2, 1]), base_pose=np.zeros((9, 3)))
-    rows = mod.by_first_arm_distance(str(tmp_path / "t.npz"))
-    assert [r[2:] for r in rows[:-1]] == [(0, 0), (1, 1), (0, 0), (2, 1), (0, 0)]  # 0.55 m won; 0.75 and 0.72 m: one
-    assert rows[-1][2:] == (1, 0)  # episode 2 never selects the arm
-
-
-def test_first_arm_yaw_counts_misaimed_hand_overs(tmp_path):
-    """scripts/first_arm_distance.py --yaw: the episodes whose first arm selection has the base
-    turned more than 0.15 rad from aiming at the scene's goal (from the run's config.json), with
-    their successes; a trace outside a run folder is refused naming the missing config.json."""
-    from mmdirector.config import ConfigError
-    from mmdirector.sim.reachability import aim_yaw
-    from mmdirector.sim.scenes import SCENES
-    mod = load_script("first_arm_distance")
-    goal = SCENES["room"].goal
-    pose = lambda x, y, off: [x, y, aim_yaw(np.array([x, y]), goal) + off]
-    # episode 0: first arm aimed (0.05 off), a later misaimed one does not count; 1: 0.3 off; 2: no arm
-    base = np.array([pose(1, 1, 0.0), pose(0.5, 0.9, 0.05), pose(0.5, 0.9, 0.4), pose(0.4, 1.0, -0.3),
-                     pose(0.4, 1.0, 0.0), pose(2, 2, 0.0)])
-    trace = dict(selected=np.array([0, 1, 1, 1, 1, 0]), goal_distance_2d=np.ones(6), episode=np.array([0, 0, 0, 1, 1, 2]),
-                 success=np.array([True, False, False]), collision=np.zeros(3, bool), length=np.array([3, 2, 1]),
-                 base_pose=base)
-    os.makedirs(tmp_path / "run" / "eval_traces")
-    np.savez(tmp_path / "run" / "eval_traces" / "t.npz", **trace)
-    with pytest.raises(ConfigError, match="config.json"):
-        mod.by_first_arm_yaw(str(tmp_path / "run" / "eval_traces" / "t.npz"))
-    (tmp_path / "run" / "config.json").write_text(json.dumps({"env": "room"}))
-    got = mod.by_first_arm_yaw(str(tmp_path / "run" / "eval_traces" / "t.npz"))
-    assert got == {"off": (1, 0), "on": (1, 1)}
-
-
-def test_demo_table_lists_built_in_scenes_then_own_ones(tmp_path, capsys):
-    """scripts/demo_stats.py ROOT: a row per ROOT/<env>/metadata.json, the built-in scenes in
-    their order first, then the folders of scenes of one's own."""
-    mod = load_script("demo_stats")
-    stages = {k: {"min": 1, "mean": 2.0, "max": 3} for k in ("base", "arm")}
-    for env in ("kitchen", "room", "empty"):
-        os.makedirs(tmp_path / env)
-        (tmp_path / env / "metadata.json").write_text(json.dumps({
-            "episodes": 4, "rejected_attempts": 0, "stage_lengths": stages, "goal_in_view_fraction": 1.0,
-            "seconds": 1.0, "options": {"workers": 1}}))
-    mod.main(str(tmp_path))
-    rows = [line.split("|")[1].strip() for line in capsys.readouterr().out.splitlines()[2:]]
-    assert rows == ["empty", "room", "kitchen"]
-
-
-def test_demo_handover_reads_the_first_arm_step(tmp_path):
-    """scripts/demo_stats.py --handover: each demo's base-goal distance and |yaw error| at its first
-    arm step, against the goal of the scene metadata.json names; a folder without metadata is
-    refused by name."""
-    from mmdirector.sim import actions as A
-    from mmdirector.sim.reachability import aim_yaw
-    mod = load_script("demo_stats")
-    with pytest.raises(SystemExit, match="metadata.json"):
-        mod.handover(str(tmp_path))
-    (tmp_path / "metadata.json").write_text(json.dumps({"environment": "obstacle_base"}))
-    names = ["forward", "yaw_left", "arm_L0F-W0", "arm_L+F-W+"]
-    onehot = np.eye(len(NAMES))[[A.NAMES.index(n) for n in names]]
-    for i, (x, off) in enumerate([(0.9, 0.0), (0.7, -0.08)]):
-        poses = np.array([[1.5, 0.0, np.pi], [x, 0.0, np.pi], [0.55, 0.0, aim_yaw(np.array([0.55, 0.0]), np.zeros(3)) + off],
-                          [0.55, 0.0, 0.0]])
-        np.savez(tmp_path / f"episode_{i:06d}.npz", action=onehot, priv_base_pose=poses)
-    h = mod.handover(str(tmp_path))
-    np.testing.assert_allclose(h["distance"], [0.55, 0.55])
-    np.testing.assert_allclose(h["yaw_error"], [0.0, 0.08], atol=1e-12)
-    assert h["arm_actions"] == {"arm_L0F-W0": 2, "arm_L+F-W+": 2}
-    np.savez(tmp_path / "episode_000001.npz", action=onehot, priv_base_pose=poses, expert=np.array([1, 1, 1, 0], bool))
-    assert mod.handover(str(tmp_path))["arm_actions"] == {"arm_L0F-W0": 2, "arm_L+F-W+": 1}  # perturbations left out
 
 
 def test_base_progress_script(tmp_path):

@@ -157,11 +157,14 @@ def test_imagined_reachability_script_on_a_trained_run(resumed, tmp_path):
     _check_imagined_reachability_script(str(resumed[0]), tmp_path)
 
 
-def test_wm_quality_script_on_a_trained_run(resumed, demos):
-    """scripts/wm_quality.py on a training run: its world model after RL, on the run's demos."""
+def test_wm_quality_on_a_trained_run(resumed, demos, tmp_path, capsys):
+    """`mmdirector analyze wm-quality` on a training run: its world model after RL, on the run's demos."""
     from mmdirector.data.episodes import list_episodes, load_dataset
     run, _, end = resumed
-    quality = load_script("wm_quality").main(str(run), demos)
+    out = tmp_path / "quality.json"
+    assert main(["analyze", "wm-quality", f"run={run}", f"demos={demos}", f"out={out}"]) == 0
+    assert f"{run} at 90 env steps: demos only P/R posterior" in capsys.readouterr().out
+    quality = json.loads(out.read_text())
     probes = len(list_episodes(os.path.join(demos, "probes")))
     assert (quality["env_steps"], quality["updates"], quality["demos"]) == (90, end["updates"], 2)
     assert quality["probes"] == quality["near_miss"]["episodes"] == probes > 0

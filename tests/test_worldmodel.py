@@ -21,7 +21,6 @@ from mmdirector.worldmodel.model import WorldModel, cpu_has_fast_bf16
 from mmdirector.worldmodel.networks import MLP, ConvDecoder, ConvEncoder, conv_sizes
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, resolve
 from mmdirector.worldmodel.rssm import RSSM, categorical_kl, kl_balance
-from scripts_loader import load_script
 
 A = actions.NUM_ACTIONS
 TINY = PRESETS["tiny"]
@@ -438,18 +437,19 @@ def test_pretrain_command_runs_and_resumes(tmp_path, episodes):
     assert load_checkpoint(str(run / "checkpoint.pt"))["step"] == 8
     steps = [r["step"] for r in read_metrics(str(run / "metrics.jsonl")) if "train/loss" in r]
     assert steps == [2, 4, 6, 8]
-    # scripts/wm_quality.py reads the pre-training run: its model on a folder of demos and probes
+    # `mmdirector analyze wm-quality` reads the pre-training run: its model on a folder of demos and probes
+    from mmdirector.experiments.wm_quality import wm_quality
     out = tmp_path / "quality.json"
-    report = load_script("wm_quality").main(str(run), str(demos), str(out))
+    report = wm_quality(str(run), str(demos), str(out))
     assert (report["updates"], report["env_steps"], report["demos"], report["probes"]) == (8, 0, 4, 1)
     assert json.loads(out.read_text())["reward"]["threshold"] == 0.7
     for mode in ("posterior", "openloop"):
         r = report["reward_demos_only"][mode]
         assert r["true_steps"] == sum(int((ep["reward"] > 0).sum()) for ep in episodes) and 0 <= r["recall"] <= 1
     assert report["near_miss"]["episodes"] == 1
-    report = load_script("wm_quality").main(str(run), "split")  # the run's own held-out demos and probes
+    report = wm_quality(str(run), "split")  # the run's own held-out demos and probes
     assert (report["demos"], report["probes"]) == (1, 1)
-    report = load_script("wm_quality").main(str(run), f"split:{run}")
+    report = wm_quality(str(run), f"split:{run}")
     assert (report["demos"], report["probes"]) == (1, 1)
     rewarded = [dict(episodes[0], reward=np.eye(24, dtype=np.float32)[5])]  # one success step, at 5
     preds = [{"reward": np.r_[np.zeros(4), 0.9, 0.2, 0.1, np.zeros(17)]}]
