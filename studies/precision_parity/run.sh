@@ -8,7 +8,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
-PY=${PYTHON:-.venv/bin/python}
 OUT=studies/precision_parity
 FP32=runs/sweep_paper_empty/empty_mmdirector_assisted_s0   # the reproduce grid's cell (fp32)
 BF16=runs/sweep_bf16/empty_mmdirector_assisted_s0
@@ -26,6 +25,6 @@ A=$(ls $FP32/eval_traces/eval_*.npz | tail -1); B=$(ls $BF16/eval_traces/eval_*.
 H=runs/heldout_empty_s1
 [ -f $H/metadata.json ] || "$M" demos env=empty episodes=20 probes=60 seed=1 out=$H workers=1
 for R in $FP32 $BF16; do
-  "$PY" scripts/wm_quality.py $R $H $OUT/wm_quality_$(basename $(dirname $R)).json
+  "$M" analyze wm-quality run=$R demos=$H out=$OUT/wm_quality_$(basename $(dirname $R)).json
 done
-"$PY" $OUT/table.py > $OUT/table.md
+.venv/bin/python $OUT/table.py > $OUT/table.md
