@@ -106,24 +106,11 @@ def _summary(metrics: dict) -> str:
     return ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in metrics.items())
 
 
-def check_demo_resolution(path: str, resolution: int, opts: TrainOptions):
-    """A ConfigError naming the demonstration folder where its images (episode file `path`) are not
-    the world model's resolution x resolution: training on them would crash at the first RL batch."""
-    try:
-        with np.load(path) as d:
-            shape = d["image"].shape[1:3]
-    except (OSError, ValueError, KeyError) as e:
-        raise ConfigError(f"{path}: not a readable demonstration episode ({e})") from None
-    if tuple(shape) != (resolution, resolution):
-        raise ConfigError(f"{os.path.dirname(path)} holds {shape[0]}x{shape[1]} images; preset {opts.preset!r} "
-                          f"trains on {resolution}x{resolution}. Give demos= a folder made with `mmdirector demos "
-                          f"resolution={resolution}`, or leave demos= out (the default folder, "
-                          f"data/demos/<env>[_<R>px], is made at the preset's resolution)")
-
-
-def check_dataset_shapes(episodes: list, folder: str, resolution: int, num_rays: int, option_name: str):
+def check_dataset_shapes(episodes: list, folder: str, resolution: int, num_rays: int, option_name: str,
+                         preset: str = ""):
     """A ConfigError naming the folder, the key and the shapes where an episode's observations do
-    not fit the run: image (T, R, R, 3), depth (T, R, R, 1), rays (T, the scene's beam count)."""
+    not fit the run: image (T, R, R, 3), depth (T, R, R, 1), rays (T, the scene's beam count).
+    Images of another resolution (demos of another preset) say how to make the right ones."""
     want = {"image": (resolution, resolution, 3), "depth": (resolution, resolution, 1), "rays": (num_rays,)}
     for i, ep in enumerate(episodes):
         for key, shape in want.items():
@@ -132,6 +119,11 @@ def check_dataset_shapes(episodes: list, folder: str, resolution: int, num_rays:
             got = tuple(ep[key].shape[1:])
             if key == "rays" and got == (0,) and num_rays == 0:
                 continue
+            if key == "image" and got != shape and len(got) == 3:
+                raise ConfigError(f"option {option_name!r}: {folder} holds {got[0]}x{got[1]} images; preset {preset!r} "
+                                  f"trains on {resolution}x{resolution}. Give {option_name}= a folder made with "
+                                  f"`mmdirector demos resolution={resolution}`, or leave {option_name}= out (the "
+                                  f"default folder, data/demos/<env>[_<R>px], is made at the preset's resolution)")
             if got != shape:
                 raise ConfigError(f"option {option_name!r}: {folder}: episode {i} has {key} of shape {got}, this run "
                                   f"needs {shape} ({'resolution' if key != 'rays' else 'the scene: rays'} "
@@ -152,7 +144,6 @@ def ensure_demos(opts: TrainOptions, resolution: int) -> str:
         found = []
     complete = finished(folder)
     if found and (complete or opts.demos):
-        check_demo_resolution(found[0], resolution, opts)
         if not complete:
             print(f"train: note: {folder} has no metadata.json; its {len(found)} episodes are used as they are "
                   f"(if a generation there was interrupted, delete the folder to make it again)")
@@ -209,7 +200,7 @@ class Trainer:
                           {"train_episode_length": self.env.max_steps, "eval_time_limit": self.eval_env.max_steps})
         self.demo_dir = ensure_demos(opts, res)
         self.demos = load_dataset(self.demo_dir, demo=True)
-        check_dataset_shapes(self.demos, self.demo_dir, res, self.env.num_rays, "demos")
+        check_dataset_shapes(self.demos, self.demo_dir, res, self.env.num_rays, "demos", opts.preset)
         self.rng = np.random.default_rng(opts.seed)
         self._seed(opts.seed)  # before the networks are built: each seed starts from its own initial weights
         self.agent = Agent(self.wm_cfg, self.beh_cfg, self.env.num_rays, self.device)
@@ -259,7 +250,7 @@ class Trainer:
         if shape != want:
             raise ConfigError(f"option 'probes': {folder} holds {shape[0]}x{shape[1]} images, the demonstrations "
                               f"{want[0]}x{want[1]}; collect the probes with resolution={want[0]}")
-        check_dataset_shapes(probes, folder, self.wm_cfg.resolution, self.env.num_rays, "probes")
+        check_dataset_shapes(probes, folder, self.wm_cfg.resolution, self.env.num_rays, "probes", self.opts.preset)
         return probes
 
     # ------------------------------------------------------------------------ state
