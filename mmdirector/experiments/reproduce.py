@@ -18,6 +18,7 @@ between the README_BEGIN and README_END markers).
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -129,19 +130,33 @@ def selection_scores(runs: list, compute: bool) -> dict:
     return out
 
 
+def run_arithmetic(folder: str) -> str:
+    """bf16 where the run folder's worldmodel.json says amp (true or "true"), else fp32."""
+    try:
+        with open(os.path.join(folder, "worldmodel.json")) as f:
+            amp = json.load(f).get("amp", False)
+    except (OSError, ValueError):
+        return "fp32"
+    return "bf16" if str(amp).lower() == "true" else "fp32"
+
+
 def summary(rows: list, table2: list, selections: dict, runs: list) -> str:
     """summary.md: per filled cell, success, arm-selecting trajectories, near share (per trajectory,
     pooled), first-arm ratio (table2.csv) and the fixed-pose precision / recall against
-    path_reachable (mean over the seeds analysed)."""
+    path_reachable (mean over the seeds analysed); arithmetic: fp32, or bf16 where the runs trained
+    with bf16 autocast (their worldmodel.json's amp)."""
     from mmdirector.experiments.tables import fmt
     from mmdirector.sim.scenes import scene_name
     t2 = {(t["env"], t["agent"], t["recipe"]): t for t in table2}
-    fixed = {}
+    fixed, arithmetic = {}, {}
     for r in runs:
+        if r.final is not None:
+            arithmetic.setdefault((r.env, r.agent, r.recipe), set()).add(run_arithmetic(r.folder))
         if r.folder in selections:
             fixed.setdefault((r.env, r.agent, r.recipe), []).append(selections[r.folder]["scores"]["vs_path_reachable"])
-    lines = ["| env | agent | recipe | seeds | success | trajectories with arm | near share | pooled near share | "
-             "first-arm ratio | fixed poses: precision / recall (seeds) |", "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| env | agent | recipe | seeds | arithmetic | success | trajectories with arm | near share | "
+             "pooled near share | first-arm ratio | fixed poses: precision / recall (seeds) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in rows:
         key = (scene_name(c["env"]), c["agent"], c["recipe"])
         if not c["seeds"] or key not in t2:
@@ -157,7 +172,8 @@ def summary(rows: list, table2: list, selections: dict, runs: list) -> str:
             except (TypeError, ValueError):
                 return None
         arm = f"{t['first_arm_trajectories']} / {t['trajectories']}"
-        lines.append(f"| {c['env']} | {c['agent']} | {c['recipe']} | {len(c['seeds'])} | {fmt(num('success_rate'))} | "
+        kinds = ", ".join(sorted(arithmetic.get(key, set()))) or "–"
+        lines.append(f"| {c['env']} | {c['agent']} | {c['recipe']} | {len(c['seeds'])} | {kinds} | {fmt(num('success_rate'))} | "
                      f"{arm} | {fmt(num('arm_near_mean'))} | {fmt(num('arm_near_share'))} | {fmt(num('first_arm_ratio'))} | "
                      f"{mean('precision')} / {mean('recall')} ({len(f)}) |")
     return "\n".join(lines) + "\n"
