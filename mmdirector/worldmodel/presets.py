@@ -48,7 +48,7 @@ class WorldModelConfig:
     grad_clip: float = option(100.0, "global-norm gradient clip (Director: 100)")
     weight_decay: float = option(1e-2, "decoupled weight decay (Director: 1e-2)")
     # execution
-    amp: str = option("false", "bf16 autocast of the world model and of the behaviour networks: true, false or auto "
+    amp: str = option("auto", "bf16 autocast of the world model and of the behaviour networks: true, false or auto "
                       "(bf16 on CUDA and on CPUs with oneDNN bf16 kernels, fp32 elsewhere, where bf16 is slower); "
                       "a run stores what auto chose when it is created (worldmodel.json) and keeps it")
     compile: bool = option(False, "torch.compile the per-step networks (slow to start)")
@@ -81,8 +81,9 @@ PRESETS = {
     "cpu": WorldModelConfig(resolution=64, deter=512, stoch=32, classes=16, hidden=512, cnn_depth=16,
                             mlp_layers=2, mlp_units=256, batch_size=16, seq_len=32, lr=3e-4),
     # Unit tests: milliseconds per update.
+    # (amp false: the tests give the same numbers on every CPU kind)
     "tiny": WorldModelConfig(resolution=16, deter=32, stoch=4, classes=4, hidden=32, cnn_depth=4,
-                             mlp_layers=1, mlp_units=32, batch_size=4, seq_len=8, lr=1e-3),
+                             mlp_layers=1, mlp_units=32, batch_size=4, seq_len=8, lr=1e-3, amp="false"),
 }
 
 
