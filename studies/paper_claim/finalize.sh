@@ -1,16 +1,21 @@
 #!/usr/bin/env bash
 # After run.sh: selection at fixed base poses (`mmdirector analyze selection`) of every run's latest
-# checkpoint, one figure and table of all of them, the sweep's report, and the runs' small files,
-# into studies/paper_claim/ (selection/, report/, runs/).
+# checkpoint, the report and the runs' small files, per sweep folder (fp32: runs/sweep_paper_empty;
+# bf16 autocast: runs/sweep_bf16), into studies/paper_claim/ (selection_<sweep>/, report_<sweep>/,
+# runs_<sweep>/), then table.md over both.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
-SWEEP=runs/sweep_paper_empty; HERE=studies/paper_claim
-runs=$(ls -d $SWEEP/empty_*_s* | paste -sd, -)
-"$M" analyze selection runs="$runs" out=$HERE/selection threads=1
-rm -rf $HERE/report $HERE/runs
-"$M" report dir=$SWEEP out=$HERE/report export=$HERE/runs maps=true >/dev/null
-for r in $SWEEP/empty_*_s*; do  # each run's own selection files beside its exported folder
-  mkdir -p $HERE/runs/$(basename $r)/analysis && cp -r $r/analysis/selection $HERE/runs/$(basename $r)/analysis/
+HERE=studies/paper_claim
+for SWEEP in runs/sweep_paper_empty runs/sweep_bf16; do
+  [ -d $SWEEP ] || continue
+  tag=$(basename $SWEEP)
+  runs=$(for r in $SWEEP/empty_*_s*; do [ -f $r/final_eval.json ] && echo $r; done | paste -sd, -)
+  "$M" analyze selection runs="$runs" out=$HERE/selection_$tag threads=1
+  rm -rf $HERE/report_$tag $HERE/runs_$tag
+  "$M" report dir=$SWEEP out=$HERE/report_$tag export=$HERE/runs_$tag maps=true >/dev/null
+  for r in ${runs//,/ }; do  # each run's own selection files beside its exported folder
+    mkdir -p $HERE/runs_$tag/$(basename $r)/analysis && cp -r $r/analysis/selection $HERE/runs_$tag/$(basename $r)/analysis/
+  done
 done
 .venv/bin/python $HERE/table.py $HERE   # table.md: Table II beside the fixed-pose scores

@@ -1,5 +1,6 @@
-"""One table, agent x recipe x environment: the report's Table II numbers (report/table2.csv) beside
-the fixed-pose selection scores (selection/selection.csv). Usage: python table.py STUDY_DIR"""
+"""One table, agent x recipe x precision: each sweep folder's Table II numbers
+(report_<sweep>/table2.csv) beside its fixed-pose selection scores (selection_<sweep>/selection.csv);
+fp32 runs in sweep_paper_empty, bf16 autocast in sweep_bf16. Usage: python table.py STUDY_DIR"""
 import csv
 import os
 import sys
@@ -17,18 +18,26 @@ def num(x, digits=3):
         return "–"
 
 
+SWEEPS = {"sweep_paper_empty": "fp32", "sweep_bf16": "bf16"}
+
+
 def main(here):
-    t2 = rows(os.path.join(here, "report", "table2.csv"))
-    sel = {(r["agent"], r["recipe"], r["env"]): r for r in rows(os.path.join(here, "selection", "selection.csv"))}
-    head = ["env", "agent", "recipe", "env steps", "success (episodes)", "trajectories with arm",
+    t2, sel = [], {}
+    for sweep, precision in SWEEPS.items():
+        if not os.path.exists(os.path.join(here, f"report_{sweep}", "table2.csv")):
+            continue
+        t2 += [dict(r, precision=precision) for r in rows(os.path.join(here, f"report_{sweep}", "table2.csv"))]
+        sel.update({(r["agent"], r["recipe"], r["env"], precision): r
+                    for r in rows(os.path.join(here, f"selection_{sweep}", "selection.csv"))})
+    head = ["env", "agent", "recipe", "arithmetic", "env steps", "success (episodes)", "trajectories with arm",
             "near share (per trajectory)", "near share (pooled)", "first-arm ratio",
             "fixed poses: precision / recall (path_reachable)", "critic's verdict: P / R", "imagination's verdict: P / R"]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in t2:
-        s = sel.get((r["agent"], r["recipe"], r["env"]), {})
+        s = sel.get((r["agent"], r["recipe"], r["env"], r["precision"]), {})
         pr = lambda a, b: f"{num(s.get(a))} / {num(s.get(b))}" if s else "–"  # noqa: E731
         out.append("| " + " | ".join([
-            r["env"], r["agent"], r["recipe"], r["env_steps"],
+            r["env"], r["agent"], r["recipe"], r["precision"], r["env_steps"],
             f"{num(r['success_rate'], 2)} ({r['trajectories']})", f"{r['first_arm_trajectories']} of {r['trajectories']}",
             num(r["arm_near_mean"]), f"{num(r['arm_near_share'])} ({r['arm_selections']} arm selections)",
             num(r["first_arm_ratio"]),

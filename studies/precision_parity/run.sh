@@ -22,9 +22,11 @@ for R in $FP32 $BF16; do
 done
 A=$(ls $FP32/eval_traces/eval_*.npz | tail -1); B=$(ls $BF16/eval_traces/eval_*.npz | tail -1)
 "$M" analyze paired a=$A b=$B | tee $OUT/paired.txt
-H=runs/heldout_empty_s1
+H=runs/heldout_empty_s1; H2=runs/heldout_empty_s2   # 20 demos + 60 probes; 100 demos + 100 probes
 [ -f $H/metadata.json ] || "$M" demos env=empty episodes=20 probes=60 seed=1 out=$H workers=1
+[ -f $H2/metadata.json ] || "$M" demos env=empty episodes=100 probes=100 seed=2 out=$H2 workers=1
 for R in $FP32 $BF16; do
   "$M" analyze wm-quality run=$R demos=$H out=$OUT/wm_quality_$(basename $(dirname $R)).json
+  "$M" analyze wm-quality run=$R demos=$H2 out=$OUT/wm_quality_100_$(basename $(dirname $R)).json
 done
 .venv/bin/python $OUT/table.py > $OUT/table.md
