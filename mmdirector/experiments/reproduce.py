@@ -83,10 +83,12 @@ def code_version() -> str:
     import mmdirector
     here = os.path.dirname(os.path.dirname(os.path.abspath(mmdirector.__file__)))
     try:
-        out = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=here, capture_output=True, text=True,
-                             timeout=10)
+        out = subprocess.run(["git", "describe", "--always"], cwd=here, capture_output=True, text=True, timeout=10)
         if out.returncode == 0 and out.stdout.strip():
-            return out.stdout.strip()
+            # -dirty: uncommitted changes outside what collect itself writes (results/, the README's table)
+            changed = subprocess.run(["git", "status", "--porcelain", "--", ".", ":(exclude)results",
+                                      ":(exclude)README.md"], cwd=here, capture_output=True, text=True, timeout=10)
+            return out.stdout.strip() + ("-dirty" if changed.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         pass
     return mmdirector.__version__
