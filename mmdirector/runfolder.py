@@ -35,6 +35,16 @@ def run_format(folder: str) -> int:
     return fmt
 
 
+def saved_amp(folder: str):
+    """The run folder's stored wm.amp as a word ("true" / "false"; a JSON bool of format-1 folders
+    as its word), None where it has no readable worldmodel.json."""
+    try:
+        with open(os.path.join(folder, "worldmodel.json")) as f:
+            return str(json.load(f).get("amp", False)).lower()
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
 def write_run_format(folder: str):
     from mmdirector import __version__
     write_json(os.path.join(folder, "run.json"), {"format": RUN_FORMAT, "mmdirector": __version__})

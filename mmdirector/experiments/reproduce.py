@@ -18,7 +18,6 @@ between the README_BEGIN and README_END markers).
 """
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import subprocess
@@ -134,12 +133,8 @@ def selection_scores(runs: list, compute: bool) -> dict:
 
 def run_arithmetic(folder: str) -> str:
     """bf16 where the run folder's worldmodel.json says amp (true or "true"), else fp32."""
-    try:
-        with open(os.path.join(folder, "worldmodel.json")) as f:
-            amp = json.load(f).get("amp", False)
-    except (OSError, ValueError):
-        return "fp32"
-    return "bf16" if str(amp).lower() == "true" else "fp32"
+    from mmdirector.runfolder import saved_amp
+    return "bf16" if saved_amp(folder) == "true" else "fp32"
 
 
 def summary(rows: list, table2: list, selections: dict, runs: list) -> str:

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from mmdirector.behavior.config import BehaviorConfig
 from mmdirector import config
 from mmdirector.config import ConfigError, option
-from mmdirector.runfolder import run_format, write_run_format
+from mmdirector.runfolder import run_format, saved_amp, write_run_format
 from mmdirector.sim.scenes import is_scene_file, scene_name, scene_option
 from mmdirector.train.configuration import (DEFAULT_RECIPE, LEGACY_BEHAVIOR, check_recipe, infer_recipe,
                                            resolve_behavior)
@@ -150,17 +150,6 @@ def with_legacy_behavior(folder: str, opts: TrainOptions) -> TrainOptions:
     return dataclasses.replace(opts, beh=dataclasses.replace(opts.beh, **fill)) if fill else opts
 
 
-def _saved_amp(folder: str):
-    """The run folder's stored wm.amp ("true" / "false"; a JSON bool of older folders as its word),
-    None where it has no worldmodel.json."""
-    try:
-        with open(os.path.join(folder, "worldmodel.json")) as f:
-            saved = json.load(f).get("amp", False)
-    except OSError:
-        return None
-    return str(saved).lower()
-
-
 def run_wm_config(folder: str, opts: TrainOptions, device):
     """The run's WorldModelConfig with wm.amp a concrete "true" / "false": as given; auto resolved
     for `device` where the folder is new, else the choice stored when the run was created (a run
@@ -170,7 +159,7 @@ def run_wm_config(folder: str, opts: TrainOptions, device):
     if str(cfg.amp).lower() != "auto":
         return dataclasses.replace(cfg, amp=str(cfg.amp).lower())
     here = "true" if amp_on("auto", device) else "false"
-    saved = _saved_amp(folder)
+    saved = saved_amp(folder)
     if saved is not None and saved != here:
         print(f"train: warning: wm.amp=auto chose {saved} when {folder} was created; on this machine "
               f"({device}) it would choose {here}; the run keeps {saved}")
