@@ -18,7 +18,7 @@ from mmdirector.logger import Logger, read_metrics
 from mmdirector.sim import actions
 from mmdirector.worldmodel import evaluate
 from mmdirector.worldmodel.model import WorldModel, cpu_has_fast_bf16
-from mmdirector.worldmodel.networks import MLP, ConvDecoder, ConvEncoder, conv_sizes
+from mmdirector.worldmodel.networks import MLP, ConvDecoder, ConvEncoder, categorical_index, conv_sizes
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, resolve
 from mmdirector.worldmodel.rssm import RSSM, categorical_kl, kl_balance
 
@@ -154,6 +154,19 @@ def test_straight_through_sample():
     assert set(sample.detach().unique().tolist()) <= {0.0, 1.0}
     (sample * torch.randn(3, 5, 6)).sum().backward()
     assert logits.grad is not None and logits.grad.abs().sum() > 0
+
+
+def test_categorical_index_samples_the_softmax():
+    """Gumbel-max with -log(-log U) noise: class frequencies match softmax(logits) (200k draws per
+    row, so a frequency is off by more than 0.006 with odds below 1e-6), and a class masked with a
+    very negative logit is never drawn."""
+    torch.manual_seed(0)
+    logits = torch.tensor([[0.0, 1.0, 2.0, -1.0], [3.0, 0.0, 0.0, -1e9]])
+    draws = categorical_index(logits.expand(200_000, 2, 4))  # (N, 2)
+    freq = torch.stack([torch.bincount(draws[:, i], minlength=4) for i in range(2)]).float() / len(draws)
+    torch.testing.assert_close(freq, logits.softmax(-1), atol=0.006, rtol=0)
+    assert (draws[:, 1] != 3).all()
+    assert categorical_index(torch.randn(3, 5, 6, dtype=torch.bfloat16)).shape == (3, 5)
 
 
 # ------------------------------------------------------------------------- world model

@@ -22,7 +22,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from mmdirector.behavior.rewards import lambda_return
-from mmdirector.worldmodel.networks import MLP
+from mmdirector.worldmodel.networks import MLP, categorical_index
 
 NEG = -1e9  # masked logit (finite, so that entropies stay finite)
 
@@ -88,11 +88,11 @@ class _Base(nn.Module):
         """One-hot action (..., G, C): the mode if greedy, else a sample; with probability epsilon
         (per group) a uniformly random allowed class instead (epsilon-greedy)."""
         logits = self.logits(inputs, mask)  # (..., G, C)
-        index = logits.argmax(-1) if greedy else torch.distributions.Categorical(logits=logits).sample()
+        index = logits.argmax(-1) if greedy else categorical_index(logits)
         if epsilon > 0:
             uniform = torch.zeros_like(logits) if mask is None else torch.where(
                 mask.unsqueeze(-2), 0.0, NEG).expand_as(logits)
-            rand = torch.distributions.Categorical(logits=uniform).sample()  # (..., G)
+            rand = categorical_index(uniform)  # (..., G)
             explore = torch.rand(index.shape, device=index.device) < epsilon
             index = torch.where(explore, rand, index)
         return F.one_hot(index, self.classes).float()
@@ -154,14 +154,13 @@ class ActorCritic(_Base):
         advantage = 0.0
         critic_loss = 0.0
         for name, scale in self.scales.items():
+            value = self.value(name, inputs[:-1])  # (T, N); before the critic's step, so also the baseline
             with torch.no_grad():
                 target = lambda_return(rewards[name], self.value(name, inputs, slow=True), self.cfg.discount,
                                        self.cfg.lam)  # (T, N)
                 self.norms[name].update(target)
-                base = self.value(name, inputs[:-1])  # (T, N)
-                part = scale * (target - base) / self.norms[name].scale()  # this critic's share of the advantage
+                part = scale * (target - value.detach()) / self.norms[name].scale()  # this critic's share of the advantage
                 advantage = advantage + part
-            value = self.value(name, inputs[:-1])  # (T, N)
             critic_loss = critic_loss + 0.5 * (value - target).square().mean()
             metrics[f"{name}_return"] = target.mean().item()
             metrics[f"{name}_reward"] = rewards[name].mean().item()

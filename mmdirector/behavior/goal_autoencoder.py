@@ -14,7 +14,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from mmdirector.worldmodel.networks import MLP
+from mmdirector.worldmodel.networks import MLP, categorical_index
 
 
 class GoalAutoencoder(nn.Module):
@@ -36,7 +36,7 @@ class GoalAutoencoder(nn.Module):
     def sample(self, logits: torch.Tensor) -> torch.Tensor:
         """Straight-through one-hot sample (..., G, C)."""
         probs = logits.exp()
-        onehot = F.one_hot(torch.distributions.Categorical(logits=logits).sample(), self.classes).float()
+        onehot = F.one_hot(categorical_index(logits), self.classes).float()
         return onehot + probs - probs.detach()
 
     def decode(self, code: torch.Tensor) -> torch.Tensor:

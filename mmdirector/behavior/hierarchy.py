@@ -20,8 +20,6 @@ from mmdirector.behavior.rewards import bootstrap_base, cosine_max, predictive_r
 from mmdirector.sim import actions as action_table
 
 M = 2
-# Validation in torch.distributions costs more than the sampling itself at these sizes.
-torch.distributions.Distribution.set_default_validate_args(False)
 
 
 def worker_windows(x: torch.Tensor, K: int) -> torch.Tensor:

@@ -20,6 +20,7 @@ import warnings
 import numpy as np
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 from mmdirector.sim import actions as action_table
 from mmdirector.worldmodel.networks import MLP, ConvDecoder, ConvEncoder, init_weights, resize_images
@@ -157,16 +158,18 @@ class WorldModel(nn.Module):
         B, T = feat.shape[:2]
         rec = self._nets["image_decoder"](feat.flatten(0, 1)).float()  # (B*T, C, R, R)
         target = inputs["pixels"].flatten(0, 1)  # (B*T, C, R, R)
-        image_loss = (rec - target).square().sum((1, 2, 3)).unflatten(0, (B, T))  # (B, T)
+        # the per-step sum of squares averaged over (B, T), as one fused op: mse_loss(sum) has a single
+        # backward kernel where (rec - target).square().sum() makes four passes over the images (ours)
+        image_loss = F.mse_loss(rec, target, reduction="sum") / (B * T)  # ()
         vector_loss = (self.vector_decoder(feat).float() - inputs["vector"]).square().sum(-1)  # (B, T)
         reward, collision = self.predict(feat)  # (B, T) each
         reward_err = (reward - batch["reward"].to(self.device).float()).square()  # (B, T)
         collision_err = (collision - batch["collision"].to(self.device).float()).square()  # (B, T)
         kl_loss, kl = kl_balance(post["logits"], prior["logits"], c.kl_balance, c.free_nats)  # (B, T)
-        loss = (c.image_scale * image_loss.mean() + c.vector_scale * vector_loss.mean()
+        loss = (c.image_scale * image_loss + c.vector_scale * vector_loss.mean()
                 + c.reward_scale * reward_err.mean() + c.collision_scale * collision_err.mean()
                 + self.kl_scale * kl_loss.mean())
-        metrics = {"loss": loss, "image_loss": image_loss.mean(), "vector_loss": vector_loss.mean(),
+        metrics = {"loss": loss, "image_loss": image_loss, "vector_loss": vector_loss.mean(),
                    "reward_loss": reward_err.mean(), "collision_loss": collision_err.mean(),
                    "kl": kl.mean(), "kl_loss": kl_loss.mean(), "kl_scale": self.kl_scale,
                    "post_entropy": _entropy(post["logits"]), "prior_entropy": _entropy(prior["logits"])}

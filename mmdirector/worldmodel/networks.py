@@ -148,6 +148,17 @@ class ConvDecoder(nn.Module):
         return torch.sigmoid(self.net(x))  # (N, C, H, W)
 
 
+def categorical_index(logits: torch.Tensor) -> torch.Tensor:
+    """A sample of the categorical distribution whose log-probabilities (up to a constant) are
+    `logits` (..., K) -> indices (...), by the Gumbel-max trick.
+
+    The Gumbel noise is -log(-log U), U uniform: the same distribution as torch's
+    -log(Exponential(1)) and Categorical.sample (multinomial), and several times faster than either
+    on a CPU at the sizes of an update (benchmarks/sampling.py, results/sampling_*.md)."""
+    u = torch.rand_like(logits).clamp_(min=torch.finfo(logits.dtype).tiny)  # (..., K)
+    return (logits.detach() - (-u.log()).log()).argmax(-1)  # (...)
+
+
 def resize_images(x: torch.Tensor, resolution: int) -> torch.Tensor:
     """(N, C, H, W) -> (N, C, resolution, resolution), area-averaged when shrinking."""
     if x.shape[-1] == resolution and x.shape[-2] == resolution:

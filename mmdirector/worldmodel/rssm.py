@@ -16,7 +16,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from mmdirector.worldmodel.networks import dense
+from mmdirector.worldmodel.networks import categorical_index, dense
 
 
 class LayerNormGRU(nn.Module):
@@ -131,8 +131,7 @@ class RSSM(nn.Module):
 
         Forward value: the one-hot sample; gradient: that of the probabilities."""
         probs = logits.softmax(-1)  # (..., S, K)
-        gumbel = -torch.empty_like(logits).exponential_().log()  # (..., S, K)
-        index = (logits.detach() + gumbel).argmax(-1)  # (..., S)
+        index = categorical_index(logits)  # (..., S)
         onehot = F.one_hot(index, self.classes).to(probs.dtype)  # (..., S, K)
         return onehot + (probs - probs.detach())  # exactly one-hot forward
 

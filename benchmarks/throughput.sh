@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Environment steps per hour of a real cpu-preset training run: acting, the environment and the
+# updates at the default train_ratio (32: one update per 16 environment steps), evaluation excluded.
+# Two runs one after the other on all cores: wm.amp=false (fp32) and wm.amp=true (bf16 autocast).
+# The rate is taken between the first and the last metrics row of the RL phase (one row per 25 updates).
+#
+#     bash benchmarks/throughput.sh DEMOS [STEPS] [THREADS]     # writes results/throughput_<cpu kind>.md
+set -euo pipefail
+cd "$(dirname "$0")/.."
+M=${MMDIRECTOR:-.venv/bin/mmdirector}; PY=${PYTHON:-.venv/bin/python}
+DEMOS=$1; STEPS=${2:-4000}; THREADS=${3:-2}
+TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
+kind=$(grep -q avx512_bf16 /proc/cpuinfo && echo "avx512_bf16" || echo "no_avx512_bf16")
+model=$(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
+out=results/throughput_$kind.md
+rate() {  # steps per hour between the first and last metrics rows of RL (step > 0, no evaluation rows)
+  "$PY" - "$1/metrics.jsonl" <<'PY'
+import json, sys
+rows = [json.loads(l) for l in open(sys.argv[1]) if l.strip()]
+rows = [r for r in rows if r.get("step", 0) > 0 and "time" in r and not any(k.startswith("eval/") for k in r)]
+a, b = rows[0], rows[-1]
+print(f"{(b['step'] - a['step']) / (b['time'] - a['time']) * 3600:.0f} {b['step'] - a['step']} {b['time'] - a['time']:.1f}")
+PY
+}
+{
+  echo "# Environment steps per hour, preset \`cpu\`, train_ratio 32"; echo
+  echo "\`bash benchmarks/throughput.sh DEMOS $STEPS $THREADS\`: CPU $model ($kind), $THREADS threads, one run at a"
+  echo "time; a \`train\` of $STEPS RL steps after 20 pre-training updates, timed between its first and last metrics"
+  echo "rows in RL (acting, environment and updates; evaluation excluded)."; echo
+  echo "| wm.amp | environment steps per hour | steps timed | seconds |"; echo "|---|---|---|---|"
+  for amp in false true; do
+    "$M" train env=empty preset=cpu demos="$DEMOS" run="$TMP/$amp" pretrain_updates=20 steps="$STEPS" threads="$THREADS" \
+      wm.amp=$amp eval_every=1000000 final_eval_episodes=1 figures=false tensorboard=false > "$TMP/$amp.log" 2>&1
+    read -r r n s <<< "$(rate "$TMP/$amp")"
+    echo "| $amp | $r | $n | $s |"
+  done
+} > "$out"
+cat "$out"
