@@ -32,13 +32,25 @@ def is_run(argv: list) -> bool:
     return False
 
 
+def _paused(pid: str, proc: str = "/proc") -> bool:
+    """The process is stopped (SIGSTOP, Ctrl-Z) or a zombie: it holds no core."""
+    try:
+        with open(os.path.join(proc, pid, "stat")) as f:
+            state = f.read().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state in ("T", "t", "Z", "X")
+
+
 def other_runs(proc: str = "/proc") -> list:
     """pids of the other mmdirector runs on this machine (Linux /proc; [] elsewhere), not this
-    process or its parent (a sweep, or the console script's wrapper)."""
+    process or its parent (a sweep, or the console script's wrapper), nor a run that is stopped
+    (`kill -STOP`, Ctrl-Z: it uses no core until it is continued)."""
     if not os.path.isdir(proc):
         return []
     mine = {str(os.getpid()), str(os.getppid())}
-    return sorted(int(p) for p in os.listdir(proc) if p.isdigit() and p not in mine and is_run(_cmdline(p, proc)))
+    return sorted(int(p) for p in os.listdir(proc) if p.isdigit() and p not in mine and is_run(_cmdline(p, proc))
+                  and not _paused(p, proc))
 
 
 def auto_threads(others: int | None = None) -> tuple[int, str]:

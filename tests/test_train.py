@@ -776,11 +776,14 @@ def test_threads_0_shares_the_cores_with_the_other_runs(tmp_path):
     assert cores.is_run(["python", "-m", "mmdirector.experiments.runners", "3668", "train", "seed=0"])  # a sweep's run
     assert cores.is_run(["python", "-m", "mmdirector", "eval", "run=x"])
     assert not cores.is_run(["/v/bin/mmdirector", "report", "dir=x"]) and not cores.is_run(["python", "train.py"])
-    for pid, argv in (("101", ["/v/bin/mmdirector", "train"]), ("102", ["vim", "train"]), ("103", ["/v/bin/mmdirector", "sweep"])):
+    for pid, argv in (("101", ["/v/bin/mmdirector", "train"]), ("102", ["vim", "train"]), ("103", ["/v/bin/mmdirector", "sweep"]),
+                      ("104", ["/v/bin/mmdirector", "train"]), ("105", ["/v/bin/mmdirector", "eval"])):
         (tmp_path / pid).mkdir()
         (tmp_path / pid / "cmdline").write_bytes(b"\0".join(a.encode() for a in argv) + b"\0")
+    (tmp_path / "104" / "stat").write_text("104 (mmdir (x)) T 1 104 104 0 -1\n")  # stopped: holds no core
+    (tmp_path / "105" / "stat").write_text("105 (mmdirector) S 1 105 105 0 -1\n")  # sleeping: counts
     (tmp_path / "self").mkdir()
-    assert cores.other_runs(str(tmp_path)) == [101]
+    assert cores.other_runs(str(tmp_path)) == [101, 105]
     n = len(os.sched_getaffinity(0))
     assert cores.auto_threads(0) == (n, "")
     threads, note = cores.auto_threads(1)
