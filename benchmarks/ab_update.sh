@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# One update before and after a change: benchmarks/precision.py (the cpu preset's whole update, fp32
+# and bf16) run alternately from a worktree of REF and from this checkout, ROUNDS times each, so that
+# both see the same machine state. Writes results/ab_update_<cpu kind>.md with every pair.
+#
+#     bash benchmarks/ab_update.sh REF [ROUNDS] [THREADS]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$PWD; REF=$1; ROUNDS=${2:-2}; THREADS=${3:-2}; PY=${PYTHON:-$ROOT/.venv/bin/python}
+OLD=$(mktemp -d); TMP=$(mktemp -d)
+trap 'git worktree remove --force "$OLD" >/dev/null 2>&1 || true; rm -rf "$TMP"' EXIT
+git worktree add -f -q "$OLD" "$REF"
+kind=$(grep -q avx512_bf16 /proc/cpuinfo && echo "avx512_bf16" || echo "no_avx512_bf16")
+model=$(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
+row() { grep "whole update" "$1"/precision_cpu_*.md | awk -F'|' '{print $3 "|" $5 "|" $6}'; }
+out=results/ab_update_$kind.md
+{
+  echo "# The cpu preset's whole update: $(git rev-parse --short "$REF") against $(git rev-parse --short HEAD)"; echo
+  echo "\`bash benchmarks/ab_update.sh $REF $ROUNDS $THREADS\`: CPU $model ($kind), $THREADS threads; benchmarks/precision.py"
+  echo "(3 rounds, medians) from each checkout, alternating."; echo
+  echo "| round | code | GFLOP | fp32 s | bf16 s |"; echo "|---|---|---|---|---|"
+  for i in $(seq "$ROUNDS"); do
+    (cd "$OLD/benchmarks" && PYTHONPATH="$OLD" "$PY" precision.py --preset cpu --threads "$THREADS" --rounds 3 --out "$TMP/old$i" > /dev/null)
+    echo "| $i | $(git rev-parse --short "$REF") |$(row "$TMP/old$i")|"
+    (cd "$ROOT/benchmarks" && "$PY" precision.py --preset cpu --threads "$THREADS" --rounds 3 --out "$TMP/new$i" > /dev/null)
+    echo "| $i | $(git rev-parse --short HEAD) |$(row "$TMP/new$i")|"
+  done
+} > "$out"
+cat "$out"
