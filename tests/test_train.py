@@ -818,6 +818,18 @@ def test_threads_0_follows_the_other_runs_as_they_come_and_go(monkeypatch):
         torch.set_num_threads(before)
 
 
+def test_evaluation_looks_at_the_threads_share_before_each_episode():
+    """`mmdirector eval` makes no updates, so the share of threads=0 is looked at per episode."""
+    import types
+    from mmdirector.train.loop import Trainer
+    checks = []
+    host = types.SimpleNamespace(shared_threads=types.SimpleNamespace(check=lambda: checks.append(1)))
+    seeds = Trainer._threads_checked(host, iter([7, 8, 9]))
+    assert next(seeds) == 7 and len(checks) == 1
+    assert list(seeds) == [8, 9] and len(checks) == 3
+    assert list(Trainer._threads_checked(types.SimpleNamespace(shared_threads=None), [1, 2])) == [1, 2]
+
+
 def test_demos_of_another_scene_are_refused_naming_the_key(tmp_path, demos):
     """Empty's demos (no laser) for ObstacleBase (32 rays): a one-line error naming the folder and
     the key, before pre-training."""

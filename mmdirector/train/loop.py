@@ -355,6 +355,14 @@ class Trainer:
         return self.replay.sample(self.wm_cfg.batch_size, self.rng, demo_share=None if self.probes else 1.0)
 
     # --------------------------------------------------------------------- evaluation
+    def _threads_checked(self, seeds):
+        """The seeds, with threads=0's share looked at again before each episode (`mmdirector eval`
+        makes no updates, where training looks)."""
+        for seed in seeds:
+            if self.shared_threads is not None:
+                self.shared_threads.check()
+            yield seed
+
     def evaluate(self, episodes: int, tag: str):
         from mmdirector.train import figures
         c = self.counters
@@ -362,7 +370,7 @@ class Trainer:
         # a bar for the long evaluations (final, `mmdirector eval`), not the short periodic ones
         bar = tqdm(seeds, desc=f"eval {tag}", unit="ep", leave=False, disable=episodes < 20)
         # each episode's draws follow its seed; the training's own random stream is left as it was
-        results = evaluation_episodes(self.eval_env, self.agent, bar, keep_first_frames=True)
+        results = evaluation_episodes(self.eval_env, self.agent, self._threads_checked(bar), keep_first_frames=True)
         metrics = selection_metrics(results, self.eval_env)
         os.makedirs(os.path.join(self.run, "eval_traces"), exist_ok=True)
         save_traces(os.path.join(self.run, "eval_traces", f"{tag}_{c['env_steps']:08d}.npz"), results)
