@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import time
 
 from mmdirector.config import ConfigError, write_json
 
@@ -45,6 +47,50 @@ def saved_amp(folder: str):
         return None
 
 
+def code_version() -> str:
+    """`git describe --always` of the package's checkout (with -dirty where files outside
+    results/ and the README differ from it), or the package version outside a checkout."""
+    import mmdirector
+    here = os.path.dirname(os.path.dirname(os.path.abspath(mmdirector.__file__)))
+    try:
+        out = subprocess.run(["git", "describe", "--always"], cwd=here, capture_output=True, text=True, timeout=10)
+        if out.returncode == 0 and out.stdout.strip():
+            # -dirty: uncommitted changes outside what `reproduce collect` itself writes (results/, the README's table)
+            changed = subprocess.run(["git", "status", "--porcelain", "--", ".", ":(exclude)results",
+                                      ":(exclude)README.md"], cwd=here, capture_output=True, text=True, timeout=10)
+            return out.stdout.strip() + ("-dirty" if changed.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return mmdirector.__version__
+
+
 def write_run_format(folder: str):
+    """run.json: the format, the package version, and under "code" one entry per start of
+    `train` in the folder (its creation, then each resume): the code version and the UTC time,
+    so that a result says which code made it, and a run resumed across a change says so."""
     from mmdirector import __version__
-    write_json(os.path.join(folder, "run.json"), {"format": RUN_FORMAT, "mmdirector": __version__})
+    path = os.path.join(folder, "run.json")
+    starts = []
+    try:
+        with open(path) as f:
+            starts = list(json.load(f).get("code", []))
+    except (OSError, ValueError, AttributeError, TypeError):
+        pass
+    starts.append({"version": code_version(), "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+    write_json(path, {"format": RUN_FORMAT, "mmdirector": __version__, "code": starts})
+
+
+def code_versions(folder: str) -> list:
+    """The code versions that trained the folder's run, in order, each once ([] before run.json
+    recorded them)."""
+    try:
+        with open(os.path.join(folder, "run.json")) as f:
+            starts = json.load(f).get("code", [])
+    except (OSError, ValueError, AttributeError):
+        return []
+    out = []
+    for s in starts:
+        v = s.get("version") if isinstance(s, dict) else None
+        if v and v not in out:
+            out.append(v)
+    return out

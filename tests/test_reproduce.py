@@ -30,6 +30,8 @@ def test_collect_writes_the_cells_and_tables(tmp_path, capsys):
         fake_run(str(runs), f"empty_mmdirector_paper_s{seed}", "empty", "mmdirector", seed, eps=MMD[seed], recipe="paper")
     fake_run(str(runs), "empty_director_assisted_s0", "empty", "director", 0,
              eps=[episode([1, 1, 0], [2.5, 2.0, 1.0], [0, 0, 0], False)])
+    (runs / "empty_mmdirector_paper_s0" / "run.json").write_text(json.dumps(  # started, then resumed on other code
+        {"format": 2, "code": [{"version": "abc1234", "time": "t0"}, {"version": "def5678", "time": "t1"}]}))
     out = tmp_path / "paper"
     assert main(["reproduce", "collect=true", f"runs={runs}", f"results={out}"]) == 0
     assert "2 of 24 cells filled" in capsys.readouterr().out  # cells, not runs: two seeds fill one cell
@@ -39,7 +41,9 @@ def test_collect_writes_the_cells_and_tables(tmp_path, capsys):
     assert info["filled_cells"] == 2 and len(info["cells"]) == 24 and info["code_version"]
     for name in ("table2.md", "table2.csv", "runs.csv", "cells.md", "paper_success_empty.png", "assisted_success_empty.png"):
         assert os.path.getsize(out / name) > 0, name
-    assert "| empty | mmdirector | paper | 0, 1 | 100 |" in open(out / "cells.md").read()
+    cells_md = open(out / "cells.md").read()
+    assert "| empty | mmdirector | paper | 0, 1 | 100 | abc1234, def5678, unrecorded |" in cells_md  # s1 has no run.json
+    assert "| empty | director | assisted | 0 | 100 | unrecorded |" in cells_md
     assert sorted(os.listdir(out)) == sorted(["cells.json", "cells.md", "summary.md", "table2.md", "table2.csv", "runs.csv",
                                               "paper_success_empty.png", "assisted_success_empty.png"])
     assert main(["reproduce", "collect=true", f"runs={tmp_path / 'none'}", f"results={out}"]) == 2

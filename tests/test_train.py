@@ -664,6 +664,10 @@ def test_the_run_folder_format_is_written_read_and_a_newer_one_refused(tmp_path,
     loop.Trainer(opts)
     run = tmp_path / "run"
     assert json.loads((run / "run.json").read_text())["format"] == RUN_FORMAT == 2
+    from mmdirector.runfolder import code_version, code_versions
+    loop.Trainer(opts)  # a resume adds its start to run.json's "code"
+    starts = json.loads((run / "run.json").read_text())["code"]
+    assert len(starts) == 2 and starts[0]["version"] == code_version() and code_versions(str(run)) == [code_version()]
     (run / "run.json").unlink()  # a format-1 folder that lacks no key: it resumes, and is format 2 after
     loop.Trainer(opts)
     assert run_format(str(run)) == 2

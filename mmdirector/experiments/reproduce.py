@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 import tempfile
 from dataclasses import dataclass
 
 from mmdirector import config
 from mmdirector.config import ConfigError, option
+from mmdirector.runfolder import code_version
 
 # The paper's comparison (Table II and the success curves): every cell this project declares.
 GRID = {"envs": ("empty", "obstacle_base", "obstacle_arm", "room"),
@@ -77,36 +77,25 @@ def sweep_options(opts: ReproduceOptions):
     return config.override(SweepOptions(), args)
 
 
-def code_version() -> str:
-    """`git describe` of the package's checkout, or the package version outside one."""
-    import mmdirector
-    here = os.path.dirname(os.path.dirname(os.path.abspath(mmdirector.__file__)))
-    try:
-        out = subprocess.run(["git", "describe", "--always"], cwd=here, capture_output=True, text=True, timeout=10)
-        if out.returncode == 0 and out.stdout.strip():
-            # -dirty: uncommitted changes outside what collect itself writes (results/, the README's table)
-            changed = subprocess.run(["git", "status", "--porcelain", "--", ".", ":(exclude)results",
-                                      ":(exclude)README.md"], cwd=here, capture_output=True, text=True, timeout=10)
-            return out.stdout.strip() + ("-dirty" if changed.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return mmdirector.__version__
-
-
 def cells(runs: list) -> list:
-    """One row per cell of the whole GRID: (env, agent, recipe, finished seeds, their budget)."""
+    """One row per cell of the whole GRID: (env, agent, recipe, finished seeds, their budget, the
+    code versions that trained them, from each run's run.json; runs from before it recorded them
+    count as "unrecorded")."""
+    from mmdirector.runfolder import code_versions
     from mmdirector.sim.scenes import scene_name
     done = {}
     for r in runs:
         if r.final is not None and r.start_area == "far":
-            done.setdefault((r.env, r.agent, r.recipe), []).append((r.seed, r.final.get("env_steps")))
+            done.setdefault((r.env, r.agent, r.recipe), []).append(
+                (r.seed, r.final.get("env_steps"), tuple(code_versions(r.folder)) or ("unrecorded",)))
     rows = []
     for env in GRID["envs"]:
         for agent in GRID["agents"]:
             for recipe in GRID["recipes"]:
                 got = sorted(done.get((scene_name(env), agent, recipe), []))
-                rows.append({"env": env, "agent": agent, "recipe": recipe, "seeds": [s for s, _ in got],
-                             "env_steps": sorted({n for _, n in got})})
+                rows.append({"env": env, "agent": agent, "recipe": recipe, "seeds": [s for s, _, _ in got],
+                             "env_steps": sorted({n for _, n, _ in got}),
+                             "code": list(dict.fromkeys(v for _, _, vs in got for v in vs))})
     return rows
 
 
@@ -233,9 +222,9 @@ def collect(opts: ReproduceOptions) -> dict:
              f"Written by `mmdirector reproduce` (code {version}) from {opts.runs}; the runs' own numbers are in "
              f"table2.md. Budget of the grid: {GRID['steps']} environment steps, preset {GRID['preset']}, seeds "
              f"{', '.join(map(str, GRID['seeds']))}.", "",
-             "| env | agent | recipe | finished seeds | env steps |", "|---|---|---|---|---|"]
+             "| env | agent | recipe | finished seeds | env steps | trained by code |", "|---|---|---|---|---|---|"]
     lines += [f"| {r['env']} | {r['agent']} | {r['recipe']} | {', '.join(map(str, r['seeds'])) or '-'} | "
-              f"{', '.join(map(str, r['env_steps'])) or '-'} |" for r in rows]
+              f"{', '.join(map(str, r['env_steps'])) or '-'} | {', '.join(r['code']) or '-'} |" for r in rows]
     with open(os.path.join(opts.results, "cells.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     return info

@@ -2,7 +2,8 @@
 # After run.sh: selection at fixed base poses (`mmdirector analyze selection`) of every run's latest
 # checkpoint, the report and the runs' small files, per sweep folder (fp32: runs/sweep_paper_empty;
 # bf16 autocast: runs/sweep_bf16), into studies/paper_claim/ (selection_<sweep>/, report_<sweep>/,
-# runs_<sweep>/), then table.md over both.
+# runs_<sweep>/), then table.md over both; for tier 3 (runs/tier3, also while its runs go on) the
+# report and the runs' small files (their evaluation curves so far): report_tier3/, runs_tier3/.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
@@ -18,4 +19,8 @@ for SWEEP in runs/sweep_paper_empty runs/sweep_bf16; do
     mkdir -p $HERE/runs_$tag/$(basename $r)/analysis && cp -r $r/analysis/selection $HERE/runs_$tag/$(basename $r)/analysis/
   done
 done
+if [ -d runs/tier3 ]; then
+  rm -rf $HERE/report_tier3 $HERE/runs_tier3
+  "$M" report dir=runs/tier3 out=$HERE/report_tier3 export=$HERE/runs_tier3 >/dev/null
+fi
 .venv/bin/python $HERE/table.py $HERE   # table.md: Table II beside the fixed-pose scores
