@@ -16,7 +16,8 @@ What is timed (medians over interleaved rounds, one update each, after a warm-up
   ours, `rep_loss=dreamer` (with the image decoder). Its source hard-codes float16 autocast; the
   benchmark swaps that one name (`dreamer.autocast`) for fp32 (autocast off) or bf16 autocast, as
   fp16 on a CPU is not what anyone would run. torch.compile is off (its config's `compile`), as ours
-  is not compiled either.
+  is not compiled either. torch.distributions' argument validation stays as the peer's code leaves
+  it (on; ours no longer uses torch.distributions).
 - ours: the whole update of the `cpu` and `paper` presets (world model, the imagined rollout,
   goal autoencoder, selector, worker, manager), as benchmarks/precision.py times it.
 GFLOP per update from torch's FlopCounterMode (forward and backward) around one fp32 update of each.
@@ -130,7 +131,7 @@ def peer_agent(folder: str, rep_loss: str, batch_length: int):
         peer.autocast = ((lambda device_type, dtype: torch.autocast("cpu", enabled=False)) if dtype is None else
                          (lambda device_type, dtype, _d=dtype: torch.autocast("cpu", dtype=_d)))
         agent.update(replay)
-    return run, sum(p.numel() for p in agent._named_params.values())
+    return run, sum(p.numel() for p in agent._named_params.values()), B
 
 
 def our_update(preset: str, amp: bool):
@@ -169,10 +170,10 @@ def main():
     shapes = {}
     if not note:
         for rep in ("r2dreamer", "dreamer"):
-            run, n = peer_agent(args.peer_dir, rep, 32)
+            run, n, batch = peer_agent(args.peer_dir, rep, 32)
             name = f"r2dreamer size12M rep_loss={rep}"
             candidates[name] = {"fp32": (lambda r=run: r(None)), "bf16": (lambda r=run: r(torch.bfloat16))}
-            shapes[name] = (16, 32, 64, n)
+            shapes[name] = (batch, 32, 64, n)
     for preset in args.presets.split(","):
         f32, shape, n = our_update(preset, False)
         b16, _, _ = our_update(preset, True)

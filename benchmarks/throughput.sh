@@ -8,6 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}; PY=${PYTHON:-.venv/bin/python}
+[ $# -ge 1 ] || { echo "usage: bash benchmarks/throughput.sh DEMOS [STEPS] [THREADS]  (DEMOS: a demo folder, from the repository root)" >&2; exit 2; }
 DEMOS=$1; STEPS=${2:-4000}; THREADS=${3:-2}
 TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
 kind=$(grep -q avx512_bf16 /proc/cpuinfo && echo "avx512_bf16" || echo "no_avx512_bf16")
@@ -34,5 +35,6 @@ PY
     read -r r n s <<< "$(rate "$TMP/$amp")"
     echo "| $amp | $r | $n | $s |"
   done
-} > "$out"
+} > "$TMP/out.md"
+mv "$TMP/out.md" "$out"  # only a whole report replaces the committed one
 cat "$out"

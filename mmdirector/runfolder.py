@@ -56,8 +56,9 @@ def code_version() -> str:
         out = subprocess.run(["git", "describe", "--always"], cwd=here, capture_output=True, text=True, timeout=10)
         if out.returncode == 0 and out.stdout.strip():
             # -dirty: uncommitted changes outside what `reproduce collect` itself writes (results/, the README's table)
-            changed = subprocess.run(["git", "status", "--porcelain", "--", ".", ":(exclude)results",
-                                      ":(exclude)README.md"], cwd=here, capture_output=True, text=True, timeout=10)
+            changed = subprocess.run(["git", "--no-optional-locks", "status", "--porcelain", "--", ".",
+                                      ":(exclude)results", ":(exclude)README.md"],  # takes no index.lock
+                                     cwd=here, capture_output=True, text=True, timeout=10)
             return out.stdout.strip() + ("-dirty" if changed.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         pass
@@ -70,22 +71,25 @@ def write_run_format(folder: str):
     so that a result says which code made it, and a run resumed across a change says so."""
     from mmdirector import __version__
     path = os.path.join(folder, "run.json")
-    starts = []
+    starts = None
     try:
         with open(path) as f:
-            starts = list(json.load(f).get("code", []))
-    except (OSError, ValueError, AttributeError, TypeError):
+            starts = list(json.load(f)["code"])
+    except (OSError, ValueError, AttributeError, TypeError, KeyError):
         pass
+    if starts is None:  # no record yet: a new folder, or one trained before run.json kept the code versions
+        started = os.path.exists(os.path.join(folder, "checkpoint.pt"))
+        starts = [{"version": "unrecorded", "time": None}] if started else []
     starts.append({"version": code_version(), "time": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
     write_json(path, {"format": RUN_FORMAT, "mmdirector": __version__, "code": starts})
 
 
 def code_versions(folder: str) -> list:
-    """The code versions that trained the folder's run, in order, each once ([] before run.json
-    recorded them)."""
+    """The code versions that trained the folder's run, in order, each once ("unrecorded" for
+    the starts before run.json kept them; [] without a record)."""
     try:
         with open(os.path.join(folder, "run.json")) as f:
-            starts = json.load(f).get("code", [])
+            starts = json.load(f).get("code") or []
     except (OSError, ValueError, AttributeError):
         return []
     out = []

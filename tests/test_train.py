@@ -664,11 +664,18 @@ def test_the_run_folder_format_is_written_read_and_a_newer_one_refused(tmp_path,
     loop.Trainer(opts)
     run = tmp_path / "run"
     assert json.loads((run / "run.json").read_text())["format"] == RUN_FORMAT == 2
-    from mmdirector.runfolder import code_version, code_versions
+    from mmdirector.runfolder import code_versions
     loop.Trainer(opts)  # a resume adds its start to run.json's "code"
     starts = json.loads((run / "run.json").read_text())["code"]
-    assert len(starts) == 2 and starts[0]["version"] == code_version() and code_versions(str(run)) == [code_version()]
+    assert len(starts) == 2 and starts[0]["version"] and code_versions(str(run)) == list(dict.fromkeys(
+        s["version"] for s in starts))
+    (run / "checkpoint.pt").write_bytes(b"")  # the folder has trained before (only its existence counts here)
     (run / "run.json").unlink()  # a format-1 folder that lacks no key: it resumes, and is format 2 after
+    from mmdirector.runfolder import write_run_format
+    write_run_format(str(run))  # what the resume below writes first: its start, after an unrecorded one
+    assert code_versions(str(run))[0] == "unrecorded"
+    (run / "run.json").unlink()
+    (run / "checkpoint.pt").unlink()
     loop.Trainer(opts)
     assert run_format(str(run)) == 2
     (run / "run.json").write_text(json.dumps({"format": RUN_FORMAT + 1}))
@@ -786,6 +793,9 @@ def test_threads_0_shares_the_cores_with_the_other_runs(tmp_path):
         (tmp_path / pid / "cmdline").write_bytes(b"\0".join(a.encode() for a in argv) + b"\0")
     (tmp_path / "104" / "stat").write_text("104 (mmdir (x)) T 1 104 104 0 -1\n")  # stopped: holds no core
     (tmp_path / "105" / "stat").write_text("105 (mmdirector) S 1 105 105 0 -1\n")  # sleeping: counts
+    (tmp_path / "106").mkdir()
+    (tmp_path / "106" / "cmdline").write_bytes(b"/v/bin/mmdirector\0train\0")
+    (tmp_path / "106" / "stat").write_text("106 (mmdirector) Z 1 106 106 0 -1\n")  # a zombie: holds no core
     (tmp_path / "self").mkdir()
     assert cores.other_runs(str(tmp_path)) == [101, 105]
     n = len(os.sched_getaffinity(0))

@@ -166,7 +166,9 @@ def test_categorical_index_samples_the_softmax():
     freq = torch.stack([torch.bincount(draws[:, i], minlength=4) for i in range(2)]).float() / len(draws)
     torch.testing.assert_close(freq, logits.softmax(-1), atol=0.006, rtol=0)
     assert (draws[:, 1] != 3).all()
-    assert categorical_index(torch.randn(3, 5, 6, dtype=torch.bfloat16)).shape == (3, 5)
+    even = categorical_index(torch.zeros(200_000, 16, dtype=torch.bfloat16))  # bf16 logits: drawn in fp32
+    torch.testing.assert_close(torch.bincount(even, minlength=16).float() / len(even), torch.full((16,), 1 / 16),
+                               atol=0.003, rtol=0)
 
 
 # ------------------------------------------------------------------------- world model

@@ -155,8 +155,9 @@ def categorical_index(logits: torch.Tensor) -> torch.Tensor:
     The Gumbel noise is -log(-log U), U uniform: the same distribution as torch's
     -log(Exponential(1)) and Categorical.sample (multinomial), and several times faster than either
     on a CPU at the sizes of an update (benchmarks/sampling.py, results/sampling_*.md)."""
-    u = torch.rand_like(logits).clamp_(min=torch.finfo(logits.dtype).tiny)  # (..., K)
-    return (logits.detach() - (-u.log()).log()).argmax(-1)  # (...)
+    logits = logits.detach().float()  # in fp32: bf16 noise would be coarse, capped and tie-prone
+    u = torch.rand_like(logits).clamp_(min=torch.finfo(torch.float32).tiny)  # (..., K)
+    return (logits - (-u.log()).log()).argmax(-1)  # (...)
 
 
 def resize_images(x: torch.Tensor, resolution: int) -> torch.Tensor:

@@ -11,7 +11,8 @@ HERE=studies/paper_claim
 for SWEEP in runs/sweep_paper_empty runs/sweep_bf16; do
   [ -d $SWEEP ] || continue
   tag=$(basename $SWEEP)
-  runs=$(for r in $SWEEP/empty_*_s*; do [ -f $r/final_eval.json ] && echo $r; done | paste -sd, -)
+  runs=$(for r in $SWEEP/empty_*_s*; do if [ -f $r/final_eval.json ]; then echo $r; fi; done | paste -sd, -)
+  [ -n "$runs" ] || continue  # no finished run in it yet
   "$M" analyze selection runs="$runs" out=$HERE/selection_$tag threads=1
   rm -rf $HERE/report_$tag $HERE/runs_$tag
   "$M" report dir=$SWEEP out=$HERE/report_$tag export=$HERE/runs_$tag maps=true >/dev/null
