@@ -54,6 +54,8 @@ ANALYSES = {
                             "each evaluation episode's selections as one line of characters, failures by shape"),
     "compare": ("mmdirector.experiments.analyses", "CompareOptions", "compare_command",
                 "several training runs' success curves on one plot (out=PNG runs=A=label,B)"),
+    "approach": ("mmdirector.experiments.analyses", "ApproachOptions", "approach_command",
+                 "how near each run's base comes to the goal over its evaluations (the base policy's part of a failure)"),
     "demo-stats": ("mmdirector.experiments.analyses", "DemoStatsOptions", "demo_stats_command",
                    "the demonstration table of a folder of datasets (root=), or the expert's hand-over (handover=)"),
     "wm-quality": ("mmdirector.experiments.wm_quality", "WmQualityOptions", "wm_quality_command",

@@ -14,7 +14,7 @@ from mmdirector.experiments.runs import episodes, load_runs
 from mmdirector.sim.actions import NAMES
 from test_report import episode, fake_run
 
-NEW = ("far-arm", "first-arm", "selection-sequences", "compare", "demo-stats", "wm-quality")
+NEW = ("far-arm", "first-arm", "selection-sequences", "compare", "approach", "demo-stats", "wm-quality")
 
 
 def _json_lines(text: str) -> list:
@@ -199,6 +199,31 @@ def test_compare_plots_and_pools(tmp_path, capsys):
     assert printed.splitlines()[-1] == f"wrote {out}" and os.path.getsize(out) > 0
     assert main(["analyze", "compare", f"out={out}", f"runs={a}=first", "pool=50-100"]) == 0  # out exists
     assert "periodic evaluations at steps 50-100: 9 of 20 episodes succeed (2 evaluations)" in capsys.readouterr().out
+
+
+def test_approach_counts_how_near_each_base_came(tmp_path, capsys):
+    """Per evaluation traces file, in the order of their steps: the median and least closest
+    distance, the episodes within `near`, with an oracle-reachable pose, and the successes."""
+    from test_report import write_trace
+    eps = [episode([0, 0, 1], [3.0, 1.0, 0.5], [0, 0, 1], True), episode([0, 0], [2.5, 2.0], [0, 0], False),
+           episode([0, 0, 0], [3.0, 0.9, 1.2], [0, 0, 0], False)]
+    a = fake_run(str(tmp_path), "a", "empty", "mmdirector", 0, eps=eps)  # final_00000100.npz
+    write_trace(os.path.join(a, "eval_traces", "periodic_00000050.npz"), eps[1:])
+    write_trace(os.path.join(a, "eval_traces", "notes.npz"), eps)  # not <tag>_<steps>: left out
+    rows = analyses.approach_curve(a, 0.8)
+    assert [(r["tag"], r["env_steps"]) for r in rows] == [("periodic", 50), ("final", 100)]
+    assert rows[1] == {"tag": "final", "env_steps": 100, "episodes": 3, "closest_median": 0.9, "closest_min": 0.5,
+                       "near": 1, "reachable": 1, "success": 1}
+    assert rows[0]["closest_median"] == pytest.approx(1.45) and rows[0]["near"] == rows[0]["reachable"] == 0
+    out = tmp_path / "approach.png"
+    assert main(["analyze", "approach", f"runs={a}=mine", f"out={out}", "near=1.0"]) == 0
+    printed = capsys.readouterr().out
+    assert "\n| final | 100 | 3 | 0.90 (0.50) | 2 | 1 | 1 |\n" in printed and os.path.getsize(out) > 0
+    assert printed.startswith(f"mine ({a}):\n\n| evaluation |")
+    assert main(["analyze", "approach", f"runs={tmp_path / 'missing'}"]) == 2
+    assert "missing: no config.json" in capsys.readouterr().err
+    assert main(["analyze", "approach"]) == 2
+    assert "option 'runs' is required" in capsys.readouterr().err
 
 
 def test_compare_bad_input(tmp_path, capsys):

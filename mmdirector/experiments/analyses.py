@@ -9,6 +9,7 @@ failures and far-arm print one JSON line per result, the others the lines of the
   mmdirector analyze first-arm traces=RUN/eval_traces/eval_00030020.npz[,MORE] yaw=true
   mmdirector analyze selection-sequences run=RUN [trace=RUN/eval_traces/eval_00030020.npz] [all=true]
   mmdirector analyze compare out=compare.png runs=RUN_A=label,RUN_B [pool=7500-30000]
+  mmdirector analyze approach runs=RUN_A,RUN_B [out=approach.png]
   mmdirector analyze demo-stats root=data/demos          (or handover=DEMO_DIR[,MORE])
 """
 from __future__ import annotations
@@ -437,6 +438,93 @@ def compare_command(opts: CompareOptions) -> int:
     if not opts.runs:
         raise ConfigError("option 'runs' is required: training run folders, each RUN or RUN=label")
     compare_runs(opts.out, opts.runs, _pool(opts.pool))
+    return 0
+
+
+# ------------------------------------------------------------------------------ approach
+def approach(trace: dict, near: float) -> dict:
+    """How near the base came to the goal in each episode of a trace: the median and least of the
+    episodes' closest 2-D base-goal distances, the episodes whose base came within `near` m, the
+    episodes with a pose the oracle calls reachable (None where the trace has no oracle labels) and
+    the successes, each out of "episodes"."""
+    from mmdirector.experiments.runs import episodes
+    eps = episodes(trace)
+    closest = np.array([float(e["goal_distance_2d"].min()) if len(e["goal_distance_2d"]) else np.inf for e in eps])
+    labelled = all(e["reachable"] is not None for e in eps)
+    return {"episodes": len(eps), "closest_median": float(np.median(closest)) if len(eps) else float("nan"),
+            "closest_min": float(closest.min()) if len(eps) else float("nan"),
+            "near": int((closest < near).sum()),
+            "reachable": int(sum(bool(e["reachable"].any()) for e in eps)) if labelled else None,
+            "success": int(sum(e["success"] for e in eps))}
+
+
+def approach_curve(run: str, near: float) -> list:
+    """[{"tag", "env_steps", **approach}] for each evaluation traces file of a run folder
+    (RUN/eval_traces/<tag>_<env steps>.npz), in the order of their steps (then tags)."""
+    rows = []
+    for path in glob.glob(os.path.join(run, "eval_traces", "*.npz")):
+        tag, _, steps = os.path.basename(path)[:-4].rpartition("_")
+        if not steps.isdigit():
+            continue
+        trace = _need(_load(path, "runs"), path, "runs")
+        rows.append({"tag": tag, "env_steps": int(steps), **approach(trace, near)})
+    return sorted(rows, key=lambda r: (r["env_steps"], r["tag"] != "pretrained", r["tag"]))
+
+
+@dataclass(frozen=True)
+class ApproachOptions:
+    runs: tuple[str, ...] = option((), "training run folders (comma-separated), each RUN or RUN=label")
+    out: str = option("", "also a figure (PNG) of the closest approach over training; empty = none", file=True)
+    near: float = option(0.8, "the distance [m] counted as near the goal (the paper's 0.8 m)")
+
+
+def approach_command(opts: ApproachOptions) -> int:
+    """Over each run's evaluations: how near its base comes to the goal (the base policy's part of
+    a failure to reach). One table line per evaluation; with out=, a figure of the median closest
+    distance and the share of episodes near the goal against environment steps."""
+    if not opts.runs:
+        raise ConfigError("option 'runs' is required: training run folders, each RUN or RUN=label")
+    curves = []
+    for spec in opts.runs:
+        folder, _, label = spec.partition("=")
+        if not os.path.isfile(os.path.join(folder, "config.json")):
+            raise ConfigError(f"option 'runs': {folder}: no config.json (not a run folder)")
+        rows = approach_curve(folder, opts.near)
+        if not rows:
+            raise ConfigError(f"option 'runs': {folder}: no evaluation traces (eval_traces/*.npz)")
+        curves.append((label or folder, rows))
+        print(f"{label or folder} ({folder}):\n")  # a markdown table per run
+        print(f"| evaluation | env steps | episodes | closest base-goal distance, median (least) [m] | "
+              f"within {opts.near} m | with an oracle-reachable pose | successes |\n|---|---|---|---|---|---|---|")
+        for r in rows:
+            reach = "–" if r["reachable"] is None else r["reachable"]
+            print(f"| {r['tag']} | {r['env_steps']} | {r['episodes']} | {r['closest_median']:.2f} "
+                  f"({r['closest_min']:.2f}) | {r['near']} | {reach} | {r['success']} |")
+        print()
+    if opts.out:
+        from mmdirector.experiments.plots import pyplot
+        plt = pyplot()
+        fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+        for label, rows in curves:
+            x = [r["env_steps"] for r in rows]
+            line, = top.plot(x, [r["closest_median"] for r in rows], "-o", ms=3, label=label)
+            top.fill_between(x, [r["closest_min"] for r in rows], [r["closest_median"] for r in rows],
+                             color=line.get_color(), alpha=0.15)
+            bottom.plot(x, [r["near"] / max(r["episodes"], 1) for r in rows], "-o", ms=3, color=line.get_color())
+        top.axhline(opts.near, color="grey", ls="--", lw=0.8)
+        top.set(ylabel="closest base-goal distance [m]\n(median; band down to the least)", ylim=(0, None))
+        bottom.set(xlabel="environment steps", ylabel=f"episodes within {opts.near} m", ylim=(-0.03, 1.03))
+        for ax in (top, bottom):
+            ax.grid(alpha=0.3)
+        top.legend(fontsize=8)
+        fig.tight_layout()
+        try:
+            fig.savefig(opts.out, dpi=120)
+        except OSError as e:
+            raise ConfigError(f"option 'out': {opts.out}: cannot write ({e.strerror or e})") from None
+        finally:
+            plt.close(fig)
+        print(f"wrote {opts.out}")
     return 0
 
 

@@ -24,4 +24,14 @@ if [ -d runs/tier3 ]; then
   rm -rf $HERE/report_tier3 $HERE/runs_tier3
   "$M" report dir=runs/tier3 out=$HERE/report_tier3 export=$HERE/runs_tier3 >/dev/null
 fi
+# how near each base comes to the goal over training (`paper` runs, and MMDirector under `assisted` for contrast)
+mkdir -p $HERE/approach
+specs=""
+for spec in runs/tier3/empty_mmdirector_paper_s0=mmdirector_paper_100k runs/sweep_paper_empty/empty_mmdirector_paper_s0=mmdirector_paper \
+            runs/sweep_paper_empty/empty_director_paper_s0=director_paper runs/sweep_bf16/empty_dreamerv2_paper_s0=dreamerv2_paper \
+            runs/sweep_bf16/empty_de_paper_s0=de_paper runs/sweep_bf16/empty_no_paper_s0=no_paper \
+            runs/sweep_bf16/empty_mmdirector_assisted_s0=mmdirector_assisted_bf16; do
+  if ls ${spec%%=*}/eval_traces/*.npz >/dev/null 2>&1; then specs="$specs${specs:+,}$spec"; fi
+done
+"$M" analyze approach runs="$specs" out=$HERE/approach/approach.png > $HERE/approach/approach.md
 .venv/bin/python $HERE/table.py $HERE   # table.md: Table II beside the fixed-pose scores
