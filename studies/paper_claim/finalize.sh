@@ -33,5 +33,8 @@ for spec in runs/tier3/empty_mmdirector_paper_s0=mmdirector_paper_100k runs/swee
             runs/sweep_bf16/empty_mmdirector_assisted_s0=mmdirector_assisted_bf16; do
   if ls ${spec%%=*}/eval_traces/*.npz >/dev/null 2>&1; then specs="$specs${specs:+,}$spec"; fi
 done
-"$M" analyze approach runs="$specs" out=$HERE/approach/approach.png > $HERE/approach/approach.md
+{ echo "# How near each base comes to the goal"; echo
+  echo "\`mmdirector analyze approach runs=$specs out=$HERE/approach/approach.png\` (studies/paper_claim/finalize.sh)"; echo
+  echo "![closest approach over training](approach.png)"; echo
+  "$M" analyze approach runs="$specs" out=$HERE/approach/approach.png | grep -v '^wrote '; } > $HERE/approach/approach.md
 .venv/bin/python $HERE/table.py $HERE   # table.md: Table II beside the fixed-pose scores
