@@ -85,16 +85,16 @@ def write_run_format(folder: str):
 
 
 def code_versions(folder: str) -> list:
-    """The code versions that trained the folder's run, in order, each once ("unrecorded" for
-    the starts before run.json kept them; [] without a record)."""
+    """The code versions that trained the folder's run, in order, each once; "unrecorded" for
+    the starts before run.json kept them, and for a folder without a record."""
     try:
         with open(os.path.join(folder, "run.json")) as f:
             starts = json.load(f).get("code") or []
     except (OSError, ValueError, AttributeError):
-        return []
+        starts = []
     out = []
     for s in starts:
         v = s.get("version") if isinstance(s, dict) else None
         if v and v not in out:
             out.append(v)
-    return out
+    return out or ["unrecorded"]

@@ -14,7 +14,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from mmdirector.worldmodel.networks import MLP, categorical_index
+from mmdirector.worldmodel.networks import MLP, straight_through_onehot
 
 
 class GoalAutoencoder(nn.Module):
@@ -35,9 +35,7 @@ class GoalAutoencoder(nn.Module):
 
     def sample(self, logits: torch.Tensor) -> torch.Tensor:
         """Straight-through one-hot sample (..., G, C)."""
-        probs = logits.exp()
-        onehot = F.one_hot(categorical_index(logits), self.classes).float()
-        return onehot + probs - probs.detach()
+        return straight_through_onehot(logits)
 
     def decode(self, code: torch.Tensor) -> torch.Tensor:
         """(..., G, C) one-hot codes -> subgoal (..., D)."""

@@ -36,6 +36,18 @@ def _load(path: str, key: str) -> dict:
         raise ConfigError(f"option {key!r}: {path}: not a readable traces file ({e})") from None
 
 
+def _save(plt, fig, out: str):
+    """Write the figure to option `out` (a PNG) and close it; a ConfigError naming `out` where it
+    cannot be written."""
+    try:
+        fig.savefig(out, dpi=120)
+    except OSError as e:
+        raise ConfigError(f"option 'out': {out}: cannot write ({e.strerror or e})") from None
+    finally:
+        plt.close(fig)
+    print(f"wrote {out}")
+
+
 # --------------------------------------------------------------------------------- paired
 def sign_test(a_only: int, b_only: int) -> float:
     """Two-sided exact binomial sign test: the chance of a split at least this uneven."""
@@ -403,13 +415,7 @@ def compare_runs(out: str, specs, pool: tuple[int, int] | None = None):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
-    try:
-        fig.savefig(out, dpi=120)
-    except OSError as e:
-        raise ConfigError(f"option 'out': {out}: cannot write ({e.strerror or e})") from None
-    finally:
-        plt.close(fig)
-    print(f"wrote {out}")
+    _save(plt, fig, out)
 
 
 @dataclass(frozen=True)
@@ -518,13 +524,7 @@ def approach_command(opts: ApproachOptions) -> int:
             ax.grid(alpha=0.3)
         top.legend(fontsize=8)
         fig.tight_layout()
-        try:
-            fig.savefig(opts.out, dpi=120)
-        except OSError as e:
-            raise ConfigError(f"option 'out': {opts.out}: cannot write ({e.strerror or e})") from None
-        finally:
-            plt.close(fig)
-        print(f"wrote {opts.out}")
+        _save(plt, fig, opts.out)
     return 0
 
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from mmdirector import config
 from mmdirector.config import ConfigError, option
-from mmdirector.runfolder import code_version
+from mmdirector.runfolder import code_version, code_versions, saved_amp
 
 # The paper's comparison (Table II and the success curves): every cell this project declares.
 GRID = {"envs": ("empty", "obstacle_base", "obstacle_arm", "room"),
@@ -81,13 +81,12 @@ def cells(runs: list) -> list:
     """One row per cell of the whole GRID: (env, agent, recipe, finished seeds, their budget, the
     code versions that trained them, from each run's run.json; runs from before it recorded them
     count as "unrecorded")."""
-    from mmdirector.runfolder import code_versions
     from mmdirector.sim.scenes import scene_name
     done = {}
     for r in runs:
         if r.final is not None and r.start_area == "far":
             done.setdefault((r.env, r.agent, r.recipe), []).append(
-                (r.seed, r.final.get("env_steps"), tuple(code_versions(r.folder)) or ("unrecorded",)))
+                (r.seed, r.final.get("env_steps"), code_versions(r.folder)))
     rows = []
     for env in GRID["envs"]:
         for agent in GRID["agents"]:
@@ -122,7 +121,6 @@ def selection_scores(runs: list, compute: bool) -> dict:
 
 def run_arithmetic(folder: str) -> str:
     """bf16 where the run folder's worldmodel.json says amp (true or "true"), else fp32."""
-    from mmdirector.runfolder import saved_amp
     return "bf16" if saved_amp(folder) == "true" else "fp32"
 
 

@@ -160,6 +160,15 @@ def categorical_index(logits: torch.Tensor) -> torch.Tensor:
     return (logits - (-u.log()).log()).argmax(-1)  # (...)
 
 
+def straight_through_onehot(logits: torch.Tensor) -> torch.Tensor:
+    """A one-hot categorical sample (..., K) of log-probabilities `logits` (..., K) with
+    straight-through gradients: forward value exactly the one-hot sample, gradient that of the
+    probabilities (the RSSM's latents, the goal autoencoder's codes)."""
+    probs = logits.softmax(-1)  # (..., K)
+    onehot = F.one_hot(categorical_index(logits), logits.shape[-1]).to(probs.dtype)  # (..., K)
+    return onehot + (probs - probs.detach())
+
+
 def resize_images(x: torch.Tensor, resolution: int) -> torch.Tensor:
     """(N, C, H, W) -> (N, C, resolution, resolution), area-averaged when shrinking."""
     if x.shape[-1] == resolution and x.shape[-2] == resolution:

@@ -16,7 +16,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from mmdirector.worldmodel.networks import categorical_index, dense
+from mmdirector.worldmodel.networks import dense, straight_through_onehot
 
 
 class LayerNormGRU(nn.Module):
@@ -130,10 +130,7 @@ class RSSM(nn.Module):
         """One-hot categorical sample with straight-through gradients: (..., S, K) -> (..., S, K).
 
         Forward value: the one-hot sample; gradient: that of the probabilities."""
-        probs = logits.softmax(-1)  # (..., S, K)
-        index = categorical_index(logits)  # (..., S)
-        onehot = F.one_hot(index, self.classes).to(probs.dtype)  # (..., S, K)
-        return onehot + (probs - probs.detach())  # exactly one-hot forward
+        return straight_through_onehot(logits)  # (..., S, K)
 
     def logits(self, x: torch.Tensor) -> torch.Tensor:
         """(..., S*K) -> (..., S, K) float32 log-probabilities, mixed with 'unimix' uniform."""
