@@ -629,15 +629,16 @@ def test_a_run_made_before_a_preset_value_changed_keeps_its_value(tmp_path):
     setting them otherwise is named as a difference; train refuses to go on with it in one line."""
     import dataclasses
     from mmdirector import config
-    from mmdirector.train.options import (LEGACY_BEHAVIOR, BehaviorOverrides, check_resumable, option_differences,
-                                          resolve_behavior, run_format, with_legacy_behavior, write_option_files)
+    from mmdirector.runfolder import FORMAT1_BEHAVIOR
+    from mmdirector.train.options import (BehaviorOverrides, check_resumable, option_differences,
+                                          resolve_behavior, run_format, with_format1_behavior, write_option_files)
     opts = TrainOptions(preset="cpu", run=str(tmp_path))
     assert resolve_behavior(opts).goal_units == 512  # the value for new runs
-    old_beh = dataclasses.asdict(resolve_behavior(dataclasses.replace(opts, beh=BehaviorOverrides(**LEGACY_BEHAVIOR))))
+    old_beh = dataclasses.asdict(resolve_behavior(dataclasses.replace(opts, beh=BehaviorOverrides(**FORMAT1_BEHAVIOR))))
     config.save_json(opts, str(tmp_path / "config.json"))
-    (tmp_path / "behavior.json").write_text(json.dumps({k: v for k, v in old_beh.items() if k not in LEGACY_BEHAVIOR}))
+    (tmp_path / "behavior.json").write_text(json.dumps({k: v for k, v in old_beh.items() if k not in FORMAT1_BEHAVIOR}))
     assert run_format(str(tmp_path)) == 1 and option_differences(str(tmp_path), opts) == []
-    cfg = resolve_behavior(with_legacy_behavior(str(tmp_path), opts))
+    cfg = resolve_behavior(with_format1_behavior(str(tmp_path), opts))
     assert (cfg.goal_units, cfg.goal_layers, cfg.goal_kl_target) == (0, 0, 0.0)
     assert resolve_behavior(opts).collision_until_success and not cfg.collision_until_success  # the paper's rule
     other = dataclasses.replace(opts, beh=BehaviorOverrides(goal_units=512))
@@ -647,11 +648,11 @@ def test_a_run_made_before_a_preset_value_changed_keeps_its_value(tmp_path):
         check_resumable(str(tmp_path))
     new = tmp_path / "new"
     new.mkdir()
-    write_option_files(str(new), opts, with_legacy_behavior(str(new), opts))  # a new run: today's values
+    write_option_files(str(new), opts, with_format1_behavior(str(new), opts))  # a new run: today's values
     assert json.loads((new / "behavior.json").read_text())["collision_until_success"] is True
     assert run_format(str(new)) == 2
     check_resumable(str(new))
-    assert with_legacy_behavior(str(tmp_path / "none"), opts) is opts
+    assert with_format1_behavior(str(tmp_path / "none"), opts) is opts
 
 
 def test_the_run_folder_format_is_written_read_and_a_newer_one_refused(tmp_path, demos, capsys):

@@ -13,8 +13,8 @@
 5. the command's `beh.*` overrides.
 
 The world model's sizes are worldmodel/presets.py's (PRESETS, the same preset names). A run folder
-stores the result (behavior.json) and evaluates with it whatever these blocks say later;
-LEGACY_BEHAVIOR holds the values of keys that older folders predate.
+stores the result (behavior.json) and evaluates with it whatever these blocks say later (the keys
+a folder of the first run-folder format predates: mmdirector/runfolder.py, FORMAT1_BEHAVIOR).
 
 VARIANTS entries: behaviour overrides, and whether the demonstrations enter the replay and
 pre-training ("experience"); whether stg1/stg2 are policy inputs and the progress reward is
@@ -39,11 +39,6 @@ BEHAVIOR_PRESETS = {
     "cpu": {"units": 256, "layers": 2, "starts": 256, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
     "tiny": {"units": 32, "layers": 1, "slow_every": 10},
 }
-
-# Behaviour options whose preset values changed after runs were made: the values those runs were
-# made with. A run folder of format 1 (mmdirector/runfolder.py) whose behavior.json lacks one of
-# these keys evaluates with the value here unless the command sets the key; it does not resume.
-LEGACY_BEHAVIOR = {"goal_units": 0, "goal_layers": 0, "goal_kl_target": 0.0, "collision_until_success": False}
 
 # 4. The agents.
 

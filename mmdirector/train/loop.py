@@ -41,7 +41,7 @@ from mmdirector.logger import CURVE_TAGS, Logger, filter_jsonl
 from mmdirector.sim.env import MMDirectorEnv
 from mmdirector.train.episodes import evaluation_episodes, run_episode, save_traces, selection_metrics
 from mmdirector.train.options import (TrainOptions, as_trained, check_resumable, load_run_options, option_differences,
-                                      resolve_behavior, run_format, run_wm_config, with_legacy_behavior,
+                                      resolve_behavior, run_format, run_wm_config, with_format1_behavior,
                                       write_option_files)
 from mmdirector.train.configuration import get_variant
 from mmdirector.worldmodel.presets import optional_fields
@@ -167,7 +167,7 @@ class Trainer:
         as_trained, and the run's option files are neither checked nor rewritten."""
         opts.validate()
         given = opts
-        opts = with_legacy_behavior(opts.run_dir, opts)  # evaluating a format-1 run (train refuses: _check_resume)
+        opts = with_format1_behavior(opts.run_dir, opts)  # evaluating a format-1 run (train refuses: _check_resume)
         self.opts = opts
         self.run = opts.run_dir
         self.beh_cfg = resolve_behavior(opts)

@@ -9,9 +9,9 @@ from dataclasses import dataclass, field
 from mmdirector.behavior.config import BehaviorConfig
 from mmdirector import config
 from mmdirector.config import ConfigError, option
-from mmdirector.runfolder import run_format, saved_amp, write_run_format
+from mmdirector.runfolder import FORMAT1_BEHAVIOR, run_format, saved_amp, write_run_format
 from mmdirector.sim.scenes import is_scene_file, scene_name, scene_option
-from mmdirector.train.configuration import (DEFAULT_RECIPE, LEGACY_BEHAVIOR, check_recipe, infer_recipe,
+from mmdirector.train.configuration import (DEFAULT_RECIPE, check_recipe, infer_recipe,
                                            resolve_behavior)
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, optional_fields, resolve
 
@@ -105,11 +105,11 @@ EXECUTION_KEYS = {"run", "steps", "eval_every", "eval_episodes", "final_eval_epi
 
 def check_resumable(folder: str):
     """A ConfigError in one line where train cannot go on in the existing run folder: a format-1
-    folder that needs LEGACY_BEHAVIOR values (its behavior.json lacks their keys)."""
+    folder that needs FORMAT1_BEHAVIOR values (its behavior.json lacks their keys)."""
     if run_format(folder) >= 2 or not os.path.exists(os.path.join(folder, "config.json")):
         return
     saved = _behavior_json(folder)
-    missing = [k for k in LEGACY_BEHAVIOR if saved is not None and k not in saved]
+    missing = [k for k in FORMAT1_BEHAVIOR if saved is not None and k not in saved]
     if missing:
         raise ConfigError(f"{folder}: a run folder of format 1 whose behavior.json predates "
                           f"{', '.join(missing)}: eval, report and analyze read it, train does not go on "
@@ -138,15 +138,15 @@ def _behavior_json(folder: str):
         return None
 
 
-def with_legacy_behavior(folder: str, opts: TrainOptions) -> TrainOptions:
-    """opts with LEGACY_BEHAVIOR's value for each key that the folder's behavior.json lacks and
-    opts.beh does not set (see LEGACY_BEHAVIOR); opts itself for a new folder."""
+def with_format1_behavior(folder: str, opts: TrainOptions) -> TrainOptions:
+    """opts with FORMAT1_BEHAVIOR's value for each key that the folder's behavior.json lacks and
+    opts.beh does not set (see FORMAT1_BEHAVIOR); opts itself for a new folder."""
     path = os.path.join(folder, "behavior.json")
     if not os.path.exists(path):
         return opts
     with open(path) as f:
         saved = json.load(f)
-    fill = {k: v for k, v in LEGACY_BEHAVIOR.items() if k not in saved and getattr(opts.beh, k) is None}
+    fill = {k: v for k, v in FORMAT1_BEHAVIOR.items() if k not in saved and getattr(opts.beh, k) is None}
     return dataclasses.replace(opts, beh=dataclasses.replace(opts.beh, **fill)) if fill else opts
 
 
@@ -200,7 +200,7 @@ def as_trained(folder: str, opts: TrainOptions) -> TrainOptions:
     """opts with wm.* and beh.* set to the folder's resolved values (worldmodel.json,
     behavior.json) wherever opts resolves them differently now: what `mmdirector eval` evaluates
     is the model the run trained, whatever the presets say today."""
-    opts = with_legacy_behavior(folder, opts)
+    opts = with_format1_behavior(folder, opts)
     fix = {f"{prefix}.{k}": v for prefix, _, saved, now in _resolved_files(folder, opts)
            for k, v in saved.items() if k in now and v != now[k]}
     return config.override(opts, fix) if fix else opts
@@ -214,9 +214,9 @@ def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS, p
     resolved world-model and behaviour options (worldmodel.json, behavior.json) where present; a
     wm.* or beh.* option is then compared by what it resolved to, not as given (wm.amp=true given
     and wm.amp=auto resolving to true are the same run).
-    Keys a folder predates count with their LEGACY_BEHAVIOR values (with_legacy_behavior)."""
-    old = with_legacy_behavior(folder, load_run_options(folder))
-    opts = with_legacy_behavior(folder, opts)
+    Keys a folder predates count with their FORMAT1_BEHAVIOR values (with_format1_behavior)."""
+    old = with_format1_behavior(folder, load_run_options(folder))
+    opts = with_format1_behavior(folder, opts)
     old, new = config.flat_dict(config.to_dict(old)), config.flat_dict(config.to_dict(opts))
     def differs(k):
         return bool(old[k]) != bool(new.get(k)) if k in presence else old[k] != new.get(k)
