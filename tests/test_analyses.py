@@ -222,6 +222,10 @@ def test_approach_counts_how_near_each_base_came(tmp_path, capsys):
     assert printed.startswith(f"mine ({a}):\n\n| evaluation |")
     assert main(["analyze", "approach", f"runs={tmp_path / 'missing'}"]) == 2
     assert "missing: no config.json" in capsys.readouterr().err
+    with open(os.path.join(a, "run.json"), "w") as f:
+        json.dump({"format": 99}, f)
+    assert main(["analyze", "approach", f"runs={a}"]) == 2
+    assert "run-folder format 99 is newer" in capsys.readouterr().err
     assert main(["analyze", "approach"]) == 2
     assert "option 'runs' is required" in capsys.readouterr().err
 

@@ -845,6 +845,25 @@ def test_evaluation_looks_at_the_threads_share_before_each_episode():
     assert list(Trainer._threads_checked(types.SimpleNamespace(shared_threads=None), [1, 2])) == [1, 2]
 
 
+def test_an_evaluation_with_shared_threads_looks_before_each_of_its_episodes(resumed, monkeypatch):
+    """Trainer.evaluate itself (what `mmdirector eval` runs) with threads=0: one look per episode."""
+    import dataclasses
+    from mmdirector import cores
+    from mmdirector.train.options import as_trained, load_run_options
+    run = str(resumed[0])
+    checks = []
+    monkeypatch.setattr(cores.SharedThreads, "check", lambda self: checks.append(1))
+    before = torch.get_num_threads()
+    try:
+        t = loop.Trainer(as_trained(run, dataclasses.replace(load_run_options(run), run=run, threads=0, figures=False)),
+                         evaluation=True)
+        assert isinstance(t.shared_threads, cores.SharedThreads)
+        t.evaluate(3, "threads")
+    finally:
+        torch.set_num_threads(before)
+    assert len(checks) == 3
+
+
 def test_demos_of_another_scene_are_refused_naming_the_key(tmp_path, demos):
     """Empty's demos (no laser) for ObstacleBase (32 rays): a one-line error naming the folder and
     the key, before pre-training."""

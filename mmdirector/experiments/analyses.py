@@ -24,6 +24,7 @@ from math import comb
 import numpy as np
 
 from mmdirector.config import ConfigError, option
+from mmdirector.runfolder import run_format
 
 
 def _load(path: str, key: str) -> dict:
@@ -495,6 +496,7 @@ def approach_command(opts: ApproachOptions) -> int:
         folder, _, label = spec.partition("=")
         if not os.path.isfile(os.path.join(folder, "config.json")):
             raise ConfigError(f"option 'runs': {folder}: no config.json (not a run folder)")
+        run_format(folder)  # a folder of a newer format: refused in one line, as by every command
         rows = approach_curve(folder, opts.near)
         if not rows:
             raise ConfigError(f"option 'runs': {folder}: no evaluation traces (eval_traces/*.npz)")
