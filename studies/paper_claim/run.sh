@@ -8,6 +8,9 @@
 #           30000 steps, one run at a time on one thread, wm.amp=true (runs/sweep_bf16, beside tier 1's bf16 runs)
 #   tier3:  recipe paper, 100000 steps, MMDirector, Director and DreamerV2 one after the other on one
 #           thread (runs/tier3; wm.amp=auto, bf16 on CPUs with AVX-512 BF16)
+#   paper_mi: recipe paper plus the manager's imitation (the paper's ObstacleBase term) on Empty,
+#           MMDirector and Director, 30000 steps, one at a time on one thread (runs/paper_mi, with
+#           runs/sweep_paper_empty's demos: cp -al runs/sweep_paper_empty/demos runs/paper_mi/)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
@@ -22,5 +25,8 @@ case "${PART:-tier1}" in
   tier3)
     "$M" sweep agents=mmdirector,director,dreamerv2 envs=empty seeds=0 recipes=paper out=runs/tier3 parallel=1 \
       train.threads=1 train.steps=100000 protocol=false ;;
-  *) echo "PART must be tier1, de_no or tier3, got '$PART'" >&2; exit 2 ;;
+  paper_mi)
+    "$M" sweep agents=mmdirector,director envs=empty seeds=0 recipes=paper out=runs/paper_mi parallel=1 \
+      train.threads=1 train.steps=30000 train.beh.manager_imitation=1.0 protocol=false ;;
+  *) echo "PART must be tier1, de_no, tier3 or paper_mi, got '$PART'" >&2; exit 2 ;;
 esac

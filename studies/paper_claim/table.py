@@ -1,6 +1,7 @@
 """One table, agent x recipe x precision: each sweep folder's Table II numbers
 (report_<sweep>/table2.csv) beside its fixed-pose selection scores (selection_<sweep>/selection.csv);
-fp32 runs in sweep_paper_empty, bf16 autocast in sweep_bf16. Usage: python table.py STUDY_DIR"""
+fp32 runs in sweep_paper_empty, bf16 autocast in sweep_bf16 and paper_mi (recipe paper with the
+manager's imitation added, shown as "paper + manager imitation"). Usage: python table.py STUDY_DIR"""
 import csv
 import os
 import sys
@@ -18,16 +19,18 @@ def num(x, digits=3):
         return "–"
 
 
-SWEEPS = {"sweep_paper_empty": "fp32", "sweep_bf16": "bf16"}
+# sweep folder -> (arithmetic, what its runs add to their recipe)
+SWEEPS = {"sweep_paper_empty": ("fp32", ""), "sweep_bf16": ("bf16", ""), "paper_mi": ("bf16", " + manager imitation")}
 
 
 def main(here):
     t2, sel = [], {}
-    for sweep, precision in SWEEPS.items():
+    for sweep, (precision, extra) in SWEEPS.items():
         if not os.path.exists(os.path.join(here, f"report_{sweep}", "table2.csv")):
             continue
-        t2 += [dict(r, precision=precision) for r in rows(os.path.join(here, f"report_{sweep}", "table2.csv"))]
-        sel.update({(r["agent"], r["recipe"], r["env"], precision): r
+        t2 += [dict(r, precision=precision, recipe=r["recipe"] + extra)
+               for r in rows(os.path.join(here, f"report_{sweep}", "table2.csv"))]
+        sel.update({(r["agent"], r["recipe"] + extra, r["env"], precision): r
                     for r in rows(os.path.join(here, f"selection_{sweep}", "selection.csv"))})
     head = ["env", "agent", "recipe", "arithmetic", "env steps", "success (episodes)", "trajectories with arm",
             "near share (per trajectory)", "near share (pooled)", "first-arm ratio",
