@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # After run.sh: selection at fixed base poses (`mmdirector analyze selection`) of every run's latest
 # checkpoint, the report and the runs' small files, per sweep folder (fp32: runs/sweep_paper_empty;
-# bf16 autocast: runs/sweep_bf16, runs/paper_mi), into studies/paper_claim/ (selection_<sweep>/, report_<sweep>/,
-# runs_<sweep>/), then table.md over both; for tier 3 (runs/tier3, also while its runs go on) the
-# report and the runs' small files (their evaluation curves so far): report_tier3/, runs_tier3/.
+# bf16 autocast: runs/sweep_bf16, runs/paper_mi, runs/tier3), into studies/paper_claim/
+# (selection_<sweep>/, report_<sweep>/, runs_<sweep>/; the report and the runs' files hold the
+# unfinished runs' evaluation curves so far too), then table.md over them all.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
 HERE=studies/paper_claim
-for SWEEP in runs/sweep_paper_empty runs/sweep_bf16 runs/paper_mi; do
+for SWEEP in runs/sweep_paper_empty runs/sweep_bf16 runs/paper_mi runs/tier3; do
   [ -d $SWEEP ] || continue
   tag=$(basename $SWEEP)
   runs=$(for r in $SWEEP/empty_*_s*; do if [ -f $r/final_eval.json ]; then echo $r; fi; done | paste -sd, -)
@@ -20,10 +20,6 @@ for SWEEP in runs/sweep_paper_empty runs/sweep_bf16 runs/paper_mi; do
     mkdir -p $HERE/runs_$tag/$(basename $r)/analysis && cp -r $r/analysis/selection $HERE/runs_$tag/$(basename $r)/analysis/
   done
 done
-if [ -d runs/tier3 ]; then
-  rm -rf $HERE/report_tier3 $HERE/runs_tier3
-  "$M" report dir=runs/tier3 out=$HERE/report_tier3 export=$HERE/runs_tier3 >/dev/null
-fi
 # how near each base comes to the goal over training (`paper` runs, and MMDirector under `assisted` for contrast)
 mkdir -p $HERE/approach
 specs=""

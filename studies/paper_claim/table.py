@@ -20,7 +20,8 @@ def num(x, digits=3):
 
 
 # sweep folder -> (arithmetic, what its runs add to their recipe)
-SWEEPS = {"sweep_paper_empty": ("fp32", ""), "sweep_bf16": ("bf16", ""), "paper_mi": ("bf16", " + manager imitation")}
+SWEEPS = {"sweep_paper_empty": ("fp32", ""), "sweep_bf16": ("bf16", ""), "paper_mi": ("bf16", " + manager imitation"),
+          "tier3": ("bf16", "")}
 
 
 def main(here):
@@ -28,16 +29,17 @@ def main(here):
     for sweep, (precision, extra) in SWEEPS.items():
         if not os.path.exists(os.path.join(here, f"report_{sweep}", "table2.csv")):
             continue
-        t2 += [dict(r, precision=precision, recipe=r["recipe"] + extra)
+        t2 += [dict(r, precision=precision, recipe=r["recipe"] + extra, key=(sweep, r["agent"], r["recipe"], r["env"]))
                for r in rows(os.path.join(here, f"report_{sweep}", "table2.csv"))]
-        sel.update({(r["agent"], r["recipe"] + extra, r["env"], precision): r
-                    for r in rows(os.path.join(here, f"selection_{sweep}", "selection.csv"))})
+        scores = os.path.join(here, f"selection_{sweep}", "selection.csv")
+        if os.path.exists(scores):
+            sel.update({(sweep, r["agent"], r["recipe"], r["env"]): r for r in rows(scores)})
     head = ["env", "agent", "recipe", "arithmetic", "env steps", "success (episodes)", "trajectories with arm",
             "near share (per trajectory)", "near share (pooled)", "first-arm ratio",
             "fixed poses: precision / recall (path_reachable)", "critic's verdict: P / R", "imagination's verdict: P / R"]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in t2:
-        s = sel.get((r["agent"], r["recipe"], r["env"], r["precision"]), {})
+        s = sel.get(r["key"], {})
         pr = lambda a, b: f"{num(s.get(a))} / {num(s.get(b))}" if s else "–"  # noqa: E731
         out.append("| " + " | ".join([
             r["env"], r["agent"], r["recipe"], r["precision"], r["env_steps"],
