@@ -53,16 +53,17 @@ def saved_amp(folder: str):
 
 
 def code_version() -> str:
-    """`git describe --always` of the package's checkout (with -dirty where files outside
-    results/ and the README differ from it), or the package version outside a checkout."""
+    """`git describe --always` of the package's checkout (with -dirty where the package or
+    pyproject.toml differ from it), or the package version outside a checkout."""
     import mmdirector
     here = os.path.dirname(os.path.dirname(os.path.abspath(mmdirector.__file__)))
     try:
         out = subprocess.run(["git", "describe", "--always"], cwd=here, capture_output=True, text=True, timeout=10)
         if out.returncode == 0 and out.stdout.strip():
-            # -dirty: uncommitted changes outside what `reproduce collect` itself writes (results/, the README's table)
-            changed = subprocess.run(["git", "--no-optional-locks", "status", "--porcelain", "--", ".",
-                                      ":(exclude)results", ":(exclude)README.md"],  # takes no index.lock
+            # -dirty: uncommitted changes to what runs (the package, its dependencies), not to the
+            # studies, docs, results or README beside it
+            changed = subprocess.run(["git", "--no-optional-locks", "status", "--porcelain", "--",
+                                      "mmdirector", "pyproject.toml"],  # takes no index.lock
                                      cwd=here, capture_output=True, text=True, timeout=10)
             return out.stdout.strip() + ("-dirty" if changed.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):

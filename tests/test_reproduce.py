@@ -61,7 +61,7 @@ def test_the_summary_goes_into_a_readme_between_its_markers(tmp_path, capsys):
     rows = [line for line in block.splitlines() if line.startswith("| empty")]
     # 4 trajectories, 2 successes; 3 select the arm, near shares 1, 1/2, 1/2 (pooled 4 of 6), first
     # arms at 2/4, 3/5, 1/4 of the trajectory; no analysis at fixed poses yet
-    assert rows == ["| empty | mmdirector | paper | 2 | fp32 | 0.500 | 3 / 4 | 0.667 | 0.667 | 0.450 | – / – (0) |"]
+    assert rows == ["| empty | mmdirector | paper | 2 | 100 | unrecorded | fp32 | 0.500 | 3 / 4 | 0.667 | 0.667 | 0.450 | – / – (0) |"]
     text = readme.read_text()
     assert text == f"# title\n\n{reproduce.README_BEGIN}\n{block}{reproduce.README_END}\n\nafter\n"
     from mmdirector.experiments.runs import load_runs
@@ -71,7 +71,7 @@ def test_the_summary_goes_into_a_readme_between_its_markers(tmp_path, capsys):
     table2 = [{"env": "empty", "agent": "mmdirector", "recipe": "paper", "success_rate": "0.5", "trajectories": "4",
                "first_arm_trajectories": "3", "arm_near_mean": "", "arm_near_share": "0.25", "first_arm_ratio": "0.5"}]
     line = reproduce.summary(reproduce.cells(loaded), table2, scores, loaded).splitlines()[2]
-    assert line == "| empty | mmdirector | paper | 2 | fp32 | 0.500 | 3 / 4 | – | 0.250 | 0.500 | 0.700 / 0.500 (2) |"
+    assert line == "| empty | mmdirector | paper | 2 | 100 | unrecorded | fp32 | 0.500 | 3 / 4 | – | 0.250 | 0.500 | 0.700 / 0.500 (2) |"
     for amp, word in ((True, "bf16"), ("true", "bf16"), ("false", "fp32")):  # older folders hold a JSON bool
         (runs / "empty_mmdirector_paper_s0" / "worldmodel.json").write_text(json.dumps({"amp": amp}))
         assert reproduce.run_arithmetic(str(runs / "empty_mmdirector_paper_s0")) == word

@@ -125,7 +125,8 @@ def run_arithmetic(folder: str) -> str:
 
 
 def summary(rows: list, table2: list, selections: dict, runs: list) -> str:
-    """summary.md: per filled cell, success, arm-selecting trajectories, near share (per trajectory,
+    """summary.md: per filled cell, its seeds, their budget and the code versions that trained them
+    (cells), success, arm-selecting trajectories, near share (per trajectory,
     pooled), first-arm ratio (table2.csv) and the fixed-pose precision / recall against
     path_reachable (mean over the seeds analysed); arithmetic: fp32, or bf16 where the runs trained
     with bf16 autocast (their worldmodel.json's amp)."""
@@ -138,9 +139,9 @@ def summary(rows: list, table2: list, selections: dict, runs: list) -> str:
             arithmetic.setdefault((r.env, r.agent, r.recipe), set()).add(run_arithmetic(r.folder))
         if r.folder in selections:
             fixed.setdefault((r.env, r.agent, r.recipe), []).append(selections[r.folder]["scores"]["vs_path_reachable"])
-    lines = ["| env | agent | recipe | seeds | arithmetic | success | trajectories with arm | near share | "
-             "pooled near share | first-arm ratio | fixed poses: precision / recall (seeds) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| env | agent | recipe | seeds | env steps | trained by code | arithmetic | success | trajectories with arm | "
+             "near share | pooled near share | first-arm ratio | fixed poses: precision / recall (seeds) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in rows:
         key = (scene_name(c["env"]), c["agent"], c["recipe"])
         if not c["seeds"] or key not in t2:
@@ -157,7 +158,9 @@ def summary(rows: list, table2: list, selections: dict, runs: list) -> str:
                 return None
         arm = f"{t['first_arm_trajectories']} / {t['trajectories']}"
         kinds = ", ".join(sorted(arithmetic.get(key, set()))) or "–"
-        lines.append(f"| {c['env']} | {c['agent']} | {c['recipe']} | {len(c['seeds'])} | {kinds} | {fmt(num('success_rate'))} | "
+        steps = ", ".join(map(str, c["env_steps"])) or "–"
+        lines.append(f"| {c['env']} | {c['agent']} | {c['recipe']} | {len(c['seeds'])} | {steps} | "
+                     f"{', '.join(c['code']) or '–'} | {kinds} | {fmt(num('success_rate'))} | "
                      f"{arm} | {fmt(num('arm_near_mean'))} | {fmt(num('arm_near_share'))} | {fmt(num('first_arm_ratio'))} | "
                      f"{mean('precision')} / {mean('recall')} ({len(f)}) |")
     return "\n".join(lines) + "\n"

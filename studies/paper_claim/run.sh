@@ -10,7 +10,8 @@
 #           thread (runs/tier3; wm.amp=auto, bf16 on CPUs with AVX-512 BF16)
 #   paper_mi: recipe paper plus the manager's imitation (the paper's ObstacleBase term) on Empty,
 #           MMDirector and Director, 30000 steps, one at a time on one thread (runs/paper_mi, with
-#           runs/sweep_paper_empty's demos: cp -al runs/sweep_paper_empty/demos runs/paper_mi/)
+#           runs/sweep_paper_empty's demos: cp -al runs/sweep_paper_empty/demos runs/paper_mi/); seed 1
+#           beside it in its own folder: SEEDS=1 OUT=runs/paper_mi_s1 (demos linked the same way)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
@@ -26,7 +27,7 @@ case "${PART:-tier1}" in
     "$M" sweep agents=mmdirector,director,dreamerv2 envs=empty seeds=0 recipes=paper out=runs/tier3 parallel=1 \
       train.threads=1 train.steps=100000 protocol=false ;;
   paper_mi)
-    "$M" sweep agents=mmdirector,director envs=empty seeds=0 recipes=paper out=runs/paper_mi parallel=1 \
+    "$M" sweep agents=mmdirector,director envs=empty seeds="${SEEDS:-0}" recipes=paper out="${OUT:-runs/paper_mi}" parallel=1 \
       train.threads=1 train.steps=30000 train.beh.manager_imitation=1.0 protocol=false ;;
   *) echo "PART must be tier1, de_no, tier3 or paper_mi, got '$PART'" >&2; exit 2 ;;
 esac

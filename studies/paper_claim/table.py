@@ -21,6 +21,7 @@ def num(x, digits=3):
 
 # sweep folder -> (arithmetic, what its runs add to their recipe)
 SWEEPS = {"sweep_paper_empty": ("fp32", ""), "sweep_bf16": ("bf16", ""), "paper_mi": ("bf16", " + manager imitation"),
+          "paper_mi_s1": ("bf16", " + manager imitation"),
           "tier3": ("bf16", "")}
 
 
