@@ -35,7 +35,7 @@ def main(here):
         scores = os.path.join(here, f"selection_{sweep}", "selection.csv")
         if os.path.exists(scores):
             sel.update({(sweep, r["agent"], r["recipe"], r["env"]): r for r in rows(scores)})
-    head = ["env", "agent", "recipe", "arithmetic", "env steps", "success (episodes)", "trajectories with arm",
+    head = ["runs", "env", "agent", "recipe", "arithmetic", "env steps", "success (episodes)", "trajectories with arm",
             "near share (per trajectory)", "near share (pooled)", "first-arm ratio",
             "fixed poses: precision / recall (path_reachable)", "critic's verdict: P / R", "imagination's verdict: P / R"]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -43,7 +43,7 @@ def main(here):
         s = sel.get(r["key"], {})
         pr = lambda a, b: f"{num(s.get(a))} / {num(s.get(b))}" if s else "–"  # noqa: E731
         out.append("| " + " | ".join([
-            r["env"], r["agent"], r["recipe"], r["precision"], r["env_steps"],
+            f"runs_{r['key'][0]}/", r["env"], r["agent"], r["recipe"], r["precision"], r["env_steps"],
             f"{num(r['success_rate'], 2)} ({r['trajectories']})", f"{r['first_arm_trajectories']} of {r['trajectories']}",
             num(r["arm_near_mean"]), f"{num(r['arm_near_share'])} ({r['arm_selections']} arm selections)",
             num(r["first_arm_ratio"]),

@@ -1,0 +1,56 @@
+"""How the manager and the worker train, from each run's metrics.jsonl (the training scalars that
+`mmdirector train` logs): the manager's and the worker's policy entropy and the worker's goal
+reward (cosine_max between the imagined state and the manager's subgoal), at a few budgets.
+Writes policy_metrics.md beside this file. Usage: python policy_metrics.py RUN=label ..."""
+import json
+import os
+import sys
+
+KEYS = [("train/manager/entropy", "manager entropy [nats]"), ("train/worker/entropy", "worker entropy [nats]"),
+        ("train/worker/goal_reward", "worker goal reward")]
+AT = (5000, 10000, 30000, 100000)
+MAX_MANAGER = 8 * 2.0794415  # an 8 x 8 categorical subgoal code: 8 ln 8 nats at most
+
+
+def series(run):
+    rows = []
+    with open(os.path.join(run, "metrics.jsonl")) as f:
+        for line in f:
+            r = json.loads(line)
+            if "train/updates" in r:
+                rows.append(r)
+    return rows
+
+
+def near(rows, step):
+    """The mean of each key over the training rows logged within 2500 steps before `step`."""
+    got = [r for r in rows if step - 2500 < r["step"] <= step]
+    if not got:
+        return None
+    have = {k: [r[k] for r in got if k in r] for k, _ in KEYS}
+    return {k: sum(v) / len(v) if v else None for k, v in have.items()}
+
+
+def main(specs):
+    out = ["# How the manager and the worker train", "",
+           f"`python studies/paper_claim/policy_metrics.py {' '.join(specs)}`", "",
+           f"Means of the logged training scalars over the 2500 environment steps up to each budget. The manager "
+           f"draws an 8 x 8 categorical subgoal code: its entropy is at most {MAX_MANAGER:.1f} nats (uniform).", "",
+           "| run | scalar | " + " | ".join(f"{s // 1000}k steps" for s in AT) + " |",
+           "|---|---|" + "---|" * len(AT)]
+    for spec in specs:
+        run, _, label = spec.partition("=")
+        rows = series(run)
+        for k, name in KEYS:
+            cells = [near(rows, s) for s in AT]
+            cells = ["–" if v is None or v[k] is None else f"{v[k]:.2f}" for v in cells]
+            if any(c != "–" for c in cells):  # DreamerV2 has no manager
+                out.append(f"| {label or run} | {name} | " + " | ".join(cells) + " |")
+    text = "\n".join(out) + "\n"
+    with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "policy_metrics.md"), "w") as f:
+        f.write(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
