@@ -140,12 +140,11 @@ def _behavior_json(folder: str):
 
 def with_format1_behavior(folder: str, opts: TrainOptions) -> TrainOptions:
     """opts with FORMAT1_BEHAVIOR's value for each key that the folder's behavior.json lacks and
-    opts.beh does not set (see FORMAT1_BEHAVIOR); opts itself for a new folder."""
-    path = os.path.join(folder, "behavior.json")
-    if not os.path.exists(path):
+    opts.beh does not set (see FORMAT1_BEHAVIOR); opts itself for a new folder or one of a later
+    format (whose behavior.json has every key)."""
+    saved = _behavior_json(folder) if run_format(folder) == 1 else None
+    if saved is None:
         return opts
-    with open(path) as f:
-        saved = json.load(f)
     fill = {k: v for k, v in FORMAT1_BEHAVIOR.items() if k not in saved and getattr(opts.beh, k) is None}
     return dataclasses.replace(opts, beh=dataclasses.replace(opts.beh, **fill)) if fill else opts
 
