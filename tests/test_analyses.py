@@ -242,6 +242,11 @@ def test_compare_bad_input(tmp_path, capsys):
     assert "option 'out' is required" in capsys.readouterr().err
     assert main(["analyze", "compare", f"out={tmp_path / 'no' / 'such' / 'cmp.png'}", f"runs={a}"]) == 2
     assert "option 'out'" in capsys.readouterr().err
+    with open(os.path.join(a, "run.json"), "w") as f:  # a newer format is named as such, not "not a run folder"
+        json.dump({"format": 99}, f)
+    assert main(["analyze", "compare", f"out={out}", f"runs={a}"]) == 2
+    err = capsys.readouterr().err
+    assert "run-folder format 99 is newer" in err and "not a run folder" not in err and not out.exists()
 
 
 # ---------------------------------------------------------------------------- demo-stats

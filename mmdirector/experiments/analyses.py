@@ -37,6 +37,22 @@ def _load(path: str, key: str) -> dict:
         raise ConfigError(f"option {key!r}: {path}: not a readable traces file ({e})") from None
 
 
+def _run_specs(specs) -> list:
+    """[(folder, label)] of a `runs=` option (each RUN or RUN=label; label "" where none is
+    given): each a run folder of `mmdirector train` of a format this mmdirector reads, or a
+    ConfigError that names it."""
+    if not specs:
+        raise ConfigError("option 'runs' is required: training run folders, each RUN or RUN=label")
+    out = []
+    for spec in specs:
+        folder, _, label = spec.partition("=")
+        if not os.path.isfile(os.path.join(folder, "config.json")):
+            raise ConfigError(f"option 'runs': {folder}: no config.json (not a run folder)")
+        run_format(folder)  # a folder of a newer format: refused in one line, as by every command
+        out.append((folder, label))
+    return out
+
+
 def _save(plt, fig, out: str):
     """Write the figure to option `out` (a PNG) and close it; a ConfigError naming `out` where it
     cannot be written."""
@@ -390,11 +406,10 @@ def compare_runs(out: str, specs, pool: tuple[int, int] | None = None):
     from mmdirector.experiments.plots import pyplot
     from mmdirector.experiments.runs import load_run
     runs = []
-    for spec in specs:
-        folder, _, label = spec.partition("=")
+    for folder, label in _run_specs(specs):
         run = load_run(folder, folder)
         if run is None:
-            raise ConfigError(f"option 'runs': {folder}: no config.json (not a run folder)")
+            raise ConfigError(f"option 'runs': {folder}: config.json is not readable")
         runs.append((folder, label, run))
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -442,8 +457,6 @@ def _pool(text: str) -> tuple[int, int] | None:
 def compare_command(opts: CompareOptions) -> int:
     if not opts.out:
         raise ConfigError("option 'out' is required: the figure to write, e.g. out=compare.png")
-    if not opts.runs:
-        raise ConfigError("option 'runs' is required: training run folders, each RUN or RUN=label")
     compare_runs(opts.out, opts.runs, _pool(opts.pool))
     return 0
 
@@ -489,14 +502,8 @@ def approach_command(opts: ApproachOptions) -> int:
     """Over each run's evaluations: how near its base comes to the goal (the base policy's part of
     a failure to reach). One table line per evaluation; with out=, a figure of the median closest
     distance and the share of episodes near the goal against environment steps."""
-    if not opts.runs:
-        raise ConfigError("option 'runs' is required: training run folders, each RUN or RUN=label")
     curves = []
-    for spec in opts.runs:
-        folder, _, label = spec.partition("=")
-        if not os.path.isfile(os.path.join(folder, "config.json")):
-            raise ConfigError(f"option 'runs': {folder}: no config.json (not a run folder)")
-        run_format(folder)  # a folder of a newer format: refused in one line, as by every command
+    for folder, label in _run_specs(opts.runs):
         rows = approach_curve(folder, opts.near)
         if not rows:
             raise ConfigError(f"option 'runs': {folder}: no evaluation traces (eval_traces/*.npz)")

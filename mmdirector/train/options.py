@@ -138,15 +138,23 @@ def _behavior_json(folder: str):
         return None
 
 
+def _format1_missing(folder: str) -> dict:
+    """FORMAT1_BEHAVIOR's values for the keys that the folder's behavior.json lacks; {} for a new
+    folder or one of a later format (whose behavior.json has every key)."""
+    saved = _behavior_json(folder) if run_format(folder) == 1 else None
+    return {} if saved is None else {k: v for k, v in FORMAT1_BEHAVIOR.items() if k not in saved}
+
+
+def _fill(opts: TrainOptions, missing: dict) -> TrainOptions:
+    fill = {k: v for k, v in missing.items() if getattr(opts.beh, k) is None}
+    return dataclasses.replace(opts, beh=dataclasses.replace(opts.beh, **fill)) if fill else opts
+
+
 def with_format1_behavior(folder: str, opts: TrainOptions) -> TrainOptions:
     """opts with FORMAT1_BEHAVIOR's value for each key that the folder's behavior.json lacks and
     opts.beh does not set (see FORMAT1_BEHAVIOR); opts itself for a new folder or one of a later
     format (whose behavior.json has every key)."""
-    saved = _behavior_json(folder) if run_format(folder) == 1 else None
-    if saved is None:
-        return opts
-    fill = {k: v for k, v in FORMAT1_BEHAVIOR.items() if k not in saved and getattr(opts.beh, k) is None}
-    return dataclasses.replace(opts, beh=dataclasses.replace(opts.beh, **fill)) if fill else opts
+    return _fill(opts, _format1_missing(folder))
 
 
 def run_wm_config(folder: str, opts: TrainOptions, device):
@@ -214,8 +222,8 @@ def option_differences(folder: str, opts: TrainOptions, ignore=EXECUTION_KEYS, p
     wm.* or beh.* option is then compared by what it resolved to, not as given (wm.amp=true given
     and wm.amp=auto resolving to true are the same run).
     Keys a folder predates count with their FORMAT1_BEHAVIOR values (with_format1_behavior)."""
-    old = with_format1_behavior(folder, load_run_options(folder))
-    opts = with_format1_behavior(folder, opts)
+    missing = _format1_missing(folder)  # behavior.json read once for both sides
+    old, opts = _fill(load_run_options(folder), missing), _fill(opts, missing)
     old, new = config.flat_dict(config.to_dict(old)), config.flat_dict(config.to_dict(opts))
     def differs(k):
         return bool(old[k]) != bool(new.get(k)) if k in presence else old[k] != new.get(k)

@@ -1,13 +1,18 @@
 """How the manager and the worker train, from each run's metrics.jsonl (the training scalars that
 `mmdirector train` logs): the manager's and the worker's policy entropy and the worker's goal
-reward (cosine_max between the imagined state and the manager's subgoal), at a few budgets.
+reward (cosine_max between the imagined state and the manager's subgoal) and the spread of the
+manager's advantage, at a few budgets.
 Writes policy_metrics.md beside this file. Usage: python policy_metrics.py RUN=label ..."""
 import json
 import os
 import sys
 
 KEYS = [("train/manager/entropy", "manager entropy [nats]"), ("train/worker/entropy", "worker entropy [nats]"),
-        ("train/worker/goal_reward", "worker goal reward")]
+        ("train/worker/goal_reward", "worker goal reward"),
+        # the spread of the manager's advantage (each critic's part normalised by its return scale):
+        # how much the subgoal it draws changes the imagined return it is trained on
+        ("train/manager/advantage_std", "manager advantage std"),
+        ("train/manager/task_advantage_std", "manager task advantage std")]
 AT = (5000, 10000, 30000, 100000)
 MAX_MANAGER = 8 * 2.0794415  # an 8 x 8 categorical subgoal code: 8 ln 8 nats at most
 

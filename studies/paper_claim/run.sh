@@ -12,6 +12,10 @@
 #           MMDirector and Director, 30000 steps, one at a time on one thread (runs/paper_mi, with
 #           runs/sweep_paper_empty's demos: cp -al runs/sweep_paper_empty/demos runs/paper_mi/); seed 1
 #           beside it in its own folder: SEEDS=1 OUT=runs/paper_mi_s1 (demos linked the same way)
+#   obase:  tier 2's ObstacleBase under recipe paper, seed 0, 30000 steps, one at a time on one thread
+#           (runs/paper_obase): the sweep's protocol adds director_relaxed and dreamerv2_relaxed
+#           (collision -0.01), and the paper's ObstacleBase protocol gives mmdirector, director and
+#           director_relaxed the manager's imitation
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
@@ -29,5 +33,8 @@ case "${PART:-tier1}" in
   paper_mi)
     "$M" sweep agents=mmdirector,director envs=empty seeds="${SEEDS:-0}" recipes=paper out="${OUT:-runs/paper_mi}" parallel=1 \
       train.threads=1 train.steps=30000 train.beh.manager_imitation=1.0 protocol=false ;;
-  *) echo "PART must be tier1, de_no, tier3 or paper_mi, got '$PART'" >&2; exit 2 ;;
+  obase)
+    "$M" sweep agents=mmdirector,director,dreamerv2 envs=obstacle_base seeds="${SEEDS:-0}" recipes=paper \
+      out="${OUT:-runs/paper_obase}" parallel=1 train.threads=1 train.steps=30000 protocol=true ;;
+  *) echo "PART must be tier1, de_no, tier3, paper_mi or obase, got '$PART'" >&2; exit 2 ;;
 esac

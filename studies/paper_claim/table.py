@@ -1,7 +1,8 @@
 """One table, agent x recipe x precision: each sweep folder's Table II numbers
 (report_<sweep>/table2.csv) beside its fixed-pose selection scores (selection_<sweep>/selection.csv);
 fp32 runs in sweep_paper_empty, bf16 autocast in sweep_bf16 and paper_mi (recipe paper with the
-manager's imitation added, shown as "paper + manager imitation"). Usage: python table.py STUDY_DIR"""
+manager's imitation added, shown as "paper + manager imitation"), tier3 (100000 steps) and
+paper_obase (ObstacleBase, whose paper protocol has the imitation already). Usage: python table.py STUDY_DIR"""
 import csv
 import os
 import sys
@@ -22,7 +23,7 @@ def num(x, digits=3):
 # sweep folder -> (arithmetic, what its runs add to their recipe)
 SWEEPS = {"sweep_paper_empty": ("fp32", ""), "sweep_bf16": ("bf16", ""), "paper_mi": ("bf16", " + manager imitation"),
           "paper_mi_s1": ("bf16", " + manager imitation"),
-          "tier3": ("bf16", "")}
+          "tier3": ("bf16", ""), "paper_obase": ("bf16", "")}  # ObstacleBase's paper protocol has the manager's imitation
 
 
 def main(here):
