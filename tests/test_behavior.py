@@ -163,6 +163,47 @@ def test_update_reports_each_critics_share_of_the_advantage():
     assert m["advantage_std"] == pytest.approx(11 * m["goal_advantage_std"], rel=1e-5)  # the two shares add
 
 
+def test_director_adaptive_entropy_holds_the_normalised_entropy_near_its_target():
+    """entropy_target > 0 (Director's actent): one scale per group, from 1, x1.1 per update while
+    the normalised entropy (over ln of the allowed classes) is below target / 1.1, /1.1 while it is
+    above target * 1.1; a masked uniform policy has normalised entropy 1. The scales are buffers
+    (checkpointed); the fixed default adds none, so earlier checkpoints load unchanged."""
+    T, N, I, C = 4, 32, 8, actions.NUM_ACTIONS
+    cfg = dataclasses.replace(CFG, entropy_target=0.5)
+    ac = ActorCritic(I, 1, C, {"task": 1.0}, cfg, 1e-3)
+    arm = torch.as_tensor(actions.MASKS[actions.ARM]).expand(T, N, -1)
+    inputs, acts = torch.randn(T + 1, N, I), torch.zeros(T, N, 1, C)
+    acts[..., 10] = 1.0
+    m = ac.update(inputs, acts, {"task": torch.zeros(T, N)}, arm)
+    assert m["entropy_normalised"] == pytest.approx(1.0, abs=1e-4)  # the zero-initialised actor: uniform over the arm
+    assert m["entropy"] == pytest.approx(np.log(actions.MASKS[actions.ARM].sum()), rel=1e-4)
+    assert ac.entropy_scales.tolist() == pytest.approx([1 / 1.1])  # above 0.55: the bonus shrinks
+    with torch.no_grad():  # a near-deterministic actor: below 0.5 / 1.1, the bonus grows
+        ac.actor.out.bias.fill_(0.0)
+        ac.actor.out.bias[10] = 30.0
+    for _ in range(3):
+        m = ac.update(inputs, acts, {"task": torch.zeros(T, N)}, arm)
+    assert m["entropy_normalised"] < 0.45 and ac.entropy_scales.tolist() == pytest.approx([1.1 ** 2], rel=1e-5)
+    assert "entropy_scales" in ac.state_dict()
+    manager = ActorCritic(I, 8, 8, {"task": 1.0}, cfg, 1e-3)  # the manager's 8 groups: a scale each
+    assert manager.entropy_scales.shape == (8,)
+    assert "entropy_scales" not in ActorCritic(I, 1, C, {"task": 1.0}, CFG, 1e-3).state_dict()
+    with pytest.raises(ConfigError, match="entropy_target"):
+        dataclasses.replace(CFG, entropy_target=1.0).validate()
+
+
+def test_director_advantage_norm_standardises_the_summed_advantage():
+    """advantage_norm (Director's advnorm, mean_std, decay 0.99, bias-corrected): the first batch
+    comes out with mean 0 and std 1 whatever its scale; the moments are buffers."""
+    cfg = dataclasses.replace(CFG, advantage_norm=True)
+    ac = ActorCritic(8, 1, 4, {"task": 1.0}, cfg, 1e-3)
+    adv = torch.randn(6, 64) * 0.05 + 3.0
+    out = ac._normalise_advantage(adv)
+    assert float(out.mean()) == pytest.approx(0.0, abs=1e-5) and float(out.std(unbiased=False)) == pytest.approx(1.0, rel=1e-4)
+    assert int(ac.advantage_moments[2]) == 1 and "advantage_moments" in ac.state_dict()
+    assert "advantage_moments" not in ActorCritic(8, 1, 4, {"task": 1.0}, CFG, 1e-3).state_dict()
+
+
 def _world_model(num_rays=0):
     torch.manual_seed(0)
     return WorldModel(resolve("tiny"), num_rays)

@@ -137,8 +137,51 @@ class _Base(nn.Module):
 
 
 class ActorCritic(_Base):
-    """Manager and worker: state-value critics, one per reward, and the actor's REINFORCE step."""
+    """Manager and worker: state-value critics, one per reward, and the actor's REINFORCE step.
+    With cfg.entropy_target > 0 the entropy bonus is Director's adaptive one (on the normalised
+    entropy, one scale per group); with cfg.advantage_norm the summed advantage is normalised by
+    its running mean and std (Director's advnorm). Both keep their state in buffers, so that a
+    checkpoint resumes them."""
     critic_outputs = 1
+    ENT_VEL, ENT_BAND, ENT_MIN, ENT_MAX = 0.1, 0.1, 1e-5, 1e2  # Director's actent: mult, vel 0.1, thres 0.1
+    ADV_DECAY = 0.99  # Director's advnorm: mean_std, decay 0.99 (variance floored at 1e-16, its max 1e8)
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        if self.cfg.entropy_target > 0:
+            self.register_buffer("entropy_scales", torch.ones(self.groups))
+        if self.cfg.advantage_norm:
+            self.register_buffer("advantage_moments", torch.zeros(3, dtype=torch.float64))  # mean, mean square, steps
+
+    def _entropy_bonus(self, logits, mask, metrics):
+        """The entropy term the actor loss subtracts: the fixed scale times the entropy [nats],
+        or the adaptive scales times the normalised entropy per group (the scales updated first,
+        as Director does)."""
+        ent = -(logits.exp() * logits).sum(-1)  # (T, N, G)
+        if self.cfg.entropy_target <= 0:
+            return self.entropy_scale * ent.sum(-1).mean()
+        allowed = torch.full(ent.shape[:-1], float(self.classes), device=ent.device) if mask is None \
+            else mask.sum(-1).float()  # (T, N): the classes the mask allows
+        top = allowed.clamp(min=1.0).log().unsqueeze(-1)  # (T, N, 1); 0 where one class is allowed
+        norm = torch.where(top > 0, ent / top.clamp(min=1e-8), torch.zeros_like(ent))  # (T, N, G) in [0, 1]
+        with torch.no_grad():
+            avg, target = norm.mean((0, 1)), self.cfg.entropy_target  # (G,)
+            factor = torch.where(avg < target / (1 + self.ENT_BAND), 1 + self.ENT_VEL,
+                                 torch.where(avg > target * (1 + self.ENT_BAND), 1 / (1 + self.ENT_VEL), 1.0))
+            self.entropy_scales.copy_((self.entropy_scales * factor).clamp(self.ENT_MIN, self.ENT_MAX))
+        metrics.update(entropy_normalised=avg.mean().item(), entropy_scale=self.entropy_scales.mean().item())
+        return (self.entropy_scales * norm).sum(-1).mean()
+
+    def _normalise_advantage(self, advantage):
+        m, d = self.advantage_moments, self.ADV_DECAY
+        x = advantage.double()
+        m[0] = d * m[0] + (1 - d) * x.mean()
+        m[1] = d * m[1] + (1 - d) * x.square().mean()
+        m[2] += 1
+        correction = 1 - d ** m[2]
+        mean = m[0] / correction
+        var = (m[1] / correction - mean.square()).clamp(min=1e-16)
+        return ((x - mean) / var.sqrt()).to(advantage.dtype)
 
     def value(self, name: str, inputs: torch.Tensor, slow: bool = False) -> torch.Tensor:
         """State value (...,)."""
@@ -169,10 +212,12 @@ class ActorCritic(_Base):
             metrics[f"{name}_return_scale"] = self.norms[name].scale().item()
             metrics[f"{name}_advantage_std"] = float(part.std()) if part.numel() > 1 else 0.0
         self._step_critic(critic_loss)
+        if self.cfg.advantage_norm:
+            advantage = self._normalise_advantage(advantage)
         logits = self.logits(inputs[:-1], mask)  # (T, N, G, C)
         logp = (logits * actions).sum((-2, -1))  # (T, N)
         ent = -(logits.exp() * logits).sum((-2, -1))  # (T, N)
-        actor_loss = -(logp * advantage.detach()).mean() - self.entropy_scale * ent.mean()
+        actor_loss = -(logp * advantage.detach()).mean() - self._entropy_bonus(logits, mask, metrics)
         self._step_actor(actor_loss)
         metrics.update(critic_loss=critic_loss.item(), actor_loss=actor_loss.item(), entropy=ent.mean().item(),
                        advantage_std=float(advantage.std()) if advantage.numel() > 1 else 0.0)

@@ -62,6 +62,8 @@ class BehaviorConfig:
     entropy_selector: float = option(3e-3, "(ours) selector entropy scale eta")
     entropy_manager: float = option(1e-3, "(ours) manager entropy scale")
     entropy_worker: float = option(1e-3, "(ours) worker entropy scale")
+    entropy_target: float = option(0.0, "(Director) > 0: the manager's and the worker's entropy scales adapt, one per categorical group, so that the normalised entropy (entropy over its maximum, ln of the allowed classes) stays within 10% of this target: x1.1 per update below it, /1.1 above, from 1 within [1e-5, 100] (Director: 0.5 for both); 0 = the fixed scales entropy_manager and entropy_worker (ours); docs/behavior.md")
+    advantage_norm: bool = option(False, "(Director) the manager's and the worker's summed advantage minus its running mean, over its running std (decay 0.99, Director's advnorm); false = not normalised after the per-critic return scales (ours); docs/behavior.md")
     actor_lr: float = option(1e-4, "actor learning rate (Director)")
     critic_lr: float = option(1e-4, "critic learning rate (Director)")
     grad_clip: float = option(100.0, "global-norm gradient clip (Director)")
@@ -139,6 +141,9 @@ class BehaviorConfig:
             raise ConfigError("options 'units', 'layers', 'slow_every' must be positive and 'starts' >= 0")
         if self.goal_units < 0 or self.goal_layers < 0 or self.goal_kl_target < 0:
             raise ConfigError("options 'goal_units', 'goal_layers' and 'goal_kl_target' must be >= 0")
+        if not 0.0 <= self.entropy_target < 1.0:
+            raise ConfigError(f"option 'entropy_target' must be in [0, 1) (a share of the maximum entropy; "
+                              f"0 = fixed scales), got {self.entropy_target}")
         if self.worker_imitation < 0 or self.manager_imitation < 0:
             raise ConfigError("options 'worker_imitation' and 'manager_imitation' must be >= 0")
         if self.separate_networks and not self.selector:
