@@ -1,6 +1,6 @@
 """fp32 against bf16 autocast (`wm.amp`), part by part, interleaved, with the FLOPs behind each part.
 
-    .venv/bin/python benchmarks/precision.py [--preset cpu] [--threads 2] [--rounds 5] [--out results] [--device cuda]
+    .venv/bin/python benchmarks/precision.py [--preset cpu] [--threads 2] [--rounds 5] [--out results] [--device cuda] [--profile 6]
 
 One agent per precision, the same initial weights and the same synthetic replay batch (the
 preset's shape; the cost does not depend on the pixel values). Each round times, for fp32 and then
@@ -32,6 +32,7 @@ from mmdirector.train.configuration import BEHAVIOR_PRESETS
 from mmdirector.worldmodel.presets import resolve
 
 from train_iteration import synthetic_batch
+from wm_update import matmul_rate
 
 
 def cpu_kind() -> str:
@@ -66,6 +67,36 @@ def parts(agent, batch, starts):
     return out
 
 
+# profiler operator names of the two FLOP-counted kinds of work (FlopCounterMode's aten.mm, aten.addmm,
+# aten.convolution and aten.convolution_backward); everything else is elementwise, normalisation, copies, optimiser
+KINDS = {"matrix products": ("aten::mm", "aten::addmm"),
+         "convolutions": ("aten::_convolution", "aten::mkldnn_convolution", "aten::convolution_backward")}
+FLOP_KINDS = {"matrix products": ("aten.mm", "aten.addmm"), "convolutions": ("aten.convolution", "aten.convolution_backward")}
+
+
+def profile_ops(fns, n, op_flops) -> dict:
+    """{part: {"top": [{op, self_s, share, calls}] (the n operators with the most self CPU time in one run),
+    "kinds": {kind: {self_s, share, gflop, gflops}}}}, the kinds being matrix products, convolutions and the rest."""
+    from torch.profiler import ProfilerActivity, profile
+    out = {}
+    for part, fn in fns.items():
+        with profile(activities=[ProfilerActivity.CPU]) as prof:
+            fn()
+        events = [e for e in prof.key_averages() if e.self_cpu_time_total > 0]
+        total = sum(e.self_cpu_time_total for e in events) or 1
+        events.sort(key=lambda e: -e.self_cpu_time_total)
+        kinds = {}
+        for kind, names in KINDS.items():
+            t = sum(e.self_cpu_time_total for e in events if e.key in names) / 1e6
+            g = sum(op_flops[part].get(k, 0) for k in FLOP_KINDS[kind])
+            kinds[kind] = {"self_s": t, "share": t * 1e6 / total, "gflop": g, "gflops": g / t if t else 0.0}
+        rest = total / 1e6 - sum(k["self_s"] for k in kinds.values())
+        kinds["the rest"] = {"self_s": rest, "share": rest * 1e6 / total, "gflop": 0.0, "gflops": 0.0}
+        out[part] = {"top": [{"op": e.key, "self_s": e.self_cpu_time_total / 1e6, "share": e.self_cpu_time_total / total,
+                              "calls": e.count} for e in events[:n]], "kinds": kinds}
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--preset", default="cpu")
@@ -73,6 +104,8 @@ def main():
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--out", default="results")
     ap.add_argument("--device", default="cpu", help="cpu or cuda (benchmarks/gpu_check.sh)")
+    ap.add_argument("--profile", type=int, default=0, metavar="N",
+                    help="also profile one fp32 round (torch.profiler) and write each part's N costliest operators")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     kind, model = cpu_kind()
@@ -91,7 +124,7 @@ def main():
         fns[name] = parts(agents[name], batch, beh.starts)
         for fn in fns[name].values():  # warm-up (oneDNN primitives, allocator)
             fn()
-    flops, first = {}, {}
+    flops, first, op_flops = {}, {}, {}
     for name in fns:
         flops[name] = {}
         for part, fn in fns[name].items():
@@ -99,6 +132,8 @@ def main():
             with counter:
                 fn()
             flops[name][part] = counter.get_total_flops() / 1e9
+            if name == "fp32":
+                op_flops[part] = {str(k): v / 1e9 for k, v in counter.get_flop_counts().get("Global", {}).items()}
             if name == "fp32":  # the MLPs' first dense layers (over the wide state features), forward and backward
                 first[part] = sum(sum(v.values()) for k, v in counter.get_flop_counts().items()
                                   if k.endswith("MLP.hidden.0.0")) / 1e9
@@ -111,6 +146,12 @@ def main():
                 fn()
                 sync()
                 times[name][part].append(time.perf_counter() - t)
+    # peak matmul rates; without oneDNN bf16 kernels a bf16 matmul runs about 100x slower, so a smaller one is timed
+    slow_bf16 = not cuda and not torch.ops.mkldnn._is_mkldnn_bf16_supported()
+    peak_n = {"fp32": 2048, "bf16": 512 if slow_bf16 else 2048}
+    peak = {} if cuda else {name: matmul_rate(dtype, n=peak_n[name], repeats=3 if slow_bf16 and name == "bf16" else 10)
+                            for name, dtype in (("fp32", torch.float32), ("bf16", torch.bfloat16))}
+    ops = profile_ops(fns["fp32"], args.profile, op_flops) if args.profile else {}
     rows = []
     for part in fns["fp32"]:
         t32, t16 = (statistics.median(times[n][part]) for n in ("fp32", "bf16"))
@@ -122,27 +163,52 @@ def main():
                  bf16_gflops=total["gflop"] / total["bf16_s"], speedup=total["fp32_s"] / total["bf16_s"])
     rows.append(total)
     meta = {"command": f"python benchmarks/precision.py --preset {args.preset} --threads {args.threads} "
-                       f"--rounds {args.rounds}" + (f" --device {args.device}" if cuda else ""), "device": args.device, "preset": args.preset, "threads": args.threads,
-            "rounds": args.rounds, "cpu_kind": kind, "cpu_model": model, "torch": torch.__version__,
+                       f"--rounds {args.rounds}" + (f" --device {args.device}" if cuda else "") + (f" --profile {args.profile}" if args.profile else ""), "device": args.device, "preset": args.preset, "threads": args.threads,
+            "rounds": args.rounds, "matmul_peak_gflops": peak, "matmul_peak_n": peak_n, "cpu_kind": kind, "cpu_model": model, "torch": torch.__version__,
             "mkldnn_bf16": bool(torch.ops.mkldnn._is_mkldnn_bf16_supported()) if hasattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported") else None}
     os.makedirs(args.out, exist_ok=True)
     base = os.path.join(args.out, f"precision_{args.preset}_{kind}")
     with open(base + ".json", "w") as f:
-        json.dump({"meta": meta, "rows": rows, "bf16_gflop": flops["bf16"]}, f, indent=2)
+        json.dump({"meta": meta, "rows": rows, "bf16_gflop": flops["bf16"], "fp32_top_operators": ops}, f, indent=2)
     with open(base + ".md", "w") as f:
         where = (f"GPU: {model}, torch {torch.__version__} (CUDA {torch.version.cuda})" if cuda else
                  f"CPU: {model} ({kind}; oneDNN bf16: {meta['mkldnn_bf16']}), {args.threads} threads, torch "
                  f"{torch.__version__}")
         f.write(f"# fp32 against bf16 autocast, preset `{args.preset}`\n\n`{meta['command']}`\n\n"
                 f"{where}. Medians of {args.rounds} interleaved rounds; GFLOP from FlopCounterMode "
-                f"(forward and backward, fp32 run).\n\n"
+                f"(forward and backward, fp32 run)." + (
+                    f" Peak matmul in the same run (n x n, median): fp32 {peak['fp32']:.0f} GFLOP/s (n = {peak_n['fp32']}), "
+                    f"bf16 {peak['bf16']:.0f} GFLOP/s (n = {peak_n['bf16']}); the share of peak is the part's GFLOP/s over its dtype's peak"
+                    + (" (for bf16 none: without oneDNN bf16 kernels autocast runs some operators in fp32, so its peak bounds "
+                       "nothing)." if slow_bf16 else ".")
+                    if peak else "") + "\n\n"
                 "First layers: the GFLOP of the first dense layer of every MLP in the part (for the policies: over the 1024-wide state "
                 "features and the goal, in every actor, critic and slow critic), forward and backward.\n\n"
-                "| part | GFLOP | of it first layers | fp32 s | bf16 s | fp32 GFLOP/s | bf16 GFLOP/s | bf16 speed-up |\n"
-                "|---|---|---|---|---|---|---|---|\n")
+                "| part | GFLOP | of it first layers | fp32 s | bf16 s | fp32 GFLOP/s | bf16 GFLOP/s | bf16 speed-up |"
+                + (" fp32 share of peak | bf16 share of peak |" if peak else "") + "\n"
+                + "|---" * (10 if peak else 8) + "|\n")
         for r in rows:
             f.write(f"| {r['part']} | {r['gflop']:.1f} | {r['first_layer_gflop']:.1f} | {r['fp32_s']:.3f} | {r['bf16_s']:.3f} | "
-                    f"{r['fp32_gflops']:.0f} | {r['bf16_gflops']:.0f} | {r['speedup']:.2f}x |\n")
+                    f"{r['fp32_gflops']:.0f} | {r['bf16_gflops']:.0f} | {r['speedup']:.2f}x |"
+                    + (f" {r['fp32_gflops'] / peak['fp32']:.0%} | " + ("– |" if slow_bf16 else f"{r['bf16_gflops'] / peak['bf16']:.0%} |")
+                       if peak else "") + "\n")
+        if ops:
+            f.write("\nWhere the fp32 time goes (each part once more under torch.profiler, its overhead included): the self CPU "
+                    "time of matrix products (mm, addmm), of convolutions (forward and backward) and of everything else "
+                    "(elementwise, normalisation, copies, the optimiser), with the GFLOP/s of the first two:\n\n"
+                    "| part | profiled s | matrix products: share, GFLOP/s | convolutions: share, GFLOP/s | the rest: share |\n"
+                    "|---|---|---|---|---|\n")
+            for part, o in ops.items():
+                k = o["kinds"]
+                mp, cv = k["matrix products"], k["convolutions"]
+                conv = f"{cv['share']:.0%}, {cv['gflops']:.0f}" if cv["gflop"] else "–"
+                f.write(f"| {part} | {sum(v['self_s'] for v in k.values()):.3f} | {mp['share']:.0%}, {mp['gflops']:.0f} | "
+                        f"{conv} | {k['the rest']['share']:.0%} |\n")
+            f.write(f"\nThe {args.profile} costliest operators of each part (self CPU time, share of the part's profiled time):\n\n"
+                    "| part | operator | self s | share | calls |\n|---|---|---|---|---|\n")
+            for part, o in ops.items():
+                for r in o["top"]:
+                    f.write(f"| {part} | `{r['op']}` | {r['self_s']:.3f} | {r['share']:.0%} | {r['calls']} |\n")
     print(open(base + ".md").read())
 
 

@@ -883,7 +883,7 @@ def test_wm_amp_auto_is_chosen_once_per_run_and_kept_on_resume(tmp_path, demos, 
     from mmdirector.worldmodel.presets import resolve
     assert model.amp_on("auto", "cuda") and not model.amp_on("auto", "meta")
     assert model.amp_on("true", "cpu") and model.amp_on(True, "cpu") and not model.amp_on("false", "cuda")
-    with pytest.raises(ConfigError, match="option 'amp' must be one of true, false, auto, got 'maybe'"):
+    with pytest.raises(ConfigError, match="option 'wm.amp' must be one of true, false, auto, got 'maybe'"):
         resolve("tiny", override(TrainOptions(**TINY), {"wm.amp": "maybe"}).wm)
     for fast in (True, False):
         monkeypatch.setattr(model, "cpu_has_fast_bf16", lambda fast=fast: fast)

@@ -87,7 +87,7 @@ class BehaviorConfig:
         levels = frozenset(x.strip() for x in self.eval_sample.split(",") if x.strip())
         unknown = sorted(levels - set(EVAL_LEVELS))
         if unknown:
-            raise ConfigError(f"option 'eval_sample' names {', '.join(map(repr, unknown))}; valid levels are "
+            raise ConfigError(f"option 'beh.eval_sample' names {', '.join(map(repr, unknown))}; valid levels are "
                               f"{', '.join(EVAL_LEVELS)} (a comma list, '' for none)")
         return levels
 
@@ -107,42 +107,42 @@ class BehaviorConfig:
     def validate(self):
         self.sampled_in_eval()
         if self.worker_imitation_on not in ("arm", "all"):
-            raise ConfigError(f"option 'worker_imitation_on' must be arm or all, got {self.worker_imitation_on!r}")
+            raise ConfigError(f"option 'beh.worker_imitation_on' must be arm or all, got {self.worker_imitation_on!r}")
         if self.selector_actor not in ("paper", "baseline", "boltzmann"):
-            raise ConfigError(f"option 'selector_actor' must be paper, baseline or boltzmann, got {self.selector_actor!r}")
+            raise ConfigError(f"option 'beh.selector_actor' must be paper, baseline or boltzmann, got {self.selector_actor!r}")
         if self.select_rollouts < 0:
-            raise ConfigError(f"option 'select_rollouts' must be >= 0 (0 = the selector's policy), got {self.select_rollouts}")
+            raise ConfigError(f"option 'beh.select_rollouts' must be >= 0 (0 = the selector's policy), got {self.select_rollouts}")
         if self.select_greedy and not self.select_rollouts:
-            raise ConfigError("option 'select_greedy' shapes the imagined arm rollouts of select_rollouts; set select_rollouts=N > 0 with it")
+            raise ConfigError("option 'beh.select_greedy' shapes the imagined arm rollouts of select_rollouts; set select_rollouts=N > 0 with it")
         if self.arm_explore < 0:
-            raise ConfigError(f"option 'arm_explore' must be >= 0 (0 = off), got {self.arm_explore}")
+            raise ConfigError(f"option 'beh.arm_explore' must be >= 0 (0 = off), got {self.arm_explore}")
         if self.arm_explore and not self.selector:
-            raise ConfigError("option 'arm_explore' extends the selector's arm stages; this agent has no selector "
+            raise ConfigError("option 'beh.arm_explore' extends the selector's arm stages; this agent has no selector "
                               "(director, dreamerv2: the embodiment is the action's group)")
         if self.arm_latch and not self.selector:
-            raise ConfigError("option 'arm_latch' holds the selector's arm selection; this agent has no selector "
+            raise ConfigError("option 'beh.arm_latch' holds the selector's arm selection; this agent has no selector "
                               "(director, dreamerv2: the embodiment is the action's group)")
         if self.select_rollouts and not self.selector:
-            raise ConfigError("option 'select_rollouts' chooses between base and arm; this agent has no selector "
+            raise ConfigError("option 'beh.select_rollouts' chooses between base and arm; this agent has no selector "
                               "(director, dreamerv2: the embodiment is the action's group)")
         if self.selector_temperature <= 0:
-            raise ConfigError(f"option 'selector_temperature' must be > 0, got {self.selector_temperature}")
+            raise ConfigError(f"option 'beh.selector_temperature' must be > 0, got {self.selector_temperature}")
         if self.manager_reward not in ("progress", "explore"):
-            raise ConfigError(f"option 'manager_reward' must be progress or explore, got {self.manager_reward!r}")
+            raise ConfigError(f"option 'beh.manager_reward' must be progress or explore, got {self.manager_reward!r}")
         if self.horizon <= 0 or self.subgoal_every <= 0 or self.horizon % self.subgoal_every:
             raise ConfigError(f"options 'horizon' ({self.horizon}) must be a positive multiple of "
                               f"'subgoal_every' ({self.subgoal_every})")
         for name in ("epsilon_selector", "epsilon_selector_imagination", "epsilon_worker", "mu_predefined", "discount", "lam"):
             if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"option {name!r} must be in [0, 1], got {getattr(self, name)}")
+                raise ConfigError(f"option 'beh.{name}' must be in [0, 1], got {getattr(self, name)}")
         if not 0.0 <= self.selector_discount < 1.0:  # at 1 a base that leads nowhere would keep any value
-            raise ConfigError(f"option 'selector_discount' must be in [0, 1), got {self.selector_discount}")
+            raise ConfigError(f"option 'beh.selector_discount' must be in [0, 1), got {self.selector_discount}")
         if self.units <= 0 or self.layers < 1 or self.slow_every < 1 or self.selector_slow_every < 1 or self.starts < 0:
             raise ConfigError("options 'units', 'layers', 'slow_every' must be positive and 'starts' >= 0")
         if self.goal_units < 0 or self.goal_layers < 0 or self.goal_kl_target < 0:
             raise ConfigError("options 'goal_units', 'goal_layers' and 'goal_kl_target' must be >= 0")
         if not 0.0 <= self.entropy_target < 1.0:
-            raise ConfigError(f"option 'entropy_target' must be in [0, 1) (a share of the maximum entropy; "
+            raise ConfigError(f"option 'beh.entropy_target' must be in [0, 1) (a share of the maximum entropy; "
                               f"0 = fixed scales), got {self.entropy_target}")
         if self.worker_imitation < 0 or self.manager_imitation < 0:
             raise ConfigError("options 'worker_imitation' and 'manager_imitation' must be >= 0")

@@ -58,19 +58,19 @@ class WorldModelConfig:
                     "batch_size", "seq_len", "lr", "eps", "grad_clip"]
         for name in positive:
             if getattr(self, name) <= 0:
-                raise ConfigError(f"option {name!r} must be positive, got {getattr(self, name)}")
+                raise ConfigError(f"option 'wm.{name}' must be positive, got {getattr(self, name)}")
         if self.resolution < 16:
-            raise ConfigError(f"option 'resolution' must be >= 16, got {self.resolution}")
+            raise ConfigError(f"option 'wm.resolution' must be >= 16, got {self.resolution}")
         if self.act not in ("elu", "silu"):
-            raise ConfigError(f"option 'act' must be elu or silu, got {self.act!r}")
+            raise ConfigError(f"option 'wm.act' must be elu or silu, got {self.act!r}")
         if not 0.0 <= self.kl_balance <= 1.0:
-            raise ConfigError(f"option 'kl_balance' must be in [0, 1], got {self.kl_balance}")
+            raise ConfigError(f"option 'wm.kl_balance' must be in [0, 1], got {self.kl_balance}")
         if not 0.0 <= self.unimix < 1.0:
-            raise ConfigError(f"option 'unimix' must be in [0, 1), got {self.unimix}")
+            raise ConfigError(f"option 'wm.unimix' must be in [0, 1), got {self.unimix}")
         if str(self.amp).lower() not in AMP_VALUES:
-            raise ConfigError(f"option 'amp' must be one of {', '.join(AMP_VALUES)}, got {self.amp!r}")
+            raise ConfigError(f"option 'wm.amp' must be one of {', '.join(AMP_VALUES)}, got {self.amp!r}")
         if self.mlp_layers < 1:
-            raise ConfigError(f"option 'mlp_layers' must be >= 1, got {self.mlp_layers}")
+            raise ConfigError(f"option 'wm.mlp_layers' must be >= 1, got {self.mlp_layers}")
 
 
 PRESETS = {
