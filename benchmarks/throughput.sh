@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Environment steps per hour of a real cpu-preset training run: acting, the environment and the
 # updates at the default train_ratio (32: one update per 16 environment steps), evaluation excluded.
-# Two runs one after the other on all cores: wm.amp=false (fp32) and wm.amp=true (bf16 autocast).
+# Two runs one after the other on all cores: wm.amp=false (fp32) and wm.amp=true (bf16 autocast; only fp32
+# on a CPU without AVX-512 BF16, where bf16 falls back to slow reference kernels).
 # The rate is taken between the first and the last metrics row of the RL phase (one row per 25 updates).
 #
 #     bash benchmarks/throughput.sh DEMOS [STEPS] [THREADS]     # writes results/throughput_<cpu kind>.md
@@ -29,12 +30,17 @@ PY
   echo "time; a \`train\` of $STEPS RL steps after 20 pre-training updates, timed between its first and last metrics"
   echo "rows in RL (acting, environment and updates; evaluation excluded)."; echo
   echo "| wm.amp | environment steps per hour | steps timed | seconds |"; echo "|---|---|---|---|"
-  for amp in false true; do
+  amps="false true"
+  if [ "$kind" = no_avx512_bf16 ]; then  # bf16 there runs on reference kernels, several times slower: wm.amp=auto picks fp32
+    amps=false
+  fi
+  for amp in $amps; do
     "$M" train env=empty preset=cpu demos="$DEMOS" run="$TMP/$amp" pretrain_updates=20 steps="$STEPS" threads="$THREADS" \
       wm.amp=$amp eval_every=1000000 final_eval_episodes=1 figures=false tensorboard=false > "$TMP/$amp.log" 2>&1
     read -r r n s <<< "$(rate "$TMP/$amp")"
     echo "| $amp | $r | $n | $s |"
   done
+  if [ "$amps" = false ]; then echo "| true | not measured: no oneDNN bf16 kernels on this CPU (wm.amp=auto trains in fp32 here) | | |"; fi
 } > "$TMP/out.md"
 mv "$TMP/out.md" "$out"  # only a whole report replaces the committed one
 cat "$out"
