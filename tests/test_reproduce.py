@@ -45,8 +45,42 @@ def test_collect_writes_the_cells_and_tables(tmp_path, capsys):
     assert "| empty | mmdirector | paper | 0, 1 | 100 | abc1234, def5678, unrecorded |" in cells_md  # s1 has no run.json
     assert "| empty | director | assisted | 0 | 100 | unrecorded |" in cells_md
     assert sorted(os.listdir(out)) == sorted(["cells.json", "cells.md", "summary.md", "table2.md", "table2.csv", "runs.csv",
-                                              "paper_success_empty.png", "assisted_success_empty.png"])
-    assert main(["reproduce", "collect=true", f"runs={tmp_path / 'none'}", f"results={out}"]) == 2
+                                              "paper_success_empty.png", "assisted_success_empty.png", "runs"])
+    assert main(["reproduce", "collect=true", f"runs={tmp_path / 'none'}", f"results={tmp_path / 'fresh'}"]) == 2
+    assert "no run folders below" in capsys.readouterr().err
+
+
+def test_collect_keeps_each_runs_small_files_and_rebuilds_from_them_alone(tmp_path, monkeypatch):
+    """results/paper/runs/ holds what the report reads of every run: a new machine with no runs
+    folder rebuilds the same results from it, and a run collected later adds to it (a run of the
+    same name replaces its copy)."""
+    runs, out = tmp_path / "runs", tmp_path / "paper"
+    fake_run(str(runs), "empty_mmdirector_paper_s0", "empty", "mmdirector", 0, eps=MMD[0], recipe="paper")
+    sel = runs / "empty_mmdirector_paper_s0" / "analysis" / "selection"
+    sel.mkdir(parents=True)
+    (sel / "selection.json").write_text(json.dumps({"scores": {"vs_path_reachable": {"precision": 0.8, "recall": 0.5}}}))
+    # the fake run has no checkpoint to match its selection.json against: take it as it is
+    monkeypatch.setattr("mmdirector.experiments.selection.reusable",
+                        lambda run, opts: json.load(open(os.path.join(run, "analysis", "selection", "selection.json"))))
+    assert main(["reproduce", "collect=true", f"runs={runs}", f"results={out}"]) == 0
+    monkeypatch.undo()
+    kept = out / "runs" / "empty_mmdirector_paper_s0"
+    assert (kept / "final_eval.json").exists() and (kept / "analysis" / "selection" / "selection.json").exists()
+    assert not (kept / "metrics.jsonl").exists() and not list(kept.glob("*.png"))
+    first = {n: (out / n).read_text() for n in ("table2.csv", "runs.csv", "summary.md")}
+    assert "0.800 / 0.500 (1)" in first["summary.md"]
+    import shutil
+    shutil.rmtree(runs)  # a new machine: the runs are gone, the repository's results/paper/ is not
+    assert main(["reproduce", "collect=true", f"runs={runs}", f"results={out}"]) == 0
+    assert {n: (out / n).read_text() for n in first} == first
+    fake_run(str(runs), "empty_director_paper_s1", "empty", "director", 1,
+             eps=[episode([1, 1, 0], [2.5, 2.0, 1.0], [0, 0, 0], False)], recipe="paper")
+    assert main(["reproduce", "collect=true", f"runs={runs}", f"results={out}"]) == 0
+    info = json.load(open(out / "cells.json"))
+    filled = {(c["agent"], c["recipe"]): c["seeds"] for c in info["cells"] if c["seeds"]}
+    assert filled == {("mmdirector", "paper"): [0], ("director", "paper"): [1]}
+    assert info["selection_runs"] == ["empty_mmdirector_paper_s0"]
+    assert sorted(os.listdir(out / "runs")) == ["empty_director_paper_s1", "empty_mmdirector_paper_s0"]
 
 
 def test_the_summary_goes_into_a_readme_between_its_markers(tmp_path, capsys):

@@ -15,6 +15,11 @@ how many seeds, at what budget and from which code version). With `selection=tru
 run's `mmdirector analyze selection` (selection at fixed base poses) is made where missing and
 summarised too; summary.md is the table the README shows (`readme=README.md` writes it there,
 between the README_BEGIN and README_END markers).
+
+results/paper/runs/ keeps each run's small files (what the report reads, and its selection.json;
+no checkpoints, episodes or figures), and collect reads the runs there together with those of
+`runs=` (a run of the same name in `runs=` replaces its copy). So results/paper/ is rebuilt from
+the repository alone on a new machine, where `runs=` is empty, and a cell run there adds to it.
 """
 from __future__ import annotations
 
@@ -35,6 +40,8 @@ GRID = {"envs": ("empty", "obstacle_base", "obstacle_arm", "room"),
         "steps": 30000,  # the paper trains 2M environment steps; 30000 is what 2 cores manage in about an hour a run
         "preset": "cpu"}
 RESULT_FILES = ("table2.md", "table2.csv", "runs.csv")
+ARCHIVE = "runs"  # results/paper/runs/<run>/: the small files of every run the results come from
+SELECTION_JSON = os.path.join("analysis", "selection", "selection.json")
 
 
 @dataclass(frozen=True)
@@ -119,6 +126,38 @@ def selection_scores(runs: list, compute: bool) -> dict:
     return out
 
 
+def archive_runs(root: str, local: list, selections: dict, archive: str) -> None:
+    """Copy the small files of root's runs (`local`, loaded) into archive/<run>/, each replacing its
+    older copy, with the run's selection.json where `selections` has it for its present checkpoint."""
+    from mmdirector.experiments.runs import export_runs
+    with tempfile.TemporaryDirectory(dir=os.path.dirname(os.path.abspath(archive))) as tmp:
+        export_runs(root, tmp, light=True)
+        for r in local:
+            rel = os.path.relpath(r.folder, root)
+            if r.folder in selections:
+                out = os.path.join(tmp, rel, SELECTION_JSON)
+                os.makedirs(os.path.dirname(out), exist_ok=True)
+                shutil.copyfile(os.path.join(r.folder, SELECTION_JSON), out)
+            dest = os.path.join(archive, rel)
+            if os.path.isdir(dest):
+                shutil.rmtree(dest)
+            os.makedirs(os.path.dirname(dest), exist_ok=True)
+            os.replace(os.path.join(tmp, rel), dest)
+
+
+def archived_selections(runs: list) -> dict:
+    """{run folder: its selection.json} for the archived runs that hold one."""
+    import json
+    out = {}
+    for r in runs:
+        try:
+            with open(os.path.join(r.folder, SELECTION_JSON)) as f:
+                out[r.folder] = json.load(f)
+        except (OSError, ValueError):
+            pass
+    return out
+
+
 def run_arithmetic(folder: str) -> str:
     """bf16 where the run folder's worldmodel.json says amp (true or "true"), else fp32."""
     return "bf16" if saved_amp(folder) == "true" else "fp32"
@@ -186,14 +225,19 @@ def collect(opts: ReproduceOptions) -> dict:
     """results/paper/ from the runs folder: the report's tables and curves, and the filled cells."""
     from mmdirector.experiments.report import ReportOptions, write_report
     from mmdirector.experiments.runs import load_runs
-    if not os.path.isdir(opts.runs):
-        raise ConfigError(f"option 'runs': no folder {opts.runs}; run `mmdirector reproduce` first")
-    runs = load_runs(opts.runs)
+    archive = os.path.join(opts.results, ARCHIVE)
+    local = load_runs(opts.runs) if os.path.isdir(opts.runs) else []
+    if not local and not os.path.isdir(archive):
+        raise ConfigError(f"option 'runs': no run folders below {opts.runs}, and no {archive} to collect from; "
+                          "run `mmdirector reproduce` first")
+    os.makedirs(archive, exist_ok=True)
+    if local:
+        archive_runs(opts.runs, local, selection_scores(local, opts.selection), archive)
+    runs = load_runs(archive)
     if not runs:
-        raise ConfigError(f"option 'runs': no run folders below {opts.runs}")
-    os.makedirs(opts.results, exist_ok=True)
+        raise ConfigError(f"option 'runs': no run folders below {opts.runs} or {archive}")
     with tempfile.TemporaryDirectory() as tmp:
-        write_report(ReportOptions(dir=opts.runs, out=tmp))
+        write_report(ReportOptions(dir=archive, out=tmp))
         for name in RESULT_FILES:
             if os.path.exists(os.path.join(tmp, name)):
                 shutil.copyfile(os.path.join(tmp, name), os.path.join(opts.results, name))
@@ -211,8 +255,8 @@ def collect(opts: ReproduceOptions) -> dict:
     import csv
     with open(os.path.join(opts.results, "table2.csv")) as f:
         table2 = list(csv.DictReader(f))
-    selections = selection_scores(runs, opts.selection)
-    info["selection_runs"] = sorted(os.path.relpath(p, opts.runs) for p in selections)
+    selections = archived_selections(runs)
+    info["selection_runs"] = sorted(os.path.relpath(p, archive) for p in selections)
     block = summary(rows, table2, selections, runs)
     with open(os.path.join(opts.results, "summary.md"), "w") as f:
         f.write(block)
@@ -220,7 +264,8 @@ def collect(opts: ReproduceOptions) -> dict:
         write_readme_block(opts.readme, block)
     config.write_json(os.path.join(opts.results, "cells.json"), info)
     lines = [f"# The grid's cells: {filled} of {len(rows)} with finished runs", "",
-             f"Written by `mmdirector reproduce` (code {version}) from {opts.runs}; the runs' own numbers are in "
+             f"Written by `mmdirector reproduce` (code {version}) from {opts.runs} and the runs kept in "
+             f"{ARCHIVE}/; the runs' own numbers are in "
              f"table2.md. Budget of the grid: {GRID['steps']} environment steps, preset {GRID['preset']}, seeds "
              f"{', '.join(map(str, GRID['seeds']))}.", "",
              "| env | agent | recipe | finished seeds | env steps | trained by code |", "|---|---|---|---|---|---|"]

@@ -275,12 +275,13 @@ def trace_config(trace_path: str) -> dict:
     return cfg
 
 
-def export_runs(root: str, dest: str) -> list:
+def export_runs(root: str, dest: str, light: bool = False) -> list:
     """Copy the small files of every run folder below root (EXPORT_FILES, its PNG figures, the
     final evaluation's traces and those of the latest `mmdirector eval` under each tag, with its
     <tag>_latest.json) into dest, same layout, plus the sweep's sweep.json / status.json.
     `mmdirector report dir=<dest>` gives the same report, and copying dest into a sweep folder lets
-    a rerun of the sweep skip these runs (they hold final_eval.json). Returns the copied paths."""
+    a rerun of the sweep skip these runs (they hold final_eval.json). light: without the figures,
+    metrics.jsonl and the sweep's files (what a report reads, a tenth of the size). Returns the copied paths."""
     copied = []
 
     def copy(src, rel):
@@ -289,15 +290,15 @@ def export_runs(root: str, dest: str) -> list:
         shutil.copy2(src, out)
         copied.append(out)
 
-    for name in EXPORT_ROOT_FILES:
+    for name in () if light else EXPORT_ROOT_FILES:
         if os.path.isfile(os.path.join(root, name)):
             copy(os.path.join(root, name), name)
     for run in load_runs(root):
         rel = os.path.relpath(run.folder, root)
         for name in EXPORT_FILES:
-            if os.path.isfile(os.path.join(run.folder, name)):
+            if os.path.isfile(os.path.join(run.folder, name)) and not (light and name == "metrics.jsonl"):
                 copy(os.path.join(run.folder, name), os.path.join(rel, name))
-        for png in sorted(glob.glob(os.path.join(run.folder, "*.png"))):
+        for png in [] if light else sorted(glob.glob(os.path.join(run.folder, "*.png"))):
             copy(png, os.path.join(rel, os.path.basename(png)))
         if run.trace_file:
             copy(run.trace_file, os.path.join(rel, "eval_traces", os.path.basename(run.trace_file)))
