@@ -53,12 +53,14 @@ class ReproduceOptions:
     steps: int = option(GRID["steps"], "environment steps of every run (the grid's budget)")
     preset: str = option(GRID["preset"], "size preset of every run")
     runs: str = option("runs/reproduce", "the sweep folder of the runs (resumed, finished runs skipped)")
-    results: str = option("results/paper", "where the canonical results go (small files only)")
+    results: str = option("results/paper", "where the canonical results go (small files only; each run's in its runs/, "
+                                           "which collect reads with the runs of runs=)")
     parallel: int = option(1, "local runs at once (one torch thread each when 2)")
     ray_address: str = option("", "Ray cluster address; empty = local processes")
     num_cpus: float = option(1.0, "Ray: CPUs per run")
     num_gpus: float = option(0.0, "Ray: GPUs per run")
-    collect: bool = option(False, "run nothing: only write results/ from the runs already there")
+    collect: bool = option(False, "run nothing: only write results/ from the runs already there (in runs= and in "
+                                  "<results>/runs/)")
     selection: bool = option(False, "also make each finished run's `analyze selection` where missing (minutes a run); "
                                     "without it, those already made are summarised")
     readme: str = option("", "a README whose block between the README_BEGIN and README_END markers becomes "
