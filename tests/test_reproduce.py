@@ -81,6 +81,11 @@ def test_collect_keeps_each_runs_small_files_and_rebuilds_from_them_alone(tmp_pa
     assert filled == {("mmdirector", "paper"): [0], ("director", "paper"): [1]}
     assert info["selection_runs"] == ["empty_mmdirector_paper_s0"]
     assert sorted(os.listdir(out / "runs")) == ["empty_director_paper_s1", "empty_mmdirector_paper_s0"]
+    os.remove(runs / "empty_director_paper_s1" / "final_eval.json")  # a rerun that did not finish
+    assert main(["reproduce", "collect=true", f"runs={runs}", f"results={out}"]) == 0
+    assert (out / "runs" / "empty_director_paper_s1" / "final_eval.json").exists()
+    filled = {(c["agent"], c["recipe"]): c["seeds"] for c in json.load(open(out / "cells.json"))["cells"] if c["seeds"]}
+    assert filled == {("mmdirector", "paper"): [0], ("director", "paper"): [1]}
 
 
 def test_the_summary_goes_into_a_readme_between_its_markers(tmp_path, capsys):

@@ -130,7 +130,8 @@ def selection_scores(runs: list, compute: bool) -> dict:
 
 def archive_runs(root: str, local: list, selections: dict, archive: str) -> None:
     """Copy the small files of root's runs (`local`, loaded) into archive/<run>/, each replacing its
-    older copy, with the run's selection.json where `selections` has it for its present checkpoint."""
+    older copy, with the run's selection.json where `selections` has it for its present checkpoint.
+    An unfinished run does not replace a finished copy (a rerun that failed keeps the old result)."""
     from mmdirector.experiments.runs import export_runs
     with tempfile.TemporaryDirectory(dir=os.path.dirname(os.path.abspath(archive))) as tmp:
         export_runs(root, tmp, light=True)
@@ -141,6 +142,8 @@ def archive_runs(root: str, local: list, selections: dict, archive: str) -> None
                 os.makedirs(os.path.dirname(out), exist_ok=True)
                 shutil.copyfile(os.path.join(r.folder, SELECTION_JSON), out)
             dest = os.path.join(archive, rel)
+            if r.final is None and os.path.isfile(os.path.join(dest, "final_eval.json")):
+                continue
             if os.path.isdir(dest):
                 shutil.rmtree(dest)
             os.makedirs(os.path.dirname(dest), exist_ok=True)
