@@ -29,6 +29,7 @@ from mmdirector.agent import Agent
 from mmdirector.behavior.config import BehaviorConfig
 from mmdirector.data.replay import to_torch
 from mmdirector.train.configuration import BEHAVIOR_PRESETS
+from mmdirector.worldmodel.model import cpu_has_fast_bf16
 from mmdirector.worldmodel.presets import resolve
 
 from train_iteration import synthetic_batch
@@ -132,9 +133,8 @@ def main():
             with counter:
                 fn()
             flops[name][part] = counter.get_total_flops() / 1e9
-            if name == "fp32":
+            if name == "fp32":  # per operator, and the MLPs' first dense layers (over the wide state features), forward and backward
                 op_flops[part] = {str(k): v / 1e9 for k, v in counter.get_flop_counts().get("Global", {}).items()}
-            if name == "fp32":  # the MLPs' first dense layers (over the wide state features), forward and backward
                 first[part] = sum(sum(v.values()) for k, v in counter.get_flop_counts().items()
                                   if k.endswith("MLP.hidden.0.0")) / 1e9
     times = {name: {part: [] for part in fns[name]} for name in fns}
@@ -147,7 +147,8 @@ def main():
                 sync()
                 times[name][part].append(time.perf_counter() - t)
     # peak matmul rates; without oneDNN bf16 kernels a bf16 matmul runs about 100x slower, so a smaller one is timed
-    slow_bf16 = not cuda and not torch.ops.mkldnn._is_mkldnn_bf16_supported()
+    fast_bf16 = cpu_has_fast_bf16()
+    slow_bf16 = not cuda and not fast_bf16
     peak_n = {"fp32": 2048, "bf16": 512 if slow_bf16 else 2048}
     peak = {} if cuda else {name: matmul_rate(dtype, n=peak_n[name], repeats=3 if slow_bf16 and name == "bf16" else 10)
                             for name, dtype in (("fp32", torch.float32), ("bf16", torch.bfloat16))}
@@ -165,7 +166,7 @@ def main():
     meta = {"command": f"python benchmarks/precision.py --preset {args.preset} --threads {args.threads} "
                        f"--rounds {args.rounds}" + (f" --device {args.device}" if cuda else "") + (f" --profile {args.profile}" if args.profile else ""), "device": args.device, "preset": args.preset, "threads": args.threads,
             "rounds": args.rounds, "matmul_peak_gflops": peak, "matmul_peak_n": peak_n, "cpu_kind": kind, "cpu_model": model, "torch": torch.__version__,
-            "mkldnn_bf16": bool(torch.ops.mkldnn._is_mkldnn_bf16_supported()) if hasattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported") else None}
+            "mkldnn_bf16": fast_bf16}
     os.makedirs(args.out, exist_ok=True)
     base = os.path.join(args.out, f"precision_{args.preset}_{kind}")
     with open(base + ".json", "w") as f:

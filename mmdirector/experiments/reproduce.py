@@ -134,16 +134,16 @@ def archive_runs(root: str, local: list, selections: dict, archive: str) -> None
     An unfinished run does not replace a finished copy (a rerun that failed keeps the old result)."""
     from mmdirector.experiments.runs import export_runs
     with tempfile.TemporaryDirectory(dir=os.path.dirname(os.path.abspath(archive))) as tmp:
-        export_runs(root, tmp, light=True)
+        export_runs(root, tmp, light=True, runs=local)
         for r in local:
             rel = os.path.relpath(r.folder, root)
+            dest = os.path.join(archive, rel)
+            if r.final is None and os.path.isfile(os.path.join(dest, "final_eval.json")):
+                continue
             if r.folder in selections:
                 out = os.path.join(tmp, rel, SELECTION_JSON)
                 os.makedirs(os.path.dirname(out), exist_ok=True)
                 shutil.copyfile(os.path.join(r.folder, SELECTION_JSON), out)
-            dest = os.path.join(archive, rel)
-            if r.final is None and os.path.isfile(os.path.join(dest, "final_eval.json")):
-                continue
             if os.path.isdir(dest):
                 shutil.rmtree(dest)
             os.makedirs(os.path.dirname(dest), exist_ok=True)

@@ -275,13 +275,14 @@ def trace_config(trace_path: str) -> dict:
     return cfg
 
 
-def export_runs(root: str, dest: str, light: bool = False) -> list:
+def export_runs(root: str, dest: str, light: bool = False, runs: list | None = None) -> list:
     """Copy the small files of every run folder below root (EXPORT_FILES, its PNG figures, the
     final evaluation's traces and those of the latest `mmdirector eval` under each tag, with its
     <tag>_latest.json) into dest, same layout, plus the sweep's sweep.json / status.json.
     `mmdirector report dir=<dest>` gives the same report, and copying dest into a sweep folder lets
     a rerun of the sweep skip these runs (they hold final_eval.json). light: without the figures,
-    metrics.jsonl and the sweep's files (what a report reads, a tenth of the size). Returns the copied paths."""
+    metrics.jsonl and the sweep's files (what a report reads, a tenth of the size). runs: root's runs
+    where the caller has loaded them already. Returns the copied paths."""
     copied = []
 
     def copy(src, rel):
@@ -293,7 +294,7 @@ def export_runs(root: str, dest: str, light: bool = False) -> list:
     for name in () if light else EXPORT_ROOT_FILES:
         if os.path.isfile(os.path.join(root, name)):
             copy(os.path.join(root, name), name)
-    for run in load_runs(root):
+    for run in load_runs(root) if runs is None else runs:
         rel = os.path.relpath(run.folder, root)
         for name in EXPORT_FILES:
             if os.path.isfile(os.path.join(run.folder, name)) and not (light and name == "metrics.jsonl"):
