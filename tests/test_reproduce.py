@@ -126,3 +126,27 @@ def test_the_readme_shows_the_canonical_summary():
     text = open(os.path.join(root, "README.md")).read()
     block = text.split(reproduce.README_BEGIN)[1].split(reproduce.README_END)[0]
     assert block == "\n" + open(os.path.join(root, "results", "paper", "summary.md")).read()
+
+
+def test_a_run_finished_in_the_archive_is_not_trained_again(tmp_path, capsys):
+    """A new machine has no runs folder, but results/paper/runs/ keeps the finished runs: the sweep
+    plans only the cells' other runs, and a copy made with other options is an error, not a skip."""
+    from dataclasses import replace
+    from mmdirector import config as cfg
+    from mmdirector.experiments.sweep import plan
+    results = tmp_path / "paper"
+    opts = reproduce.ReproduceOptions(envs=("empty",), seeds=(0,), recipes=("paper",), runs=str(tmp_path / "runs"),
+                                      results=str(results))
+    run = next(r for r in plan(reproduce.sweep_options(opts))[0] if r["agent"] == "director")
+    kept = results / "runs" / run["name"]
+    kept.mkdir(parents=True)
+    cfg.save_json(run["options"], str(kept / "config.json"))
+    (kept / "final_eval.json").write_text(json.dumps({"env_steps": reproduce.GRID["steps"]}))
+    assert reproduce.reproduce_command(replace(opts, dry_run=True)) == 0
+    out = capsys.readouterr().out
+    assert "1 of the runs finished already" in out and "2 to run" in out
+    planned = [line.split(":")[0].strip() for line in out.splitlines() if line.startswith("  empty_")]
+    assert planned == ["empty_mmdirector_paper_s0", "empty_dreamerv2_paper_s0"]
+    cfg.save_json(replace(run["options"], seed=5), str(kept / "config.json"))
+    with pytest.raises(ConfigError, match="other options"):
+        reproduce.reproduce_command(replace(opts, dry_run=True))

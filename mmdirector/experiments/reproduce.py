@@ -19,7 +19,8 @@ between the README_BEGIN and README_END markers).
 results/paper/runs/ keeps each run's small files (what the report reads, and its selection.json;
 no checkpoints, episodes or figures), and collect reads the runs there together with those of
 `runs=` (a run of the same name in `runs=` replaces its copy). So results/paper/ is rebuilt from
-the repository alone on a new machine, where `runs=` is empty, and a cell run there adds to it.
+the repository alone on a new machine, where `runs=` is empty, and a cell run there adds to it;
+a run whose finished copy is kept there is not trained again (delete the copy to rerun it).
 """
 from __future__ import annotations
 
@@ -281,13 +282,33 @@ def collect(opts: ReproduceOptions) -> dict:
     return info
 
 
+def archived_finished(sweep, archive: str) -> list:
+    """Names of the sweep's runs that are not finished in its folder but whose finished copy (at
+    the grid's steps, with the grid's options) is kept in the archive: a new machine, whose runs/
+    is empty, does not train again a cell the repository already holds. Delete a copy to rerun it."""
+    from mmdirector.experiments.sweep import check_adopted, finished, plan
+    runs, _ = plan(sweep)
+    kept = [{**r, "folder": os.path.join(archive, r["name"])} for r in runs if not finished(r)]
+    kept = [r for r in kept if finished(r)]
+    check_adopted(kept)
+    return [r["name"] for r in kept]
+
+
 def reproduce_command(opts: ReproduceOptions) -> int:
     opts.validate()
     failed = []
     if not opts.collect:
-        from mmdirector.experiments.sweep import run_sweep
-        result = run_sweep(sweep_options(opts))
-        failed = result["failed"]
+        from dataclasses import replace
+        from mmdirector.experiments.sweep import plan, run_sweep
+        sweep = sweep_options(opts)
+        archive = os.path.join(opts.results, ARCHIVE)
+        kept = archived_finished(sweep, archive)
+        todo = [r["name"] for r in plan(sweep)[0] if r["name"] not in kept]
+        if kept:
+            print(f"reproduce: {len(kept)} of the runs finished already, kept in {archive}/ (not rerun; delete a "
+                  f"copy to rerun it): {', '.join(kept)}")
+        if todo:
+            failed = run_sweep(replace(sweep, only=tuple(todo)) if kept else sweep)["failed"]
         if opts.dry_run:
             return 0
     info = collect(opts)
