@@ -36,7 +36,7 @@ COMMANDS = {
     "reproduce": ("mmdirector.experiments.reproduce", "ReproduceOptions", "reproduce_command",
                   "the paper's comparison as one declared grid (sweep), its canonical results -> results/paper/"),
     "analyze": (None, None, None, "analyze NAME ...: selection, paired, failures, far-arm, first-arm, "
-                                  "selection-sequences, compare, demo-stats, wm-quality (`mmdirector analyze` lists them)"),
+                                  "selection-sequences, compare, approach, demo-stats, wm-quality (`mmdirector analyze` lists them)"),
 }
 # `mmdirector analyze NAME`: name -> (module, options dataclass, function, one-line help)
 ANALYSES = {
