@@ -186,6 +186,21 @@ def test_export_carries_a_sweep(sweep, tmp_path, capsys):
     assert "option 'export'" in capsys.readouterr().err and not os.path.exists(tmp_path / "r3")
 
 
+def test_a_folder_of_links_to_run_folders_is_read_like_the_runs(tmp_path):
+    """A folder of symbolic links to run folders (a hand-picked set) loads the same runs; a link back
+    up the tree does not loop."""
+    real = tmp_path / "real"
+    fake_run(str(real), "empty_mmdirector_assisted_s0", "empty", "mmdirector", 0)
+    fake_run(str(real), "empty_director_assisted_s0", "empty", "director", 0)
+    picked = tmp_path / "picked"
+    picked.mkdir()
+    os.symlink(real / "empty_director_assisted_s0", picked / "empty_director_assisted_s0")
+    assert [r.agent for r in load_runs(str(picked))] == ["director"]
+    os.symlink(tmp_path, picked / "up")
+    runs = load_runs(str(picked))  # through "up" the mmdirector run too, and the director run only once
+    assert sorted(r.agent for r in runs) == ["director", "mmdirector"]
+
+
 def test_report_on_the_latest_mmdirector_eval(tmp_path, capsys):
     """evaluation=eval: a finished run's latest `mmdirector eval` (eval_latest.json and its traces)
     stands in for its final evaluation in Table II and the runs table; a run without one keeps its

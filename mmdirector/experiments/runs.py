@@ -232,8 +232,13 @@ def load_runs(root: str, evaluation: str = "final", skipped: list | None = None)
     config.json cannot be read are appended to `skipped` as (name, why), where given."""
     if evaluation not in EVALUATIONS:
         raise ConfigError(f"option 'evaluation': {evaluation!r}; valid: {', '.join(EVALUATIONS)}")
-    runs = []
-    for here, dirs, files in os.walk(root):
+    runs, seen = [], set()
+    for here, dirs, files in os.walk(root, followlinks=True):  # a folder of links to run folders works too
+        real = os.path.realpath(here)
+        if real in seen:  # a link back up the tree
+            dirs[:] = []
+            continue
+        seen.add(real)
         if "config.json" in files:  # the root itself may be one run folder
             run = load_run(root, here, evaluation, skipped)
             if run is not None:
