@@ -18,6 +18,7 @@ import dataclasses
 import json
 import os
 import platform
+import resource
 import statistics
 import time
 
@@ -27,6 +28,7 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from mmdirector.agent import Agent
 from mmdirector.behavior.config import BehaviorConfig
+from mmdirector.cores import keep_freed_memory
 from mmdirector.data.replay import to_torch
 from mmdirector.train.configuration import BEHAVIOR_PRESETS
 from mmdirector.worldmodel.model import cpu_has_fast_bf16
@@ -108,6 +110,7 @@ def main():
     ap.add_argument("--profile", type=int, default=0, metavar="N",
                     help="also profile one fp32 round (torch.profiler) and write each part's N costliest operators")
     args = ap.parse_args()
+    malloc = "tuned" if keep_freed_memory() else "system"  # as `mmdirector train` runs (MMDIRECTOR_ALLOCATOR=system: glibc's)
     torch.set_num_threads(args.threads)
     kind, model = cpu_kind()
     cuda = args.device.startswith("cuda")
@@ -166,7 +169,8 @@ def main():
     meta = {"command": f"python benchmarks/precision.py --preset {args.preset} --threads {args.threads} "
                        f"--rounds {args.rounds}" + (f" --device {args.device}" if cuda else "") + (f" --profile {args.profile}" if args.profile else ""), "device": args.device, "preset": args.preset, "threads": args.threads,
             "rounds": args.rounds, "matmul_peak_gflops": peak, "matmul_peak_n": peak_n, "cpu_kind": kind, "cpu_model": model, "torch": torch.__version__,
-            "mkldnn_bf16": fast_bf16}
+            "mkldnn_bf16": fast_bf16, "malloc": malloc,
+            "peak_resident_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
     os.makedirs(args.out, exist_ok=True)
     base = os.path.join(args.out, f"precision_{args.preset}_{kind}")
     with open(base + ".json", "w") as f:
@@ -174,7 +178,7 @@ def main():
     with open(base + ".md", "w") as f:
         where = (f"GPU: {model}, torch {torch.__version__} (CUDA {torch.version.cuda})" if cuda else
                  f"CPU: {model} ({kind}; oneDNN bf16: {meta['mkldnn_bf16']}), {args.threads} threads, torch "
-                 f"{torch.__version__}")
+                 f"{torch.__version__}, malloc {malloc} (mmdirector/cores.py), peak resident {meta['peak_resident_mb']:.0f} MB")
         f.write(f"# fp32 against bf16 autocast, preset `{args.preset}`\n\n`{meta['command']}`\n\n"
                 f"{where}. Medians of {args.rounds} interleaved rounds; GFLOP from FlopCounterMode "
                 f"(forward and backward, fp32 run)." + (

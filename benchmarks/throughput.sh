@@ -4,6 +4,9 @@
 # Two runs one after the other on all cores: wm.amp=false (fp32) and wm.amp=true (bf16 autocast; only fp32
 # on a CPU without AVX-512 BF16, where bf16 falls back to slow reference kernels).
 # The rate is taken between the first and the last metrics row of the RL phase (one row per 25 updates).
+# AMPS narrows the precisions (e.g. AMPS=true); ALLOCATORS="system tuned" also times each with glibc's
+# default malloc (MMDIRECTOR_ALLOCATOR=system) beside the tuned one that `mmdirector` sets up
+# (mmdirector/cores.py keep_freed_memory), alternating, REPEATS times (default 1).
 #
 #     bash benchmarks/throughput.sh DEMOS [STEPS] [THREADS]     # writes results/throughput_<cpu kind>.md
 set -euo pipefail
@@ -15,6 +18,10 @@ TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
 kind=$(grep -q avx512_bf16 /proc/cpuinfo && echo "avx512_bf16" || echo "no_avx512_bf16")
 model=$(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
 out=results/throughput_$kind.md
+timed() {  # timed FILE CMD...: CMD, with its peak resident KB in FILE where GNU time is installed
+  local file=$1; shift
+  if [ -x /usr/bin/time ]; then /usr/bin/time -f %M -o "$file" "$@"; else "$@"; fi
+}
 rate() {  # steps per hour between the first and last metrics rows of RL (step > 0, no evaluation rows)
   "$PY" - "$1/metrics.jsonl" <<'PY'
 import json, sys
@@ -29,18 +36,24 @@ PY
   echo "\`bash benchmarks/throughput.sh DEMOS $STEPS $THREADS\`: CPU $model ($kind), $THREADS threads, one run at a"
   echo "time; a \`train\` of $STEPS RL steps after 20 pre-training updates, timed between its first and last metrics"
   echo "rows in RL (acting, environment and updates; evaluation excluded)."; echo
-  echo "| wm.amp | environment steps per hour | steps timed | seconds |"; echo "|---|---|---|---|"
-  amps="false true"
+  echo "| wm.amp | malloc | environment steps per hour | steps timed | seconds | peak resident MB |"; echo "|---|---|---|---|---|---|"
+  amps=${AMPS:-false true}
   if [ "$kind" = no_avx512_bf16 ]; then  # bf16 there runs on reference kernels, several times slower: wm.amp=auto picks fp32
     amps=false
   fi
-  for amp in $amps; do
-    "$M" train env=empty preset=cpu demos="$DEMOS" run="$TMP/$amp" pretrain_updates=20 steps="$STEPS" threads="$THREADS" \
-      wm.amp=$amp eval_every=1000000 final_eval_episodes=1 figures=false tensorboard=false > "$TMP/$amp.log" 2>&1
-    read -r r n s <<< "$(rate "$TMP/$amp")"
-    echo "| $amp | $r | $n | $s |"
+  for rep in $(seq "${REPEATS:-1}"); do
+    for amp in $amps; do
+      for alloc in ${ALLOCATORS:-tuned}; do
+        run="$TMP/$amp-$alloc-$rep"
+        MMDIRECTOR_ALLOCATOR=$alloc timed "$run.rss" "$M" train env=empty preset=cpu demos="$DEMOS" \
+          run="$run" pretrain_updates=20 steps="$STEPS" threads="$THREADS" wm.amp=$amp eval_every=1000000 \
+          final_eval_episodes=1 figures=false tensorboard=false > "$run.log" 2>&1
+        read -r r n s <<< "$(rate "$run")"
+        echo "| $amp | $alloc | $r | $n | $s | $( [ -s "$run.rss" ] && echo $(( $(tail -1 "$run.rss") / 1024 )) || echo – ) |"
+      done
+    done
   done
-  if [ "$amps" = false ]; then echo "| true | not measured: no oneDNN bf16 kernels on this CPU (wm.amp=auto trains in fp32 here) | | |"; fi
+  if [ "$amps" = false ]; then echo "| true | | not measured: no oneDNN bf16 kernels on this CPU (wm.amp=auto trains in fp32 here) | | | |"; fi
 } > "$TMP/out.md"
 mv "$TMP/out.md" "$out"  # only a whole report replaces the committed one
 cat "$out"

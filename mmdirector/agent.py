@@ -37,7 +37,7 @@ class Agent:
         """The world model's step over one observation in one environment: the posterior state
         (B = 1) from the carry (None at an episode's start) and obs (the env's dict, numpy). A
         caller that asks for more than one decision on one observation (run_episode's
-        beh.arm_explore, scripts/arm_delay.py) observes once and decides from this state again."""
+        beh.arm_explore, studies/tools/arm_delay.py) observes once and decides from this state again."""
         wm = self.wm
         wm.eval()
         state, prev = carry if carry is not None else (wm.rssm.initial(1), torch.zeros(1, action_table.NUM_ACTIONS))

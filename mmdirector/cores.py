@@ -94,3 +94,30 @@ class SharedThreads:
         if now - self.last >= self.every:
             self.last = now
             self.apply()
+
+
+# glibc's malloc returns every block above its mmap threshold (at most 32 MiB by default) to the
+# system when it is freed, so each update's large tensors (the decoder's 512 x 4 x 64 x 64 images:
+# 34 MB in fp32) come back as fresh pages that the kernel zero-fills on first touch. Keeping them
+# in the heap instead made a bf16 -> fp32 copy of such a tensor 10x faster and an fp32 sigmoid 2x
+# (benchmarks/allocator.py, results/allocator_*.md).
+MMAP_THRESHOLD = 1 << 30  # bytes: blocks below this come from the heap and are reused
+TRIM_THRESHOLD = (1 << 31) - 1  # bytes of free heap top kept before it is given back to the system
+ALLOCATOR_ENV = "MMDIRECTOR_ALLOCATOR"  # "system" keeps glibc's defaults (the benchmark's other side)
+
+
+def keep_freed_memory() -> bool:
+    """Tune glibc's malloc (M_MMAP_THRESHOLD, M_TRIM_THRESHOLD) so that freed large blocks are
+    reused rather than unmapped; True when it was done. A no-op off glibc, where the user set
+    glibc's own MALLOC_MMAP_THRESHOLD_ / MALLOC_TRIM_THRESHOLD_, or where MMDIRECTOR_ALLOCATOR=system.
+    The process's resident memory then stays near its peak instead of shrinking between updates."""
+    if os.environ.get(ALLOCATOR_ENV, "") == "system" or any(
+            k in os.environ for k in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")):
+        return False
+    try:
+        import ctypes
+        libc = ctypes.CDLL("libc.so.6")
+        m_trim_threshold, m_mmap_threshold = -1, -3  # glibc's malloc.h
+        return bool(libc.mallopt(m_mmap_threshold, MMAP_THRESHOLD)) and bool(libc.mallopt(m_trim_threshold, TRIM_THRESHOLD))
+    except (OSError, AttributeError):
+        return False

@@ -12,14 +12,14 @@ from mmdirector.config import ConfigError, write_json
 # Every command reads a folder of this format or an older one, and refuses a newer one
 # in one line. A folder without run.json is format 1 (made before the format was versioned): its
 # behavior.json may lack keys (read with FORMAT1_BEHAVIOR's values), wm.amp may be a JSON boolean
-# (read as its word) and its JSON files may hold bare NaN (read as NaN). A format-1 folder resumes
-# only where it needs no FORMAT1_BEHAVIOR value; resuming writes run.json. Format 2 adds run.json,
+# (read as its word) and its JSON files may hold bare NaN (read as NaN). A format-1 folder does
+# not resume (train refuses it in one line). Format 2 adds run.json,
 # wm.amp as a word (true, false; auto resolved at creation) and null for NaN.
 RUN_FORMAT = 2
 
 # The behaviour options that format-1 folders may predate, with the values those runs were made
 # with (their preset values changed later). A format-1 folder whose behavior.json lacks one of
-# these keys evaluates with the value here unless the command sets the key; it does not resume.
+# these keys evaluates with the value here unless the command sets the key.
 FORMAT1_BEHAVIOR = {"goal_units": 0, "goal_layers": 0, "goal_kl_target": 0.0, "collision_until_success": False}
 
 

@@ -3,5 +3,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-.venv/bin/ruff check .   # lint (pyproject.toml [tool.ruff])
+.venv/bin/ruff check . studies/tools   # lint (pyproject.toml [tool.ruff]; of studies/, only its shared tools)
 exec .venv/bin/python -m pytest tests "$@"

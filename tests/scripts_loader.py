@@ -1,10 +1,10 @@
-"""Load a file of scripts/ as a module (the scripts are not a package)."""
+"""Load a file of studies/tools/ (the studies' diagnostic scripts) as a module (they are not a package)."""
 import importlib.util
 import os
 import sys
 
-SCRIPTS = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "scripts"))
-if SCRIPTS not in sys.path:  # the scripts import their command line from scripts/_args.py
+SCRIPTS = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "studies", "tools"))
+if SCRIPTS not in sys.path:  # the scripts import their command line from studies/tools/_args.py
     sys.path.insert(0, SCRIPTS)
 
 

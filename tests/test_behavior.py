@@ -358,7 +358,7 @@ def test_goal_autoencoder_adapts_its_kl_scale_and_loads_old_checkpoints():
 
 
 def test_goal_autoencoder_sizes_script_fits():
-    """scripts/goal_autoencoder_sizes.py: training lowers the held-out relative error of states
+    """studies/tools/goal_autoencoder_sizes.py: training lowers the held-out relative error of states
     that lie on a few clusters (which a 2 x 2 code can tell apart)."""
     mod = load_script("goal_autoencoder_sizes")
     torch.manual_seed(0)

@@ -363,7 +363,7 @@ def test_missing_sections_are_said_not_failed(tmp_path):
 
 
 def test_failure_counts_script(tmp_path):
-    """scripts/failure_counts.py (the package's analyses.failure_counts): the failure kinds, the held
+    """studies/tools/failure_counts.py (the package's analyses.failure_counts): the failure kinds, the held
     base after an arm stage and the stalled arm."""
     eps = [episode([0, 0, 1, 1, 1], [2, 1, .7, .7, .7], [0, 0, 1, 1, 1], True),   # ..AAA
            episode([0, 1, 0, 0], [2, .7, .7, .7], [0, 1, 1, 0], False),             # .Ab.
@@ -394,7 +394,7 @@ def test_failure_counts_script(tmp_path):
 
 
 def test_collision_counts_script(tmp_path, capsys):
-    """scripts/collision_counts.py: collision steps split by the embodiment of their action, per
+    """studies/tools/collision_counts.py: collision steps split by the embodiment of their action, per
     part of the run's episodes in training order."""
     from mmdirector.sim import actions
     mod = load_script("collision_counts")
@@ -412,7 +412,7 @@ def test_collision_counts_script(tmp_path, capsys):
 
 
 def test_hold_subgoal_keeps_a_subgoal_for_hold_calls():
-    """scripts/hold_subgoal.py: the wrapped choose_subgoal refreshes every `hold` calls and when the
+    """studies/tools/hold_subgoal.py: the wrapped choose_subgoal refreshes every `hold` calls and when the
     embodiment changes."""
     import torch
     mod = load_script("hold_subgoal")
@@ -442,7 +442,7 @@ def test_wilson_interval_on_known_values():
 
 
 def test_paired_success_script(tmp_path):
-    """scripts/paired_success.py: counts of the episodes only one run solved and the exact sign
+    """studies/tools/paired_success.py: counts of the episodes only one run solved and the exact sign
     test on them; evaluations on other start poses are refused."""
     mod = load_script("paired_success")
     assert mod.sign_test(0, 0) == 1.0
@@ -466,7 +466,7 @@ def test_paired_success_script(tmp_path):
 
 
 def test_arm_delay_wrapper():
-    """scripts/arm_delay.py: the first D arm selections of each episode go to the base (the same
+    """studies/tools/arm_delay.py: the first D arm selections of each episode go to the base (the same
     posterior state decided again with the base mask), later ones and forced masks stand, and a
     new episode counts again from 0."""
     import types
@@ -494,7 +494,7 @@ def test_arm_delay_wrapper():
 
 
 def test_base_progress_script(tmp_path):
-    """scripts/base_progress.py: training episodes that met the task reward, and how close the
+    """studies/tools/base_progress.py: training episodes that met the task reward, and how close the
     base came to the goal in an evaluation's traces."""
     mod = load_script("base_progress")
     os.makedirs(tmp_path / "episodes")
@@ -512,7 +512,7 @@ def test_base_progress_script(tmp_path):
 
 
 def test_metric_means_script_averages_the_last_steps(tmp_path):
-    """scripts/metric_means.py: the mean of each key over the rows within --last env steps of the
+    """studies/tools/metric_means.py: the mean of each key over the rows within --last env steps of the
     run's last row holding them all; rows without a key (evaluations) are left out; a run folder
     without metrics, or with none of the keys, names the file."""
     mod = load_script("metric_means")
@@ -530,21 +530,21 @@ def test_metric_means_script_averages_the_last_steps(tmp_path):
 
 
 def test_scripts_print_their_usage_on_bad_command_lines(tmp_path):
-    """Every diagnostic script takes its command line from scripts/_args.py: --help, too few or too
+    """Every diagnostic script takes its command line from studies/tools/_args.py: --help, too few or too
     many arguments or an unknown option print its docstring and exit 2; a non-integer count names
     the argument."""
     scripts = os.path.join(os.path.dirname(__file__), "..", "scripts")
     for name in sorted(os.listdir(scripts)):
         if name.endswith(".py") and name != "_args.py":
             with open(os.path.join(scripts, name)) as f:
-                assert "arguments(__doc__" in f.read(), f"scripts/{name} does not use scripts/_args.py"
+                assert "arguments(__doc__" in f.read(), f"scripts/{name} does not use studies/tools/_args.py"
 
     def run(*args):
         return subprocess.run([sys.executable, os.path.join(scripts, args[0]), *args[1:]],
                               capture_output=True, text=True, timeout=60)
     for bad in (["--help"], [], ["a.npz"], ["a.npz", "b.npz", "c.npz"], ["a.npz", "b.npz", "--all"]):
         r = run("paired_success.py", *bad)
-        assert r.returncode == 2 and "python scripts/paired_success.py A/" in r.stderr, (bad, r.stderr)
+        assert r.returncode == 2 and "python studies/tools/paired_success.py A/" in r.stderr, (bad, r.stderr)
     metrics = tmp_path / "metrics.jsonl"
     metrics.write_text("")
     r = run("steps_per_second.py", str(metrics), "935", "many")
@@ -554,7 +554,7 @@ def test_scripts_print_their_usage_on_bad_command_lines(tmp_path):
 
 
 def test_near_misses_script_replays_a_failed_arm_stage(tmp_path):
-    """scripts/near_misses.py: a failed episode replayed in the simulator from its start seed gives
+    """studies/tools/near_misses.py: a failed episode replayed in the simulator from its start seed gives
     the hand distances the episode had (from the first arm action on); a successful one and one
     without an arm selection are left out; a trace whose start the seed does not give is refused."""
     from mmdirector.sim import actions as A

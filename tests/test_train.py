@@ -173,7 +173,7 @@ def test_wm_quality_on_a_trained_run(resumed, demos, tmp_path, capsys):
 
 
 def _check_held_arm_script(run):
-    """scripts/held_arm.py: the replay is the evaluated episode itself (the same selections and
+    """studies/tools/held_arm.py: the replay is the evaluated episode itself (the same selections and
     actions as its traces), with one row per arm decision; with the arm forced at every step, the
     probed replay plays the actions of an unprobed one from the same seed (the probe's draws stay
     apart), and each row carries a probability, the best one-step arm action by the goal
@@ -214,7 +214,7 @@ def _check_held_arm_script(run):
 
 
 def _check_imagined_reachability_script(run, tmp_path):
-    """scripts/imagined_reachability.py: the selector drives as in `mmdirector eval` (the same
+    """studies/tools/imagined_reachability.py: the selector drives as in `mmdirector eval` (the same
     selections at the same start pose), and every step carries the imagined arm value."""
     out = str(tmp_path / "imagined.npz")
     t = load_script("imagined_reachability").main(run, 1, 4, out)
@@ -229,7 +229,7 @@ def _check_imagined_reachability_script(run, tmp_path):
 
 
 def _check_forced_arm_script(run):
-    """scripts/forced_arm.py on the tiny run with an oracle that calls the goal reachable from the
+    """studies/tools/forced_arm.py on the tiny run with an oracle that calls the goal reachable from the
     third step on: the base drives until then, the arm is forced from there, whatever the selector
     would choose, and the rows carry the selector's values and the imagined reachability."""
     import torch
@@ -273,7 +273,7 @@ def _check_forced_arm_script(run):
     assert {(r["imagined_reward_max"], r["imagined_collision_max"], r["imagined_arm_reachable"])
             for r in result["rows"]} == {(0.75, 0.2, 0.5)}
     assert torch.isfinite(torch.tensor([r["q_arm"] for r in rows.values()])).all()
-    # scripts/collision_order.py on the same known rollouts: rollout 1 never succeeds; 2 collides at
+    # studies/tools/collision_order.py on the same known rollouts: rollout 1 never succeeds; 2 collides at
     # its success step; 3 never collides; 4 collides one step after its success
     order = load_script("collision_order")
     order.trainer_on_copy = lambda src: tr
@@ -285,7 +285,7 @@ def _check_forced_arm_script(run):
 
 
 def _check_stuck_base_script(run):
-    """scripts/stuck_base.py on the tiny run with a selector forced to three arm steps, then the
+    """studies/tools/stuck_base.py on the tiny run with a selector forced to three arm steps, then the
     base: the end of the arm stage is found at the fourth decision, with the base policy's
     probabilities, the imagined arm reachability after 0-4 forced forward steps and the real
     outcomes."""
@@ -315,7 +315,7 @@ def _check_stuck_base_script(run):
 
 
 def _check_worker_inputs_script(run):
-    """scripts/worker_inputs.py on the tiny run: one row per demo step with a known action, and a
+    """studies/tools/worker_inputs.py on the tiny run: one row per demo step with a known action, and a
     worker that always plays the demos' most common action agrees exactly where they play it."""
     import torch
     from mmdirector.sim import actions
@@ -643,8 +643,9 @@ def test_a_run_made_before_a_preset_value_changed_keeps_its_value(tmp_path):
     assert resolve_behavior(opts).collision_until_success and not cfg.collision_until_success  # the paper's rule
     other = dataclasses.replace(opts, beh=BehaviorOverrides(goal_units=512))
     assert any(d.startswith("beh.goal_units=0 here, 512 now") for d in option_differences(str(tmp_path), other))
-    with pytest.raises(ConfigError, match=r"a run folder of format 1 whose behavior.json predates goal_units, "
-                                          r"goal_layers, goal_kl_target, collision_until_success: eval, report"):
+    with pytest.raises(ConfigError, match=r"a run folder of format 1 \(no run.json; made before the run-folder format was "
+                                          r"versioned, its behavior.json predates goal_units, goal_layers, goal_kl_target, "
+                                          r"collision_until_success\): eval, report"):
         check_resumable(str(tmp_path))
     new = tmp_path / "new"
     new.mkdir()
@@ -656,8 +657,8 @@ def test_a_run_made_before_a_preset_value_changed_keeps_its_value(tmp_path):
 
 
 def test_the_run_folder_format_is_written_read_and_a_newer_one_refused(tmp_path, demos, capsys):
-    """run.json holds the format: a new run writes it, a format-1 folder that needs no legacy
-    value resumes and gets it, and every command refuses a format newer than it knows, in one line."""
+    """run.json holds the format: a new run writes it, a format-1 folder is read but not resumed,
+    and every command refuses a format newer than it knows, in one line."""
     from mmdirector.experiments.runs import load_run
     from mmdirector.runfolder import RUN_FORMAT, run_format
     from mmdirector.train.options import load_run_options
@@ -671,13 +672,17 @@ def test_the_run_folder_format_is_written_read_and_a_newer_one_refused(tmp_path,
     assert len(starts) == 2 and starts[0]["version"] and code_versions(str(run)) == list(dict.fromkeys(
         s["version"] for s in starts))
     (run / "checkpoint.pt").write_bytes(b"")  # the folder has trained before (only its existence counts here)
-    (run / "run.json").unlink()  # a format-1 folder that lacks no key: it resumes, and is format 2 after
+    (run / "run.json").unlink()  # a folder trained before run.json kept the code versions
     from mmdirector.runfolder import write_run_format
-    write_run_format(str(run))  # what the resume below writes first: its start, after an unrecorded one
+    write_run_format(str(run))  # its next start comes after an unrecorded one
     assert code_versions(str(run))[0] == "unrecorded"
     (run / "run.json").unlink()
     (run / "checkpoint.pt").unlink()
-    loop.Trainer(opts)
+    with pytest.raises(ConfigError, match=r"a run folder of format 1 \(no run.json; made before the run-folder format "
+                                          r"was versioned\): eval, report and analyze read it, train does not go on"):
+        loop.Trainer(opts)  # format 1, even one that lacks no key: train refuses it in one line
+    assert run_format(str(run)) == 1 and load_run_options(str(run)).seed == opts.seed  # still read
+    write_run_format(str(run))
     assert run_format(str(run)) == 2
     (run / "run.json").write_text(json.dumps({"format": RUN_FORMAT + 1}))
     message = f"run-folder format {RUN_FORMAT + 1} is newer than this mmdirector's ({RUN_FORMAT})"
@@ -803,6 +808,31 @@ def test_threads_0_shares_the_cores_with_the_other_runs(tmp_path):
     assert cores.auto_threads(0) == (n, "")
     threads, note = cores.auto_threads(1)
     assert threads == max(1, n // 2) and "1 other mmdirector run" in note and f"threads={threads}" in note
+
+
+def test_the_tuned_allocator_reuses_freed_large_blocks():
+    """keep_freed_memory: a 64 MB block allocated, touched and freed over and over costs fresh
+    (zero-filled) pages every time with glibc's default malloc, and none after the first with the
+    tuned one; MMDIRECTOR_ALLOCATOR=system or glibc's own variables leave it as it is."""
+    import platform
+    import subprocess
+    import sys
+    if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
+        pytest.skip("glibc's malloc only")
+    code = ("import resource, numpy as np\nfrom mmdirector.cores import keep_freed_memory\n"
+            "tuned = keep_freed_memory()\nnp.ones(1 << 23)\nbefore = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+            "for _ in range(5):\n    np.ones(1 << 23)\n"  # 8M float64 = 64 MB, freed at once
+            "print(tuned, resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)\n")
+    faults = {}
+    for name, env in (("tuned", {}), ("system", {"MMDIRECTOR_ALLOCATOR": "system"}),
+                      ("glibc's own", {"MALLOC_MMAP_THRESHOLD_": str(1 << 20)})):
+        out = subprocess.run([sys.executable, "-c", code], env={**os.environ, **env}, capture_output=True, text=True, check=True)
+        flag, n = out.stdout.split()
+        faults[name] = (flag, int(n))
+    # (a fault per page, or per 2 MB huge page where numpy asks the kernel for them: at least one per allocation)
+    assert faults["system"][0] == "False" and faults["system"][1] >= 5, faults
+    assert faults["tuned"][0] == "True" and faults["tuned"][1] * 10 < faults["system"][1], faults
+    assert faults["glibc's own"][0] == "False", faults
 
 
 def test_threads_0_follows_the_other_runs_as_they_come_and_go(monkeypatch):

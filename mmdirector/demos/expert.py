@@ -22,7 +22,7 @@ Imitation Learning"), before each arm step the expert takes, with probability p 
 ARM_NOISE_MAX times per demo), a random collision-free arm action one joint off its plan's next
 one instead (`perturbation`), and replans from the configuration it reached
 (`plan_arm(start=...)`): the demos then show how to finish from configurations the plan never
-visits, where the learned arm stops one step short (scripts/near_misses.py, "steps left"). The
+visits, where the learned arm stops one step short (studies/tools/near_misses.py, "steps left"). The
 perturbed steps are marked in the demo's `expert` key (false), so that imitation skips them; the
 world model learns from all steps.
 Anything that goes wrong raises ExpertFailure with a reason; collect.py counts it and starts a new

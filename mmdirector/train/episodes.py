@@ -90,7 +90,7 @@ def evaluation_episodes(env, agent, seeds, keep_first_frames: bool = False, on_s
     `Trainer.evaluate` runs them. Each episode's own random draws (the posterior's latents, and
     the levels that sample in evaluation: beh.eval_sample, beh.select_rollouts) are seeded by its
     environment seed, under fork_rng: an evaluation episode replays exactly from its seed
-    (scripts/held_arm.py), and the caller's random stream (training's) is left as it was."""
+    (studies/tools/held_arm.py), and the caller's random stream (training's) is left as it was."""
     results = []
     with forked_rng(agent.device):
         for i, seed in enumerate(seeds):

@@ -15,7 +15,8 @@ from mmdirector.train.configuration import (DEFAULT_RECIPE, check_recipe, infer_
                                            resolve_behavior)
 from mmdirector.worldmodel.presets import PRESETS, WorldModelOverrides, optional_fields, resolve
 
-BehaviorOverrides = optional_fields(BehaviorConfig, "BehaviorOverrides")
+BehaviorOverrides = optional_fields(BehaviorConfig, "BehaviorOverrides",
+                                    note="default: as the preset, recipe, agent and environment set it (train/configuration.py)")
 BehaviorOverrides.__module__ = __name__
 
 
@@ -104,16 +105,15 @@ EXECUTION_KEYS = {"run", "steps", "eval_every", "eval_episodes", "final_eval_epi
 
 
 def check_resumable(folder: str):
-    """A ConfigError in one line where train cannot go on in the existing run folder: a format-1
-    folder that needs FORMAT1_BEHAVIOR values (its behavior.json lacks their keys)."""
+    """A ConfigError in one line where train cannot go on in the existing run folder: a folder of
+    format 1 (no run.json; made before the format was versioned). eval, report and analyze read it."""
     if run_format(folder) >= 2 or not os.path.exists(os.path.join(folder, "config.json")):
         return
     saved = _behavior_json(folder)
     missing = [k for k in FORMAT1_BEHAVIOR if saved is not None and k not in saved]
-    if missing:
-        raise ConfigError(f"{folder}: a run folder of format 1 whose behavior.json predates "
-                          f"{', '.join(missing)}: eval, report and analyze read it, train does not go on "
-                          f"with it; start a new run= folder")
+    raise ConfigError(f"{folder}: a run folder of format 1 (no run.json; made before the run-folder format was "
+                      f"versioned{', its behavior.json predates ' + ', '.join(missing) if missing else ''}): "
+                      f"eval, report and analyze read it, train does not go on with it; start a new run= folder")
 
 
 def load_run_options(folder: str) -> TrainOptions:
@@ -175,7 +175,9 @@ def run_wm_config(folder: str, opts: TrainOptions, device):
 
 def write_option_files(folder: str, given: TrainOptions, opts: TrainOptions, wm_cfg=None):
     """config.json (the options as given), worldmodel.json (wm_cfg, or as opts resolves it),
-    behavior.json (as opts resolves it) and run.json (the format), each atomically."""
+    behavior.json (as opts resolves it) and run.json (the format), each atomically; run.json first,
+    so that a kill in between never leaves a config.json without it (a format-1 folder, not resumable)."""
+    write_run_format(folder)
     config.save_json(given, os.path.join(folder, "config.json"))
     if is_scene_file(given.env):  # the scene file as trained, for reports made where the file is not
         import shutil
@@ -183,7 +185,6 @@ def write_option_files(folder: str, given: TrainOptions, opts: TrainOptions, wm_
         os.replace(os.path.join(folder, "scene.json.tmp"), os.path.join(folder, "scene.json"))
     config.save_json(wm_cfg or resolve(opts.preset, opts.wm), os.path.join(folder, "worldmodel.json"))
     config.save_json(resolve_behavior(opts), os.path.join(folder, "behavior.json"))
-    write_run_format(folder)
 
 
 def _resolved_files(folder: str, opts: TrainOptions):

@@ -3,7 +3,7 @@
 # pooled in one report (final 50 per seed: report/; the 200 further episodes per seed: report_eval200/),
 # from the run folders committed in the linked results folders (README.md). Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh
+source studies/tools/finalize_common.sh
 R=results
 reports $R/obase30k_far_seeds012 /tmp/obase30k_far_seeds012 \
   mmd_s0=$R/sweep_obase30k_far/runs mmd_s1=$R/sweep_obase30k_far2/runs mmd_s2=$R/sweep_obase30k_far_s2/runs \

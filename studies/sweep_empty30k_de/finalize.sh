@@ -3,7 +3,7 @@
 # the reports (MMDirector, Director, DreamerV2 seed 0 of ../sweep_empty30k_v2 with DE and DG seed 0) and the
 # paired comparisons with MMDirector. Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh  # M, PY, export_runs, pair, counts, far_arms
+source studies/tools/finalize_common.sh  # M, PY, export_runs, pair, counts, far_arms
 F=studies/sweep_empty30k_de
 A=runs/sweep_empty30k_de
 DE=$F/runs/empty_de_s0

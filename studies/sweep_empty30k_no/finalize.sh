@@ -3,7 +3,7 @@
 # writes the reports (MMDirector, Director, DreamerV2 seed 0 of ../sweep_empty30k_v2 with DE, DG and NO seed 0)
 # and the paired comparisons with MMDirector and DE. Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh  # M, PY, export_if, paired, counts, far_arms
+source studies/tools/finalize_common.sh  # M, PY, export_if, paired, counts, far_arms
 F=studies/sweep_empty30k_no
 A=runs/sweep_empty30k_no
 NO=$F/runs/empty_no_s0/eval_traces

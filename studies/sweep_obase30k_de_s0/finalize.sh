@@ -4,5 +4,5 @@
 # poses), the failure counts, the far arm selections, the first-arm distances and, once evaluated, the near
 # misses. Run from the repository root; rerun once more of it has finished.
 set -euo pipefail
-source scripts/finalize_common.sh
+source studies/tools/finalize_common.sh
 variant studies/sweep_obase30k_de_s0 runs/sweep_obase30k_de_s0 de "de (here)" "MMDirector" 0

@@ -2,7 +2,7 @@
 # Collects the MMDirector seed 1 and Director seed 0 runs of this folder (README.md has the training and evaluation
 # commands) into runs/ and writes the reports and comparisons. Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh  # M, PY, export_runs, pair, counts, far_arms
+source studies/tools/finalize_common.sh  # M, PY, export_runs, pair, counts, far_arms
 F=studies/sweep_obase30k_far2
 A=runs/sweep_obase30k_far
 MS1=$F/runs/obstacle_base_mmdirector_s1

@@ -6,7 +6,7 @@
 # first-arm distances and yaw errors and, once evaluated on 200 episodes, the near misses. Run from the
 # repository root; rerun once more of it has finished.
 set -euo pipefail
-source scripts/finalize_common.sh
+source studies/tools/finalize_common.sh
 F=studies/sweep_obase30k_far_r60
 DIR0=${DIRECTOR_TRACES[0]%/*/*}
 export_if runs/sweep_obase30k_far_r60_s0/obstacle_base_mmdirector_s0/final_eval.json runs/sweep_obase30k_far_r60_s0 $F/runs_s0

@@ -2,7 +2,7 @@
 # Collects the MMDirector seed 2 run of this folder (README.md has the training and evaluation commands) into
 # runs/ and writes the reports (seeds 0, 1, 2 with Director seed 0) and the comparisons. Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh  # M, PY, export_runs, reports, pair, counts, far_arms
+source studies/tools/finalize_common.sh  # M, PY, export_runs, reports, pair, counts, far_arms
 F=studies/sweep_obase30k_far_s2
 A=runs/sweep_obase30k_far_s2
 MS2=$F/runs/obstacle_base_mmdirector_s2

@@ -3,7 +3,7 @@
 # and writes the reports (MMDirector seeds 0, 1, 2 with Director seeds 0 and 2) and the paired comparisons.
 # Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh  # M, PY, export_if, reports, paired, counts, far_arms
+source studies/tools/finalize_common.sh  # M, PY, export_if, reports, paired, counts, far_arms
 F=studies/sweep_obase30k_far_s2_director
 A=runs/sweep_obase30k_far_s2b
 DS2=$F/runs/obstacle_base_director_s2

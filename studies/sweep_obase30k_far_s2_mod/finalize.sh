@@ -3,7 +3,7 @@
 # runs/ and writes the seed-2 reports (MMDirector, Director and modified) and the paired comparisons.
 # Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh  # M, PY, export_if, reports, paired, counts, far_arms
+source studies/tools/finalize_common.sh  # M, PY, export_if, reports, paired, counts, far_arms
 F=studies/sweep_obase30k_far_s2_mod
 A=runs/sweep_obase30k_far_s2_mod
 MOD=$F/runs/obstacle_base_modified_s2

@@ -2,10 +2,10 @@
 # Collects the MMDirector ObstacleBase runs at the default worker task scale (x1) with per-seed initial
 # weights (seeds 0 and 1; README.md has the commands) into s0/ and s1/, each with its runs/, reports,
 # the paired comparisons with MMDirector of that seed at x1 with the weights all seeds shared and with
-# Director (scripts/finalize_common.sh's variant), and with the x10 run of that seed, which has per-seed
+# Director (studies/tools/finalize_common.sh's variant), and with the x10 run of that seed, which has per-seed
 # weights too (paired_x10.txt). Run from the repository root; rerun once more of it has finished.
 set -euo pipefail
-source scripts/finalize_common.sh
+source studies/tools/finalize_common.sh
 f=studies/sweep_obase30k_init
 for s in 0 1; do
   a=runs/sweep_obase30k_init_s$s/obstacle_base_mmdirector_s$s x10=studies/sweep_obase30k_wts10_s$s/runs/obstacle_base_mmdirector_s$s

@@ -4,5 +4,5 @@
 # counts, the far arm selections, the first-arm distances and, once evaluated, the near misses.
 # Run from the repository root; rerun once more of it has finished.
 set -euo pipefail
-source scripts/finalize_common.sh
+source studies/tools/finalize_common.sh
 variant studies/sweep_obase30k_mod_s0 runs/sweep_obase30k_mod_s0 modified "modified (here)" "MMDirector" 0

@@ -6,7 +6,7 @@
 # evaluated on 200 episodes, the near misses with the steps left; the demos' arm actions where the demo
 # folders are (the training machine). Run from the repository root; rerun once more of it has finished.
 set -euo pipefail
-source scripts/finalize_common.sh
+source studies/tools/finalize_common.sh
 F=studies/sweep_obase30k_noise30
 A=runs/sweep_obase30k_noise30
 DIR0=${DIRECTOR_TRACES[0]%/*/*}
@@ -29,5 +29,5 @@ if [ -d data/demos/obase_noise30 ] && [ -d data/demos/obase_default ]; then
 fi
 s0=$A/obstacle_base_mmdirector_s0  # the run folder (the training machine): why seed 0 holds the arm
 if [ -f $s0/eval_traces/eval_00030000.npz ]; then
-  "$PY" scripts/held_arm.py $s0 $s0/eval_traces/eval_00030000.npz 2>&1 | grep -v "argv\[0\]\|pybullet build\|^train: resumed" > $F/held_arm.txt
+  "$PY" studies/tools/held_arm.py $s0 $s0/eval_traces/eval_00030000.npz 2>&1 | grep -v "argv\[0\]\|pybullet build\|^train: resumed" > $F/held_arm.txt
 fi

@@ -6,7 +6,7 @@
 # first-arm distances and, once evaluated on 200 episodes, the near misses and the held-arm replays. Run
 # from the repository root; rerun once more of it has finished.
 set -euo pipefail
-source scripts/finalize_common.sh
+source studies/tools/finalize_common.sh
 F=studies/sweep_obase30k_noise30_wts0
 A=runs/sweep_obase30k_noise30_wts0
 u=$F/runs/obstacle_base_mmdirector_s0/eval_traces
@@ -23,6 +23,6 @@ if [ -n "$ev" ]; then
   near_misses $F "$ev"
   s0=$A/obstacle_base_mmdirector_s0  # the run folder (the training machine): does this worker still hold the arm?
   if [ -d $s0 ]; then
-    "$PY" scripts/held_arm.py $s0 $s0/eval_traces/eval_00030000.npz 2>&1 | grep -v "argv\[0\]\|pybullet build\|^train: resumed" > $F/held_arm.txt
+    "$PY" studies/tools/held_arm.py $s0 $s0/eval_traces/eval_00030000.npz 2>&1 | grep -v "argv\[0\]\|pybullet build\|^train: resumed" > $F/held_arm.txt
   fi
 fi

@@ -4,8 +4,8 @@
 # (the finished ones) and writes their reports, the paired comparisons with the same seed on the default
 # demos (the paper's one-step selector) and with Director of that seed (the same start poses), the failure
 # counts, the far arm selections, the first-arm distances and, once evaluated on 200 episodes, the near
-# misses (scripts/finalize_common.sh's variant). Run from the repository root; rerun once more of it has finished.
+# misses (studies/tools/finalize_common.sh's variant). Run from the repository root; rerun once more of it has finished.
 set -euo pipefail
-source scripts/finalize_common.sh
+source studies/tools/finalize_common.sh
 variant studies/sweep_obase30k_sd90 runs/sweep_obase30k_sd90 mmdirector "selector_discount 0.9 (here)" \
   "the paper's one-step selector (selector_discount 0)" 0 2

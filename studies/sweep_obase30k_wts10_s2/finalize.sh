@@ -3,9 +3,9 @@
 # (beh.worker_task_scale=10; README.md has the commands) into runs/ and writes its reports, the paired
 # comparisons with MMDirector seed 2 at the default scale (1) and with Director seed 2 (the same start
 # poses), the failure counts, the far arm selections, the first-arm distances and, once evaluated on 200
-# episodes, the near misses (scripts/finalize_common.sh's variant). Run from the repository root; rerun
+# episodes, the near misses (studies/tools/finalize_common.sh's variant). Run from the repository root; rerun
 # once more of it has finished.
 set -euo pipefail
-source scripts/finalize_common.sh
+source studies/tools/finalize_common.sh
 variant studies/sweep_obase30k_wts10_s2 runs/sweep_obase30k_wts10_s2 mmdirector "worker task critic x10 (here)" \
   "MMDirector (worker task critic x1)" 2

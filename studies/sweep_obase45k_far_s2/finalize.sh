@@ -4,7 +4,7 @@
 # folder) into runs_dv2/, and writes the report, the paired comparisons, the failure counts and the
 # first-arm distances and the near misses. Run from the repository root.
 set -euo pipefail
-source scripts/finalize_common.sh  # M, PY, export_runs, reports, paired, counts, far_arms, near_misses
+source studies/tools/finalize_common.sh  # M, PY, export_runs, reports, paired, counts, far_arms, near_misses
 F=studies/sweep_obase45k_far_s2
 A=runs/sweep_obase45k_far_s2
 MS=$F/runs/obstacle_base_mmdirector_s2/eval_traces

@@ -13,7 +13,7 @@ their modes (no worker epsilon), as the arm acts in evaluation: where they are f
 optimistic than the sampled ones (training's rollouts, which q(s, m) learns from), the
 selector's pessimism near the goal comes from the exploration in imagination.
 
-  python scripts/imagined_reachability.py RUN_DIR [episodes=20] [rollouts=32] [out.npz]
+  python studies/tools/imagined_reachability.py RUN_DIR [episodes=20] [rollouts=32] [out.npz]
 """
 from _args import arguments, integer
 

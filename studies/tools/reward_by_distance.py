@@ -1,6 +1,6 @@
 """How sharp is a trained run's reward predictor at the success radius? Drive with the run's
 greedy base policy until the ground-truth oracle says the goal is reachable, force the arm (as
-scripts/forced_arm.py), and at every arm step compare the world model's reward prediction from
+studies/tools/forced_arm.py), and at every arm step compare the world model's reward prediction from
 the posterior (filtered, not imagined) state with the real end-effector-goal distance.
 
 Prints, per distance bin, the arm steps, the share predicted above the reachability threshold
@@ -10,7 +10,7 @@ arm worker both trust (the "arm failed at a reachable pose" failures of Obstacle
 Evaluation episodes end at success, so the successful step itself is not scored: the table
 shows how often the model claims success where there is none.
 
-  python scripts/reward_by_distance.py RUN_DIR [episodes]
+  python studies/tools/reward_by_distance.py RUN_DIR [episodes]
 """
 from _args import arguments, integer
 

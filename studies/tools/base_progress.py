@@ -3,7 +3,7 @@
 2-D base-goal distance at the start, at the closest point and at the end of the episodes, and
 how many episodes ever stood at a pose the oracle calls reachable.
 
-  python scripts/base_progress.py RUN_DIR [RUN_DIR/eval_traces/final_00030020.npz ...]
+  python studies/tools/base_progress.py RUN_DIR [RUN_DIR/eval_traces/final_00030020.npz ...]
 """
 from _args import arguments
 import os

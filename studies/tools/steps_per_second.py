@@ -1,6 +1,6 @@
 """Environment steps per second of a run between given steps, from its metrics.jsonl.
 
-  python scripts/steps_per_second.py RUN/metrics.jsonl 935 3145 20060
+  python studies/tools/steps_per_second.py RUN/metrics.jsonl 935 3145 20060
 
 Each logged row carries the environment step and the wall time; between two consecutive
 boundaries (e.g. where a run was resumed with other threads) this prints the steps over the

@@ -2,7 +2,7 @@
 trained run with the subgoal refreshed every step (the paper's protocol) or held for HOLD steps,
 on the final evaluation's episodes (seeded as `mmdirector eval` seeds them: hold 1 replays them).
 
-  python scripts/hold_subgoal.py RUN_DIR [episodes] [hold ...]     e.g. runs/empty_mmd_rs10 20 1 6
+  python studies/tools/hold_subgoal.py RUN_DIR [episodes] [hold ...]     e.g. runs/empty_mmd_rs10 20 1 6
 
 Prints per setting the success rate and, over the decisions where the arm was selected, how often
 the arm action repeats the one two steps earlier but not the previous one (a two-step cycle).

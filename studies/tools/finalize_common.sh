@@ -1,4 +1,4 @@
-# The steps results/*/finalize.sh share (sourced from the repository root): the commands, the export
+# The steps studies/*/finalize.sh share (sourced from the repository root): the commands, the export
 # of a sweep's run folders and the comparisons on evaluation traces.
 M=${MMDIRECTOR:-.venv/bin/mmdirector}; PY=${PYTHON:-.venv/bin/python}
 
@@ -10,8 +10,8 @@ export_runs() {
   rm -rf "$2" && cp -r "$tmp/export" "$2" && rm -rf "$tmp"
 }
 
-# pair A.npz B.npz: two evaluations on the same start poses (scripts/paired_success.py)
-pair() { "$PY" scripts/paired_success.py "$@" 2>&1 | grep -v "argv\[0\]"; }
+# pair A.npz B.npz: two evaluations on the same start poses (studies/tools/paired_success.py)
+pair() { "$PY" studies/tools/paired_success.py "$@" 2>&1 | grep -v "argv\[0\]"; }
 
 # paired TITLE A.npz B.npz: a "## TITLE" line and pair's comparison of A and B
 paired() { echo "## $1"; pair "$2" "$3"; }
@@ -27,8 +27,8 @@ report_one() {
   "$M" report dir="$2" out="$1/report" >/dev/null && rm -rf "$2"
 }
 
-# counts FOLDER TRACES...: FOLDER/failure_counts.txt (with the held base, scripts/failure_counts.py)
-counts() { local f=$1; shift; "$PY" scripts/failure_counts.py --held "$@" 2>&1 | grep -v "argv\[0\]" > "$f/failure_counts.txt"; }
+# counts FOLDER TRACES...: FOLDER/failure_counts.txt (with the held base, studies/tools/failure_counts.py)
+counts() { local f=$1; shift; "$PY" studies/tools/failure_counts.py --held "$@" 2>&1 | grep -v "argv\[0\]" > "$f/failure_counts.txt"; }
 
 # commas A B ...: "A,B,..." (the comma list of a traces= option; empty arguments left out)
 commas() { local IFS=,; echo "$*"; }
@@ -39,8 +39,8 @@ far_arms() { local f=$1; shift; "$M" analyze far-arm traces="$(commas "$@")" 2>&
 # first_arms FOLDER TRACES...: FOLDER/first_arm_distance.txt (`mmdirector analyze first-arm`)
 first_arms() { local f=$1; shift; "$M" analyze first-arm traces="$(commas "$@")" 2>&1 | grep -v "argv\[0\]" > "$f/first_arm_distance.txt"; }
 
-# near_misses FOLDER TRACES...: FOLDER/near_misses.txt (scripts/near_misses.py --list)
-near_misses() { local f=$1; shift; "$PY" scripts/near_misses.py --list "$@" 2>&1 | grep -v "argv\[0\]\|pybullet build" > "$f/near_misses.txt"; }
+# near_misses FOLDER TRACES...: FOLDER/near_misses.txt (studies/tools/near_misses.py --list)
+near_misses() { local f=$1; shift; "$PY" studies/tools/near_misses.py --list "$@" 2>&1 | grep -v "argv\[0\]\|pybullet build" > "$f/near_misses.txt"; }
 
 # reports FOLDER TMP NAME=RUNS_DIR...: FOLDER/report and FOLDER/report_eval200 (`evaluation=eval`) over
 # the runs of several folders of runs, each copied to TMP/NAME (the reports name TMP and NAME/run)
@@ -57,7 +57,7 @@ reports() {
 # seed 2 ObstacleBase run with one thing changed against ../sweep_obase30k_far_s2 (BASELINE names that
 # run's setting): runs/, reports, paired.txt against it and Director seed 2 (final 50 and, once
 # evaluated, the 200 further episodes), failure_counts.txt, far_arm_selections.txt, first_arm_distance.txt
-# and, once evaluated, near_misses.txt (its failed arm stages replayed, scripts/near_misses.py)
+# and, once evaluated, near_misses.txt (its failed arm stages replayed, studies/tools/near_misses.py)
 seed2_variant() {
   local f=$1 a=$2 name=$3 what=$4 base=$5 u ev p d
   u=$f/runs/obstacle_base_mmdirector_s2/eval_traces

@@ -1,8 +1,8 @@
 """Means of logged training metrics over the last steps of each run: e.g. the worker's goal and
 task returns, which its critics weigh (beh.goal_scale, beh.worker_task_scale).
 
-  python scripts/metric_means.py [--last=10000] RUN_DIR [RUN_DIR ...]  (default keys: the worker's returns)
-  python scripts/metric_means.py --keys=train/worker/goal_return,train/worker/task_return RUN_DIR
+  python studies/tools/metric_means.py [--last=10000] RUN_DIR [RUN_DIR ...]  (default keys: the worker's returns)
+  python studies/tools/metric_means.py --keys=train/worker/goal_return,train/worker/task_return RUN_DIR
 
 Reads each run's metrics.jsonl; a row counts when it holds every key and its env step is within
 --last of the run's last such row. Prints per run the rows used, their step range and each mean.

@@ -2,7 +2,7 @@
 the run's episodes (in file order, i.e. training order), the collision steps whose action was a
 base action and those whose action was an arm action.
 
-  python scripts/collision_counts.py runs/sweep_oarm30k/obstacle_arm_mmdirector_s0
+  python studies/tools/collision_counts.py runs/sweep_oarm30k/obstacle_arm_mmdirector_s0
 """
 from _args import arguments, integer
 import glob

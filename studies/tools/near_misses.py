@@ -11,7 +11,7 @@ actions taken and the steps the selector gave the arm; without --list, the faile
 counted by steps left. For comparison, the successful
 episodes' steps from the first arm selection to the success (median; from the trace alone).
 
-  python scripts/near_misses.py [--list] RUN_DIR/eval_traces/eval_00030000.npz [...]
+  python studies/tools/near_misses.py [--list] RUN_DIR/eval_traces/eval_00030000.npz [...]
 
 The scene and start area come from RUN_DIR/config.json; a replay that does not start where the
 trace does stops with an error naming the file and the episode.

@@ -4,7 +4,7 @@ before commit "fix: the worker imitates from decoded goal codes"), that state pa
 goal autoencoder (the decoded most likely code: the only kind of subgoal the worker gets when
 acting), the manager's greedy subgoal (what it gets in the environment), or stg2.
 
-  python scripts/worker_inputs.py RUN_DIR [demos]      e.g. runs/empty_mmdirector_cpu_assisted_s0 40
+  python studies/tools/worker_inputs.py RUN_DIR [demos]      e.g. runs/empty_mmdirector_cpu_assisted_s0 40
 
 Prints, per subgoal kind, the share of demo steps where the worker's greedy action equals the
 demo's (all steps and arm-stage steps), and the goal autoencoder's reconstruction error of the

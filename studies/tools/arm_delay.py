@@ -6,7 +6,7 @@ one base step (0.08 m) nearer. An evaluation-only test of the rim hypothesis, no
 agent. Prints the success rate, the outcomes paired with the trace's, and success by the base-goal
 distance at the first arm selection.
 
-  python scripts/arm_delay.py RUN_DIR RUN_DIR/eval_traces/eval_00030000.npz D [episodes]
+  python studies/tools/arm_delay.py RUN_DIR RUN_DIR/eval_traces/eval_00030000.npz D [episodes]
 """
 from _args import arguments, bad_input_exits, integer
 

@@ -7,7 +7,7 @@ arm stage that did not reach the goal, print
     i.e. whether the model knows that a short approach would make the arm succeed;
   - the real outcome when the base is forced forward k steps and the agent then continues.
 
-  python scripts/stuck_base.py RUN_DIR [episodes] [TRACE]
+  python studies/tools/stuck_base.py RUN_DIR [episodes] [TRACE]
 
 Episodes use the final evaluation's seeds 10000000 + i, or with TRACE (an eval_traces/*.npz of
 the run) the seeds of its failed episodes.

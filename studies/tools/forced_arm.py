@@ -7,7 +7,7 @@ state (32 rollouts), with the medians of their largest predicted reward and coll
 separates the three parts that must all work for the agent to succeed: the critic (q), the
 actor (pi) and the arm worker (success when forced).
 
-  python scripts/forced_arm.py runs/empty_mmd_v3 [episodes]
+  python studies/tools/forced_arm.py runs/empty_mmd_v3 [episodes]
 """
 from _args import arguments, integer
 import json

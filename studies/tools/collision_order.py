@@ -1,14 +1,14 @@
 """When do imagined arm rollouts cross the reward and collision thresholds, relative to each other?
 
 Drives the run's greedy base policy until the ground-truth oracle says the goal is reachable from
-the base pose, then forces the arm (as scripts/forced_arm.py) and, at the first `steps` arm steps,
+the base pose, then forces the arm (as studies/tools/forced_arm.py) and, at the first `steps` arm steps,
 imagines `reps` arm rollouts from the posterior state. Per such state it prints the share of
 rollouts whose predicted reward exceeds r_th somewhere; among all rollouts, the share with a
 predicted collision >= c_th at or before the first success step, only after it, or never; the
 median first-success and first-collision steps; the share reachable under the paper's rule and
 under `collision_until_success`.
 
-  python scripts/collision_order.py runs/sweep_oarm30k/obstacle_arm_mmdirector_s0 [episodes]
+  python studies/tools/collision_order.py runs/sweep_oarm30k/obstacle_arm_mmdirector_s0 [episodes]
 """
 from _args import arguments, integer
 import json

@@ -3,7 +3,7 @@
 e.g. one 200-episode evaluation that `mmdirector eval` writes (`mmdirector report
 evaluation=eval` gives the same counts pooled per agent).
 
-  python scripts/failure_counts.py [--held] RUN_DIR/eval_traces/eval_00030020.npz [...]
+  python studies/tools/failure_counts.py [--held] RUN_DIR/eval_traces/eval_00030020.npz [...]
 
 --held adds held_after_arm: the failed episodes without a collision that selected the arm and
 then played base_hold at every step after their last arm step (the greedy policy's absorbing

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# Rewrites every report under results/ from the run folders committed beside it (final and
+# Rewrites every study report under studies/ from the run folders committed beside it (final and
 # `mmdirector eval` traces are committed with the runs), e.g. after a change to `mmdirector report`.
-# The commands are the ones in each results/*/README.md; studies/sweep_empty/report.md predates
+# The commands are the ones in each studies/*/README.md; studies/sweep_empty/report.md predates
 # the exported run folders and is left as it is.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}
 report() { echo "report: $*" >&2; "$M" report "$@" >/dev/null; }
 # /tmp/s0mod, /tmp/both, /tmp/ob_s0, /tmp/abl_all, /tmp/du_all, /tmp/oa01 and /tmp/obfc: the folders of the READMEs' commands (the reports name the folder they read)
@@ -15,10 +15,10 @@ trap 'rm -rf $TMP' EXIT
 for s in sweep_empty30k sweep_empty30k_fix sweep_empty30k_mod sweep_empty30k_r78 sweep_empty30k_u2 sweep_empty30k_v2 \
          sweep_empty30k_v3 sweep_oarm30k sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase30k sweep_obase30k_probes \
          sweep_obase_u2 sweep_room20k sweep_oarm30k_s1 sweep_obase30k_far; do
-  report dir=results/$s/runs out=results/$s/report
+  report dir=studies/$s/runs out=studies/$s/report
 done
 for s in sweep_oarm30k_v2 sweep_oarm30k_probes sweep_obase_u2 sweep_room20k sweep_oarm30k_s1 sweep_obase30k_far; do
-  report dir=results/$s/runs out=results/$s/report_eval200 evaluation=eval
+  report dir=studies/$s/runs out=studies/$s/report_eval200 evaluation=eval
 done
 mkdir /tmp/s0mod && cp -r studies/sweep_empty30k_v2/runs/empty_* studies/sweep_empty30k_mod/runs/empty_modified_s0 /tmp/s0mod/
 report dir=/tmp/s0mod out=studies/sweep_empty30k_mod/report_seed0_eval200 evaluation=eval
@@ -48,5 +48,5 @@ for f in sweep_obase30k_far_s2 sweep_obase30k_far_s2_director sweep_empty30k_de 
          sweep_obase30k_far_r60 sweep_obase30k_noise30 sweep_obase30k_noise30_wts0 sweep_obase30k_sd90 \
          sweep_obase30k_mod_s0 sweep_obase30k_ae6 sweep_obase30k_de_s0 sweep_obase30k_dir_s1 \
          sweep_obase30k_dv2_s1 sweep_obase30k_dv2_s0 sweep_obase30k_wts10_s1 sweep_obase30k_wts10_s0 obase30k_far_seeds012 sweep_obase30k_init; do
-  bash results/$f/finalize.sh
+  bash studies/$f/finalize.sh
 done

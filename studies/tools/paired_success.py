@@ -1,7 +1,7 @@
 """Paired comparison of two evaluations on the same start poses (the same episode seeds); the
 same as `mmdirector analyze paired a=A b=B`.
 
-  python scripts/paired_success.py A/eval_traces/eval_00030005.npz B/eval_traces/eval_00030005.npz
+  python studies/tools/paired_success.py A/eval_traces/eval_00030005.npz B/eval_traces/eval_00030005.npz
 
 Reads two evaluation trace files (`mmdirector eval` writes them; equal episode counts give equal
 start poses, and a longer one is cut to the shorter one's first episodes), checks that their episode seeds agree, and prints each success rate, the episodes

@@ -3,7 +3,7 @@ autoencoders are trained on the posterior deter states of the first 80 demos and
 others (relative reconstruction error = squared error of the decoded most likely code over the
 test states' variance; lower is better). The run's own autoencoder is measured on the same states.
 
-  python scripts/goal_autoencoder_sizes.py RUN_DIR [updates]      e.g. runs/empty_mmdirector_cpu_assisted_s0 2000
+  python studies/tools/goal_autoencoder_sizes.py RUN_DIR [updates]      e.g. runs/empty_mmdirector_cpu_assisted_s0 2000
 
 Nothing in RUN_DIR changes (a temporary copy is loaded).
 """

@@ -2,7 +2,7 @@
 episodes greedily from their start seeds in a traces file and, at each arm decision, measures what the
 worker is given and what it would get.
 
-  python scripts/held_arm.py RUN_DIR TRACES.npz [episode ...]
+  python studies/tools/held_arm.py RUN_DIR TRACES.npz [episode ...]
       e.g. runs/sweep_obase30k_noise30/obstacle_base_mmdirector_s0 \
            runs/sweep_obase30k_noise30/obstacle_base_mmdirector_s0/eval_traces/eval_00030000.npz
 
