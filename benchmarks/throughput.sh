@@ -6,7 +6,7 @@
 # The rate is taken between the first and the last metrics row of the RL phase (one row per 25 updates).
 # AMPS narrows the precisions (e.g. AMPS=true); ALLOCATORS="system tuned" also times each with glibc's
 # default malloc (MMDIRECTOR_ALLOCATOR=system) beside the tuned one that `mmdirector` sets up
-# (mmdirector/cores.py keep_freed_memory), alternating, REPEATS times (default 1).
+# (mmdirector/cores.py keep_freed_memory), in ABBA order over REPEATS rounds (default 1).
 #
 #     bash benchmarks/throughput.sh DEMOS [STEPS] [THREADS]     # writes results/throughput_<cpu kind>.md
 set -euo pipefail
@@ -33,7 +33,9 @@ PY
 }
 {
   echo "# Environment steps per hour, preset \`cpu\`, train_ratio 32"; echo
-  echo "\`bash benchmarks/throughput.sh DEMOS $STEPS $THREADS\`: CPU $model ($kind), $THREADS threads, one run at a"
+  envs=""; [ -n "${AMPS:-}" ] && envs+="AMPS=\"$AMPS\" "; [ -n "${ALLOCATORS:-}" ] && envs+="ALLOCATORS=\"$ALLOCATORS\" "
+  [ -n "${REPEATS:-}" ] && envs+="REPEATS=$REPEATS "
+  echo "\`${envs}bash benchmarks/throughput.sh DEMOS $STEPS $THREADS\`: CPU $model ($kind), $THREADS threads, one run at a"
   echo "time; a \`train\` of $STEPS RL steps after 20 pre-training updates, timed between its first and last metrics"
   echo "rows in RL (acting, environment and updates; evaluation excluded)."; echo
   echo "| wm.amp | malloc | environment steps per hour | steps timed | seconds | peak resident MB |"; echo "|---|---|---|---|---|---|"
@@ -43,7 +45,9 @@ PY
   fi
   for rep in $(seq "${REPEATS:-1}"); do
     for amp in $amps; do
-      for alloc in ${ALLOCATORS:-tuned}; do
+      allocs=${ALLOCATORS:-tuned}
+      if [ $((rep % 2)) -eq 0 ]; then allocs=$(echo "$allocs" | tr ' ' '\n' | tac | tr '\n' ' '); fi  # ABBA order
+      for alloc in $allocs; do
         run="$TMP/$amp-$alloc-$rep"
         MMDIRECTOR_ALLOCATOR=$alloc timed "$run.rss" "$M" train env=empty preset=cpu demos="$DEMOS" \
           run="$run" pretrain_updates=20 steps="$STEPS" threads="$THREADS" wm.amp=$amp eval_every=1000000 \

@@ -99,8 +99,9 @@ class SharedThreads:
 # glibc's malloc returns every block above its mmap threshold (at most 32 MiB by default) to the
 # system when it is freed, so each update's large tensors (the decoder's 512 x 4 x 64 x 64 images:
 # 34 MB in fp32) come back as fresh pages that the kernel zero-fills on first touch. Keeping them
-# in the heap instead made a bf16 -> fp32 copy of such a tensor 10x faster and an fp32 sigmoid 2x
-# (benchmarks/allocator.py, results/allocator_*.md).
+# in the heap instead made a real cpu-preset `train` 1.4-1.5x faster on a 2-core CPU with AVX-512
+# BF16 in bf16 (84-85k environment steps an hour against 55-61k, results/throughput_avx512_bf16.md;
+# the update alone on a fixed batch gains less, results/allocator_avx512_bf16.md).
 MMAP_THRESHOLD = 1 << 30  # bytes: blocks below this come from the heap and are reused
 TRIM_THRESHOLD = (1 << 31) - 1  # bytes of free heap top kept before it is given back to the system
 ALLOCATOR_ENV = "MMDIRECTOR_ALLOCATOR"  # "system" keeps glibc's defaults (the benchmark's other side)

@@ -7,7 +7,7 @@ import torch
 
 import mmdirector
 from mmdirector.agent import Agent
-from mmdirector.behavior.actor_critic import SplitActorCritic
+from mmdirector.behavior.actor_critic import ActorCritic, SplitActorCritic
 from mmdirector.config import ConfigError
 from mmdirector.sim import actions
 from mmdirector.train.options import TrainOptions, resolve_behavior
@@ -54,6 +54,12 @@ def test_every_configuration_trains_and_acts(name):
         assert any("imitation_loss" in k for k in metrics if k.startswith("worker/"))
     if beh.manager_imitation and beh.manager:
         assert any("imitation_loss" in k for k in metrics if k.startswith("manager/"))
+    if beh.manager:  # the manager's second reward: exploration (explore, de, no) or progress to its stage goal
+        other = "progress" if beh.manager_reward == "explore" else "explore"
+        assert f"manager/{beh.manager_reward}_reward" in metrics and f"manager/{other}_reward" not in metrics
+    critics = [m for m in agent.beh.modules() if isinstance(m, ActorCritic)]  # the *_relaxed variants' -0.01
+    assert critics and all(m.scales["collision"] == beh.collision_coef for m in critics)
+    assert beh.collision_coef == (-0.01 if name.endswith("_relaxed") else -0.1)
     obs, _ = env.reset(seed=0)
     carry = None
     for t in range(3):
