@@ -533,11 +533,11 @@ def test_scripts_print_their_usage_on_bad_command_lines(tmp_path):
     """Every diagnostic script takes its command line from studies/tools/_args.py: --help, too few or too
     many arguments or an unknown option print its docstring and exit 2; a non-integer count names
     the argument."""
-    scripts = os.path.join(os.path.dirname(__file__), "..", "scripts")
+    scripts = os.path.join(os.path.dirname(__file__), "..", "studies", "tools")
     for name in sorted(os.listdir(scripts)):
         if name.endswith(".py") and name != "_args.py":
             with open(os.path.join(scripts, name)) as f:
-                assert "arguments(__doc__" in f.read(), f"scripts/{name} does not use studies/tools/_args.py"
+                assert "arguments(__doc__" in f.read(), f"studies/tools/{name} does not use _args.py"
 
     def run(*args):
         return subprocess.run([sys.executable, os.path.join(scripts, args[0]), *args[1:]],

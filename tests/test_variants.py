@@ -56,7 +56,9 @@ def test_every_configuration_trains_and_acts(name):
         assert any("imitation_loss" in k for k in metrics if k.startswith("manager/"))
     if beh.manager:  # the manager's second reward: exploration (explore, de, no) or progress to its stage goal
         other = "progress" if beh.manager_reward == "explore" else "explore"
-        assert f"manager/{beh.manager_reward}_reward" in metrics and f"manager/{other}_reward" not in metrics
+        keys = [k for k in metrics if k.startswith("manager/")]  # (split networks: manager/base_..., manager/arm_...)
+        assert any(k.endswith(f"{beh.manager_reward}_reward") for k in keys)
+        assert not any(k.endswith(f"{other}_reward") for k in keys)
     critics = [m for m in agent.beh.modules() if isinstance(m, ActorCritic)]  # the *_relaxed variants' -0.01
     assert critics and all(m.scales["collision"] == beh.collision_coef for m in critics)
     assert beh.collision_coef == (-0.01 if name.endswith("_relaxed") else -0.1)
