@@ -103,7 +103,7 @@ def main(argv=None) -> int:
             print(f"mmdirector analyze: unknown analysis {rest[0]!r}\n\n{analyses_usage()}", file=sys.stderr)
             return 2
         entry, name, rest = ANALYSES[rest[0]], f"analyze {rest[0]}", rest[1:]
-    if name in ("train", "pretrain", "eval", "reproduce", "sweep") or name.startswith("analyze"):
+    if name in ("train", "pretrain", "eval") or name.startswith("analyze"):  # (a sweep's runs are `train`s of their own)
         from mmdirector.cores import keep_freed_memory
         keep_freed_memory()  # large freed tensors stay in the heap instead of coming back as fresh pages
     if name in ("train", "pretrain", "eval") and "OMP_WAIT_POLICY" not in os.environ:

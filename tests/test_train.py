@@ -826,7 +826,8 @@ def test_the_tuned_allocator_reuses_freed_large_blocks():
     faults = {}
     for name, env in (("tuned", {}), ("system", {"MMDIRECTOR_ALLOCATOR": "system"}),
                       ("glibc's own", {"MALLOC_MMAP_THRESHOLD_": str(1 << 20)})):
-        out = subprocess.run([sys.executable, "-c", code], env={**os.environ, **env}, capture_output=True, text=True, check=True)
+        base = {k: v for k, v in os.environ.items() if k not in ("MMDIRECTOR_ALLOCATOR", "MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")}
+        out = subprocess.run([sys.executable, "-c", code], env={**base, **env}, capture_output=True, text=True, check=True)
         flag, n = out.stdout.split()
         faults[name] = (flag, int(n))
     # (a fault per page, or per 2 MB huge page where numpy asks the kernel for them: at least one per allocation)
