@@ -12,8 +12,7 @@ ROOT=$PWD; REF=$1; ROUNDS=${2:-2}; THREADS=${3:-2}; PY=${PYTHON:-$ROOT/.venv/bin
 OLD=$(mktemp -d); TMP=$(mktemp -d)
 trap 'git worktree remove --force "$OLD" >/dev/null 2>&1 || true; rm -rf "$TMP"' EXIT
 git worktree add -f -q "$OLD" "$REF"
-kind=$(grep -q avx512_bf16 /proc/cpuinfo && echo "avx512_bf16" || echo "no_avx512_bf16")
-model=$(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
+. benchmarks/_cpu.sh; kind=$cpu_kind; model=$cpu_model
 row() { grep "whole update" "$1"/precision_cpu_*.md | awk -F'|' '{print $3 "|" $5 "|" $6}'; }
 out=results/ab_update_$kind.md
 {

@@ -10,8 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD; ROUNDS=${1:-2}; THREADS=${2:-2}; PY=${PYTHON:-$ROOT/.venv/bin/python}
 TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
-kind=$(grep -q avx512_bf16 /proc/cpuinfo && echo "avx512_bf16" || echo "no_avx512_bf16")
-model=$(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
+. benchmarks/_cpu.sh; kind=$cpu_kind; model=$cpu_model
 out=results/allocator_$kind.md
 one() {  # one ALLOCATOR ROUND: a table row per part (world model, imagination, ..., whole update)
   (cd "$ROOT/benchmarks" && MMDIRECTOR_ALLOCATOR=$1 "$PY" precision.py --preset cpu --threads "$THREADS" --rounds 3 \

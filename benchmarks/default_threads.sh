@@ -16,7 +16,7 @@ t0=$(date +%s.%N); run alone; t1=$(date +%s.%N)
 ( run a; date +%s.%N > "$TMP/a.end" ) & sleep 2; ( run b; date +%s.%N > "$TMP/b.end" ) & wait
 tb0=$(echo "$t1 + 2" | bc)
 alone=$(echo "$t1 - $t0" | bc); a=$(echo "$(cat "$TMP/a.end") - $t1" | bc); b=$(echo "$(cat "$TMP/b.end") - $tb0" | bc)
-kind=$(grep -q avx512_bf16 /proc/cpuinfo && echo "AVX-512 BF16" || echo "no AVX-512 BF16")
+. benchmarks/_cpu.sh; kind=$( [ "$cpu_kind" = avx512_bf16 ] && echo "AVX-512 BF16" || echo "no AVX-512 BF16")
 {
   echo "# Two default runs side by side (threads=0)"; echo
   echo "\`bash benchmarks/default_threads.sh DEMOS $UPDATES\` on $(nproc) cores ($kind): a cpu-preset \`train\` of"

@@ -72,8 +72,10 @@ def main():
         fwd = counter.forward
         nets = {}  # MLP path -> [forward, first layer's forward]
         for name in mlps:
-            if fwd.get(name):
-                nets[name.removeprefix("Hierarchy.")] = [fwd[name], fwd.get(name + ".hidden.0.0", 0)]
+            if fwd.get(name):  # the first layer: what the MLP counts beyond its later layers (it may
+                # project a networks.Concat's parts without calling its Linear module)
+                later = sum(fwd.get(k, 0) for k in [f"{name}.out", *(f"{name}.hidden.{i}" for i in range(1, 16))])
+                nets[name.removeprefix("Hierarchy.")] = [fwd[name], fwd[name] - later]
         rest = fwd.get("Global", 0) - sum(v[0] for v in nets.values())
         if rest > 0.05e9:
             nets["(outside the behaviour's MLPs)"] = [rest, 0]

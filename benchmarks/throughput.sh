@@ -6,7 +6,8 @@
 # The rate is taken between the first and the last metrics row of the RL phase (one row per 25 updates).
 # AMPS narrows the precisions (e.g. AMPS=true); ALLOCATORS="system tuned" also times each with glibc's
 # default malloc (MMDIRECTOR_ALLOCATOR=system) beside the tuned one that `mmdirector` sets up
-# (mmdirector/cores.py keep_freed_memory), in ABBA order over REPEATS rounds (default 1).
+# (mmdirector/cores.py keep_freed_memory), in ABBA order over REPEATS rounds (default 1). REF=<git ref>
+# also times that commit's code (checked out in a temporary worktree) beside the working tree's, ABBA too.
 #
 #     bash benchmarks/throughput.sh DEMOS [STEPS] [THREADS]     # writes results/throughput_<cpu kind>.md
 set -euo pipefail
@@ -14,9 +15,16 @@ cd "$(dirname "$0")/.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}; PY=${PYTHON:-.venv/bin/python}
 [ $# -ge 1 ] || { echo "usage: bash benchmarks/throughput.sh DEMOS [STEPS] [THREADS]  (DEMOS: a demo folder, from the repository root)" >&2; exit 2; }
 DEMOS=$1; STEPS=${2:-4000}; THREADS=${3:-2}
-TMP=$(mktemp -d); trap 'rm -rf "$TMP"' EXIT
-kind=$(grep -q avx512_bf16 /proc/cpuinfo && echo "avx512_bf16" || echo "no_avx512_bf16")
-model=$(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')
+TMP=$(mktemp -d); trap 'git worktree remove --force "$TMP/ref" >/dev/null 2>&1 || true; rm -rf "$TMP"' EXIT
+codes=tree
+if [ -n "${REF:-}" ]; then
+  git worktree add -f -q "$TMP/ref" "$REF"; codes="ref tree"
+fi
+code_name() { if [ "$1" = ref ]; then git rev-parse --short "$REF"; else echo "tree ($(git rev-parse --short HEAD)$(git diff --quiet HEAD || echo '+'))"; fi; }
+mm_of() {  # mm_of CODE: the command of the working tree's mmdirector or of REF's worktree's, in $mm
+  if [ "$1" = ref ]; then mm=(env PYTHONPATH="$TMP/ref" "$PY" -m mmdirector); else mm=("$M"); fi
+}
+. benchmarks/_cpu.sh; kind=$cpu_kind; model=$cpu_model
 out=results/throughput_$kind.md
 timed() {  # timed FILE CMD...: CMD, with its peak resident KB in FILE where GNU time is installed
   local file=$1; shift
@@ -34,30 +42,35 @@ PY
 {
   echo "# Environment steps per hour, preset \`cpu\`, train_ratio 32"; echo
   envs=""; [ -n "${AMPS:-}" ] && envs+="AMPS=\"$AMPS\" "; [ -n "${ALLOCATORS:-}" ] && envs+="ALLOCATORS=\"$ALLOCATORS\" "
-  [ -n "${REPEATS:-}" ] && envs+="REPEATS=$REPEATS "
+  [ -n "${REPEATS:-}" ] && envs+="REPEATS=$REPEATS "; [ -n "${REF:-}" ] && envs+="REF=$REF "
   echo "\`${envs}bash benchmarks/throughput.sh DEMOS $STEPS $THREADS\`: CPU $model ($kind), $THREADS threads, one run at a"
   echo "time; a \`train\` of $STEPS RL steps after 20 pre-training updates, timed between its first and last metrics"
   echo "rows in RL (acting, environment and updates; evaluation excluded)."; echo
-  echo "| wm.amp | malloc | environment steps per hour | steps timed | seconds | peak resident MB |"; echo "|---|---|---|---|---|---|"
+  echo "| code | wm.amp | malloc | environment steps per hour | steps timed | seconds | peak resident MB |"; echo "|---|---|---|---|---|---|---|"
   amps=${AMPS:-false true}
   if [ "$kind" = no_avx512_bf16 ]; then  # bf16 there runs on reference kernels, several times slower: wm.amp=auto picks fp32
     amps=false
   fi
   for rep in $(seq "${REPEATS:-1}"); do
     for amp in $amps; do
-      allocs=${ALLOCATORS:-tuned}
-      if [ $((rep % 2)) -eq 0 ]; then allocs=$(echo "$allocs" | tr ' ' '\n' | tac | tr '\n' ' '); fi  # ABBA order
-      for alloc in $allocs; do
-        run="$TMP/$amp-$alloc-$rep"
-        MMDIRECTOR_ALLOCATOR=$alloc timed "$run.rss" "$M" train env=empty preset=cpu demos="$DEMOS" \
-          run="$run" pretrain_updates=20 steps="$STEPS" threads="$THREADS" wm.amp=$amp eval_every=1000000 \
-          final_eval_episodes=1 figures=false tensorboard=false > "$run.log" 2>&1
-        read -r r n s <<< "$(rate "$run")"
-        echo "| $amp | $alloc | $r | $n | $s | $( [ -s "$run.rss" ] && echo $(( $(tail -1 "$run.rss") / 1024 )) || echo – ) |"
+      allocs=${ALLOCATORS:-tuned}; cs=$codes
+      if [ $((rep % 2)) -eq 0 ]; then  # ABBA order
+        allocs=$(echo "$allocs" | tr ' ' '\n' | tac | tr '\n' ' '); cs=$(echo "$cs" | tr ' ' '\n' | tac | tr '\n' ' ')
+      fi
+      for code in $cs; do
+        for alloc in $allocs; do
+          run="$TMP/$code-$amp-$alloc-$rep"
+          mm_of "$code"
+          MMDIRECTOR_ALLOCATOR=$alloc timed "$run.rss" "${mm[@]}" train env=empty preset=cpu demos="$DEMOS" \
+            run="$run" pretrain_updates=20 steps="$STEPS" threads="$THREADS" wm.amp=$amp eval_every=1000000 \
+            final_eval_episodes=1 figures=false tensorboard=false > "$run.log" 2>&1
+          read -r r n s <<< "$(rate "$run")"
+          echo "| $(code_name "$code") | $amp | $alloc | $r | $n | $s | $( [ -s "$run.rss" ] && echo $(( $(tail -1 "$run.rss") / 1024 )) || echo – ) |"
+        done
       done
     done
   done
-  if [ "$amps" = false ]; then echo "| true | | not measured: no oneDNN bf16 kernels on this CPU (wm.amp=auto trains in fp32 here) | | | |"; fi
+  if [ "$amps" = false ]; then echo "| | true | | not measured: no oneDNN bf16 kernels on this CPU (wm.amp=auto trains in fp32 here) | | | |"; fi
 } > "$TMP/out.md"
 mv "$TMP/out.md" "$out"  # only a whole report replaces the committed one
 cat "$out"

@@ -244,6 +244,51 @@ def test_train_step_updates_every_level():
         assert key in m and np.isfinite(m[key])
 
 
+@pytest.mark.parametrize("changes", [{}, {"separate_networks": True, "stage_goal_by_selection": True},
+                                     {"demos_as_goals": False, "manager_reward": "explore"}, {"manager": False}])
+def test_worker_and_manager_updates_equal_those_on_the_laid_out_inputs(changes, monkeypatch):
+    """The worker's and manager's inputs reach their first layers as networks.Concat (each part
+    projected once, then windowed or broadcast): the updates equal those on the concatenated
+    tensor, for one network, split networks, no stage goals and no manager."""
+    import copy
+
+    from mmdirector.worldmodel import networks
+    wm = _world_model()
+    cfg = dataclasses.replace(CFG, **changes)
+    cfg.validate()
+    h = Hierarchy(wm.rssm.feat_dim, wm.cfg.deter, cfg)
+    h.stg1.normal_(), h.stg2.normal_()
+    torch.manual_seed(1)
+    roll = h.imagine(wm, {k: v.detach() for k, v in wm.rssm.initial(24).items()})
+    roll["feat"] = roll["feat"] + torch.randn_like(roll["feat"])  # states that differ along the rollout
+    twin = copy.deepcopy(h)
+    factored = {**h.train_worker(roll), **(h.train_manager(roll) if h.cfg.manager else {})}
+    seen = {}
+    full = networks.Concat.full
+    monkeypatch.setattr(networks.Concat, "full", lambda self: (seen.setdefault(
+        full(networks.Concat(self.parts, self.spreads)).shape[:2], full(networks.Concat(self.parts, self.spreads))),
+        full(self))[1])
+    monkeypatch.setattr(networks.Concat, "project", lambda self, w: self.full() @ w.T)
+    laid_out = {**twin.train_worker(roll), **(twin.train_manager(roll) if twin.cfg.manager else {})}
+    # what the layers met is the concatenation the worker and manager are defined on
+    K, H, N = cfg.subgoal_every, cfg.horizon, 24
+    J, mask, goal = H // K, roll["mask"], roll["subgoal"]
+    expect = {(K + 1, J * N): torch.cat([worker_windows(roll["feat"], K),
+                                         goal[None].expand(K + 1, J, N, goal.shape[-1]).flatten(1, 2),
+                                         mask[None, None].expand(K + 1, J, N, 2).flatten(1, 2)], -1)}
+    if cfg.manager:
+        m_mask = mask[None].expand(J + 1, N, 2)
+        expect[(J + 1, N)] = torch.cat([roll["feat"][::K], h.manager_goal(m_mask), m_mask], -1)
+    assert seen.keys() == expect.keys()
+    for shape, x in expect.items():
+        assert torch.equal(seen[shape], x), shape
+    assert factored.keys() == laid_out.keys()
+    for k in factored:
+        assert factored[k] == pytest.approx(laid_out[k], rel=1e-4, abs=1e-5), k
+    for (name, a), b in zip(h.named_parameters(), twin.parameters()):
+        assert torch.allclose(a, b, atol=1e-5), name
+
+
 def test_selector_q_learns_the_moving_average_target():
     ac = QSelector(4, 2, dataclasses.replace(CFG, critic_lr=1e-2), 1e-3, slow_every=1)
     x = torch.randn(64, 4)

@@ -22,7 +22,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from mmdirector.behavior.rewards import lambda_return
-from mmdirector.worldmodel.networks import MLP, categorical_index
+from mmdirector.worldmodel.networks import MLP, Concat, categorical_index
 
 NEG = -1e9  # masked logit (finite, so that entropies stay finite)
 
@@ -297,6 +297,8 @@ class SplitActorCritic(nn.Module):
     def update(self, inputs, actions, rewards, mask=None, embodiment=None):
         """Trajectories (T + 1, N, ...) are split by embodiment (N,) along N (fixed along T)."""
         which = self._route(embodiment)
+        if isinstance(inputs, Concat):  # each network sees only its columns: lay them out once
+            inputs = inputs.full()
         metrics = {}
         for e, part in enumerate(self.parts):
             cols = (which == e).nonzero().squeeze(-1)

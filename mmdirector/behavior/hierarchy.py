@@ -18,6 +18,7 @@ from mmdirector.behavior.actor_critic import ActorCritic, QSelector, SplitActorC
 from mmdirector.behavior.goal_autoencoder import GoalAutoencoder
 from mmdirector.behavior.rewards import bootstrap_base, cosine_max, predictive_reachability, reachability_reward, selector_mu
 from mmdirector.sim import actions as action_table
+from mmdirector.worldmodel.networks import Concat
 
 M = 2
 
@@ -212,7 +213,11 @@ class Hierarchy(nn.Module):
         win = lambda x: worker_windows(x, K)  # (K+1, J*N, ...)
         w_goal = goal[None].expand(K + 1, J, N, goal.shape[-1]).flatten(1, 2)  # (K+1, J*N, D)
         w_mask = mask[None, None].expand(K + 1, J, N, M).flatten(1, 2)
-        w_inputs = torch.cat([win(roll["feat"]), w_goal, w_mask], -1)  # (K+1, J*N, F+D+M)
+        # cat([win(feat), w_goal, w_mask], -1), (K+1, J*N, F+D+M), with each part projected once
+        # by the first layers: the rollout's H+1 states (not the windows' K+1 per window, whose
+        # ends repeat), one goal per window, one mask per rollout (networks.Concat)
+        w_inputs = Concat([roll["feat"], goal, mask], [win, lambda y: y.flatten(0, 1)[None],
+                                                       lambda y: y[None].expand(J, *y.shape).flatten(0, 1)[None]])
         w_deter = win(roll["deter"])
         w_rewards = {"task": win(roll["reward"])[1:], "collision": win(roll["collision"])[1:],
                      "goal": cosine_max(w_deter[1:], w_goal[1:])}
@@ -228,8 +233,8 @@ class Hierarchy(nn.Module):
         H, K, J = c.horizon, c.subgoal_every, c.horizon // c.subgoal_every
         mask, deter, N = roll["mask"], roll["deter"], roll["mask"].shape[0]
         idx = torch.arange(0, H + 1, K)
-        m_mask = mask[None].expand(J + 1, N, M)
-        m_inputs = torch.cat([roll["feat"][idx], self.manager_goal(m_mask), m_mask], -1)  # (J+1, N, F+D+M)
+        # cat([feat[idx], stage goal, mask], -1), (J+1, N, F+D+M), the goal and mask projected once per rollout
+        m_inputs = Concat([roll["feat"][idx], self.manager_goal(mask), mask], [None, lambda y: y[None], lambda y: y[None]])
         window_sum = lambda x: abstract_rewards(x, K)  # (J, N)
         if c.manager_reward == "progress":
             second = {"progress": window_sum(cosine_max(deter, self.manager_goal(mask[None].expand(H + 1, N, M))))}

@@ -57,8 +57,76 @@ class MLP(nn.Module):
         return self._forward(x)
 
     def _forward(self, x):
-        x = self.hidden(x)  # (..., units)
+        if isinstance(x, Concat):
+            if len(self.hidden):  # the first dense layer projects each part at its own shape
+                linear, norm, act = self.hidden[0]
+                x = act(norm(x.project(linear.weight)))
+                for layer in list(self.hidden)[1:]:
+                    x = layer(x)  # (..., units)
+            else:
+                x = x.full()
+        else:
+            x = self.hidden(x)  # (..., units)
         return self.out(x) if self.out is not None else x  # (..., out_dim)
+
+
+class Concat:
+    """cat(parts, -1) laid out to a common shape, kept apart until a dense layer meets it.
+
+    Each part is a tensor with a `spread`: a map along its leading axes only (windowing,
+    broadcasting, indexing) onto the concatenation's leading shape. Such a map commutes with a
+    dense layer's projection, so an MLP projects every part at its own, smaller shape and spreads
+    the projections (`project`): the same sums as projecting the concatenation, in fewer FLOPs
+    where a part repeats along the leading axes (the worker's windows: one goal per window, the
+    rollout's states shared by two windows; the manager's one stage goal). Autograd sums the
+    gradients of repeated rows the same way. `x[i]` indexes the leading axes of the result.
+    """
+
+    def __init__(self, parts, spreads=None, indices=()):
+        self.parts = list(parts)
+        self.spreads = list(spreads) if spreads is not None else [None] * len(self.parts)
+        if len(self.spreads) != len(self.parts):
+            raise ValueError(f"Concat: {len(self.parts)} parts but {len(self.spreads)} spreads")
+        self.indices = tuple(indices)  # applied in turn to the leading axes of the laid-out result
+
+    @property
+    def device(self):
+        return self.parts[0].device
+
+    def __getitem__(self, index):
+        return Concat(self.parts, self.spreads, self.indices + (index,))
+
+    def _indexed(self, out):
+        for index in self.indices:
+            out = out[index]
+        return out
+
+    def _lay_out(self, values):
+        out = None
+        for v, spread in zip(values, self.spreads):
+            v = spread(v) if spread is not None else v
+            out = v if out is None else out + v  # broadcasts where a spread leaves an axis at 1
+        return self._indexed(out)
+
+    def project(self, weight):
+        """cat(parts) @ weight.T (weight: (out, sum of the parts' widths)), one part at a time;
+        under autocast the partial products summed in fp32, as one product's accumulator would."""
+        start, values = 0, []
+        for p in self.parts:
+            v = F.linear(p, weight[:, start:start + p.shape[-1]])
+            values.append(v.float() if v.dtype in (torch.bfloat16, torch.float16) else v)
+            start += p.shape[-1]
+        if start != weight.shape[1]:
+            raise ValueError(f"Concat: parts {start} wide, the layer takes {weight.shape[1]}")
+        return self._lay_out(values)
+
+    def full(self) -> torch.Tensor:
+        """The concatenation itself (..., sum of widths)."""
+        shapes = [(spread(p) if spread is not None else p).shape[:-1] for p, spread in zip(self.parts, self.spreads)]
+        lead = torch.broadcast_shapes(*shapes)
+        cols = [(spread(p) if spread is not None else p).expand(*lead, p.shape[-1])
+                for p, spread in zip(self.parts, self.spreads)]
+        return self._indexed(torch.cat(cols, -1))
 
 
 def set_amp(module: nn.Module, on: bool):
