@@ -230,7 +230,7 @@ class Hierarchy(nn.Module):
         """The manager on the temporally abstracted trajectory (every K-th state), its rewards
         summed over each window: task, collision, and progress (to its stage goal) or exploration."""
         c = self.cfg
-        H, K, J = c.horizon, c.subgoal_every, c.horizon // c.subgoal_every
+        H, K = c.horizon, c.subgoal_every
         mask, deter, N = roll["mask"], roll["deter"], roll["mask"].shape[0]
         idx = torch.arange(0, H + 1, K)
         # cat([feat[idx], stage goal, mask], -1), (J+1, N, F+D+M), the goal and mask projected once per rollout
