@@ -8,8 +8,9 @@
 # default malloc (MMDIRECTOR_ALLOCATOR=system) beside the tuned one that `mmdirector` sets up
 # (mmdirector/cores.py keep_freed_memory), in ABBA order over REPEATS rounds (default 1). REF=<git ref>
 # also times that commit's code (checked out in a temporary worktree) beside the working tree's, ABBA too.
+# OUT= names the report (default results/throughput_<cpu kind>.md).
 #
-#     bash benchmarks/throughput.sh DEMOS [STEPS] [THREADS]     # writes results/throughput_<cpu kind>.md
+#     bash benchmarks/throughput.sh DEMOS [STEPS] [THREADS]     # writes results/throughput_<cpu kind>.md (or $OUT)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 M=${MMDIRECTOR:-.venv/bin/mmdirector}; PY=${PYTHON:-.venv/bin/python}
@@ -25,7 +26,7 @@ mm_of() {  # mm_of CODE: the command of the working tree's mmdirector or of REF'
   if [ "$1" = ref ]; then mm=(env PYTHONPATH="$TMP/ref" "$PY" -m mmdirector); else mm=("$M"); fi
 }
 . benchmarks/_cpu.sh; kind=$cpu_kind; model=$cpu_model
-out=results/throughput_$kind.md
+out=${OUT:-results/throughput_$kind.md}
 timed() {  # timed FILE CMD...: CMD, with its peak resident KB in FILE where GNU time is installed
   local file=$1; shift
   if [ -x /usr/bin/time ]; then /usr/bin/time -f %M -o "$file" "$@"; else "$@"; fi
@@ -42,7 +43,7 @@ PY
 {
   echo "# Environment steps per hour, preset \`cpu\`, train_ratio 32"; echo
   envs=""; [ -n "${AMPS:-}" ] && envs+="AMPS=\"$AMPS\" "; [ -n "${ALLOCATORS:-}" ] && envs+="ALLOCATORS=\"$ALLOCATORS\" "
-  [ -n "${REPEATS:-}" ] && envs+="REPEATS=$REPEATS "; [ -n "${REF:-}" ] && envs+="REF=$REF "
+  [ -n "${REPEATS:-}" ] && envs+="REPEATS=$REPEATS "; [ -n "${REF:-}" ] && envs+="REF=$REF "; [ -n "${OUT:-}" ] && envs+="OUT=$OUT "
   echo "\`${envs}bash benchmarks/throughput.sh DEMOS $STEPS $THREADS\`: CPU $model ($kind), $THREADS threads, one run at a"
   echo "time; a \`train\` of $STEPS RL steps after 20 pre-training updates, timed between its first and last metrics"
   echo "rows in RL (acting, environment and updates; evaluation excluded)."; echo

@@ -3,6 +3,7 @@ episodes see it, and the command on a tiny run (files, counts, several runs)."""
 import csv
 import json
 import os
+import shutil
 
 import numpy as np
 import pytest
@@ -238,6 +239,18 @@ def test_analyze_selection_command(run, tmp_path, capsys):
         s["vs_path_reachable"]["reachable"]
     assert 0.0 < other["scores"]["mean_p_arm"] < 1.0
     assert "| run | agent |" in open(os.path.join(combined, "selection.md")).read()
+    # a finished run's small files without its checkpoint (report export=) are reused by their final
+    # evaluation's counters; without a selection.json of these paths they still need the checkpoint
+    exported = tmp_path / "exported"
+    shutil.copytree(run, exported, ignore=shutil.ignore_patterns("checkpoint.pt", "episodes"))
+    counters = {k: result[k] for k in ("env_steps", "updates")}  # the checkpoint's, which the analysis above read
+    (exported / "final_eval.json").write_text(json.dumps(counters))
+    capsys.readouterr()
+    assert main(["analyze", "selection", f"runs={exported}", f"out={tmp_path / 'again'}", *SMALL]) == 0
+    assert "final evaluation; reused" in capsys.readouterr().out
+    (exported / "final_eval.json").write_text(json.dumps({**counters, "updates": counters["updates"] + 1}))
+    assert main(["analyze", "selection", f"runs={exported}", f"out={tmp_path / 'again'}", *SMALL]) == 2
+    assert "no checkpoint.pt" in capsys.readouterr().err
 
 
 def test_analyze_errors(run, tmp_path, capsys):

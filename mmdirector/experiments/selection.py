@@ -493,12 +493,19 @@ def analyze_run(run: str, opts: AnalyzeOptions, out: str = "", progress: bool = 
 
 def reusable(run: str, opts: AnalyzeOptions) -> dict | None:
     """The run's RUN/analysis/selection/selection.json where it was made with opts' paths and bins
-    from the run's present checkpoint (the same env steps and updates), else None."""
+    from the run's present checkpoint (the same env steps and updates), else None. A folder without
+    a checkpoint (a finished run's small files, `report export=` or results/paper/runs/) is compared
+    with its final_eval.json: the checkpoint it was analysed from was the final one."""
     from mmdirector.checkpoint import CheckpointError, load_checkpoint
     try:
         with open(os.path.join(run, "analysis", "selection", "selection.json")) as f:
             old = json.load(f)
-        counters = load_checkpoint(os.path.join(run, "checkpoint.pt"))["counters"]
+        checkpoint = os.path.join(run, "checkpoint.pt")
+        if os.path.exists(checkpoint):
+            counters = load_checkpoint(checkpoint)["counters"]
+        else:
+            with open(os.path.join(run, "final_eval.json")) as f:
+                counters = json.load(f)
     except (OSError, json.JSONDecodeError, CheckpointError, KeyError):
         return None
     want = _clean(config.to_dict(opts))
@@ -577,7 +584,7 @@ def analyze_command(opts: AnalyzeOptions) -> int:
         old = None if opts.redo else reusable(run, opts)
         if old is not None:
             print(f"analyze selection: {run}: its analysis/selection/selection.json has these paths and this "
-                  f"checkpoint; reused")
+                  f"{'checkpoint' if os.path.exists(os.path.join(run, 'checkpoint.pt')) else 'final evaluation'}; reused")
         results.append(old if old is not None else analyze_run(run, opts, os.path.join(run, "analysis", "selection")))
     combine(results, opts.out)
     _print(results)
