@@ -74,7 +74,8 @@ def main():
         for name in mlps:
             if fwd.get(name):  # the first layer: what the MLP counts beyond its later layers (it may
                 # project a networks.Concat's parts without calling its Linear module)
-                later = sum(fwd.get(k, 0) for k in [f"{name}.out", *(f"{name}.hidden.{i}" for i in range(1, 16))])
+                depth = len(agent.beh.get_submodule(name.removeprefix("Hierarchy.")).hidden)
+                later = sum(fwd.get(k, 0) for k in [f"{name}.out", *(f"{name}.hidden.{i}" for i in range(1, depth))])
                 nets[name.removeprefix("Hierarchy.")] = [fwd[name], fwd[name] - later]
         rest = fwd.get("Global", 0) - sum(v[0] for v in nets.values())
         if rest > 0.05e9:

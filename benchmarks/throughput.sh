@@ -23,7 +23,8 @@ if [ -n "${REF:-}" ]; then
 fi
 code_name() { if [ "$1" = ref ]; then git rev-parse --short "$REF"; else echo "tree ($(git rev-parse --short HEAD)$(git diff --quiet HEAD || echo '+'))"; fi; }
 mm_of() {  # mm_of CODE: the command of the working tree's mmdirector or of REF's worktree's, in $mm
-  if [ "$1" = ref ]; then mm=(env PYTHONPATH="$TMP/ref" "$PY" -m mmdirector); else mm=("$M"); fi
+  # -P: `python -m` would otherwise put the current folder (this tree) ahead of PYTHONPATH
+  if [ "$1" = ref ]; then mm=(env PYTHONPATH="$TMP/ref" "$PY" -P -m mmdirector); else mm=("$M"); fi
 }
 . benchmarks/_cpu.sh; kind=$cpu_kind; model=$cpu_model
 out=${OUT:-results/throughput_$kind.md}
@@ -62,6 +63,10 @@ PY
         for alloc in $allocs; do
           run="$TMP/$code-$amp-$alloc-$rep"
           mm_of "$code"
+          if [ "$code" = ref ]; then  # the code that runs is REF's, not this tree's
+            PYTHONPATH="$TMP/ref" "$PY" -P -c "import mmdirector, sys; sys.exit(not mmdirector.__file__.startswith('$TMP/ref/'))" \
+              || { echo "throughput.sh: REF's worktree is not what python imports" >&2; exit 1; }
+          fi
           MMDIRECTOR_ALLOCATOR=$alloc timed "$run.rss" "${mm[@]}" train env=empty preset=cpu demos="$DEMOS" \
             run="$run" pretrain_updates=20 steps="$STEPS" threads="$THREADS" wm.amp=$amp eval_every=1000000 \
             final_eval_episodes=1 figures=false tensorboard=false > "$run.log" 2>&1

@@ -84,7 +84,7 @@ def main():
     name = f"update_parity_{args.preset}{'_amp' if args.amp else ''}.md"
     lines = [f"# The same {args.updates} updates: {ref} against the working tree at {head}", "",
              f"`python benchmarks/update_parity.py {args.ref} --updates {args.updates} --preset {args.preset}"
-             f"{' --amp' if args.amp else ''}`: preset `{args.preset}`, {'bf16 autocast' if args.amp else 'fp32'}, "
+             f"{' --amp' if args.amp else ''}{f' --threads {args.threads}' if args.threads != 1 else ''}`: preset `{args.preset}`, {'bf16 autocast' if args.amp else 'fp32'}, "
              "the same initial weights and synthetic batches on both sides. Per loss: its value at the first "
              "and the last update on each side, and the largest relative difference over all updates.", "",
              f"| metric | first ({ref}) | first (tree) | last ({ref}) | last (tree) | largest relative difference |",

@@ -254,20 +254,26 @@ def test_worker_and_manager_updates_equal_those_on_the_laid_out_inputs(changes, 
 
     from mmdirector.worldmodel import networks
     wm = _world_model()
-    cfg = dataclasses.replace(CFG, **changes)
+    cfg = dataclasses.replace(CFG, layers=2, **changes)  # two hidden layers: the first projects, the next follows
     cfg.validate()
     h = Hierarchy(wm.rssm.feat_dim, wm.cfg.deter, cfg)
     h.stg1.normal_(), h.stg2.normal_()
+    for m in h.modules():  # output layers away from their zero start, so that every layer's gradient counts
+        if isinstance(m, networks.MLP) and m.out is not None:
+            torch.nn.init.normal_(m.out.weight, std=0.3)
     torch.manual_seed(1)
     roll = h.imagine(wm, {k: v.detach() for k, v in wm.rssm.initial(24).items()})
     roll["feat"] = roll["feat"] + torch.randn_like(roll["feat"])  # states that differ along the rollout
-    twin = copy.deepcopy(h)
+    twin, start = copy.deepcopy(h), copy.deepcopy(h)
     factored = {**h.train_worker(roll), **(h.train_manager(roll) if h.cfg.manager else {})}
-    seen = {}
+    seen = {}  # the laid-out inputs (without their indexing), by their leading shape
     full = networks.Concat.full
-    monkeypatch.setattr(networks.Concat, "full", lambda self: (seen.setdefault(
-        full(networks.Concat(self.parts, self.spreads)).shape[:2], full(networks.Concat(self.parts, self.spreads))),
-        full(self))[1])
+
+    def recording_full(self):
+        whole = full(networks.Concat(self.parts, self.spreads))
+        seen.setdefault(whole.shape[:2], whole)
+        return full(self)
+    monkeypatch.setattr(networks.Concat, "full", recording_full)
     monkeypatch.setattr(networks.Concat, "project", lambda self, w: self.full() @ w.T)
     laid_out = {**twin.train_worker(roll), **(twin.train_manager(roll) if twin.cfg.manager else {})}
     # what the layers met is the concatenation the worker and manager are defined on
@@ -287,6 +293,39 @@ def test_worker_and_manager_updates_equal_those_on_the_laid_out_inputs(changes, 
         assert factored[k] == pytest.approx(laid_out[k], rel=1e-4, abs=1e-5), k
     for (name, a), b in zip(h.named_parameters(), twin.parameters()):
         assert torch.allclose(a, b, atol=1e-5), name
+    trained = lambda net: [p for level in ((net.worker, net.manager) if cfg.manager else (net.worker,))
+                           for p in level.parameters() if p.requires_grad]
+    moved = sum(not torch.equal(a, b) for a, b in zip(trained(h), trained(start)))
+    assert moved > len(trained(start)) // 2  # the updates changed most weights, hidden layers included
+
+
+def test_concat_is_the_concatenation_through_an_mlp():
+    """networks.Concat through an MLP: its output and gradients equal the concatenated tensor's, also
+    indexed and under bf16 autocast (there to bf16 rounding)."""
+    from mmdirector.worldmodel import networks
+    torch.manual_seed(0)
+    H, K, N, F_, D, M = 18, 6, 5, 20, 12, 2
+    J, win = H // K, lambda x: worker_windows(x, K)
+    feat, goal, mask = torch.randn(H + 1, N, F_), torch.randn(J, N, D), torch.randn(N, M)
+    parts = networks.Concat([feat, goal, mask], [win, lambda y: y.flatten(0, 1)[None],
+                                                 lambda y: y[None].expand(J, *y.shape).flatten(0, 1)[None]])
+    whole = torch.cat([win(feat), goal[None].expand(K + 1, J, N, D).flatten(1, 2),
+                       mask[None, None].expand(K + 1, J, N, M).flatten(1, 2)], -1)
+    assert torch.equal(parts.full(), whole) and torch.equal(parts[:-1][:, 2:4].full(), whole[:-1][:, 2:4])
+    mlp = networks.MLP(F_ + D + M, 3, 2, 16, "elu")
+    torch.nn.init.normal_(mlp.out.weight)
+    for amp, tol in ((False, 1e-5), (True, 0.05)):
+        networks.set_amp(mlp, amp)
+        grads = []
+        for x in (parts[:-1], whole[:-1]):
+            mlp.zero_grad()
+            y = mlp(x)
+            y.square().sum().backward()
+            grads.append((y.detach(), [p.grad.clone() for p in mlp.parameters()]))
+        (y1, g1), (y2, g2) = grads
+        assert y1.shape == (K, J * N, 3) and torch.allclose(y1, y2, atol=tol, rtol=tol), amp
+        for a, b in zip(g1, g2):
+            assert torch.allclose(a, b, atol=tol * max(1.0, float(b.abs().max())), rtol=tol), amp
 
 
 def test_selector_q_learns_the_moving_average_target():

@@ -506,11 +506,12 @@ def reusable(run: str, opts: AnalyzeOptions) -> dict | None:
         else:
             with open(os.path.join(run, "final_eval.json")) as f:
                 counters = json.load(f)
-    except (OSError, json.JSONDecodeError, CheckpointError, KeyError):
+        have = (int(counters["env_steps"]), int(counters["updates"]))
+    except (OSError, json.JSONDecodeError, CheckpointError, KeyError, TypeError, ValueError):
         return None
     want = _clean(config.to_dict(opts))
     same_paths = old.get("version") == VERSION and all(old.get("options", {}).get(k) == want[k] for k in PATH_OPTIONS)
-    same_model = (old.get("env_steps"), old.get("updates")) == (int(counters["env_steps"]), int(counters["updates"]))
+    same_model = (old.get("env_steps"), old.get("updates")) == have
     return old if same_paths and same_model else None
 
 

@@ -109,16 +109,20 @@ class Concat:
         return self._indexed(out)
 
     def project(self, weight):
-        """cat(parts) @ weight.T (weight: (out, sum of the parts' widths)), one part at a time;
-        under autocast the partial products summed in fp32, as one product's accumulator would."""
-        start, values = 0, []
+        """cat(parts) @ weight.T (weight: (out, sum of the parts' widths)), one part at a time.
+        Under autocast the partial products are summed in fp32, as one product's accumulator
+        would, and the sum is rounded once to the autocast dtype, the dtype one product returns."""
+        start, values, dtype = 0, [], None
         for p in self.parts:
             v = F.linear(p, weight[:, start:start + p.shape[-1]])
-            values.append(v.float() if v.dtype in (torch.bfloat16, torch.float16) else v)
+            if v.dtype in (torch.bfloat16, torch.float16):
+                dtype, v = v.dtype, v.float()
+            values.append(v)
             start += p.shape[-1]
         if start != weight.shape[1]:
             raise ValueError(f"Concat: parts {start} wide, the layer takes {weight.shape[1]}")
-        return self._lay_out(values)
+        out = self._lay_out(values)
+        return out if dtype is None else out.to(dtype)
 
     def full(self) -> torch.Tensor:
         """The concatenation itself (..., sum of widths)."""
