@@ -101,10 +101,12 @@ class Concat:
             out = out[index]
         return out
 
+    def _spread(self, values) -> list:
+        return [spread(v) if spread is not None else v for v, spread in zip(values, self.spreads)]
+
     def _lay_out(self, values):
         out = None
-        for v, spread in zip(values, self.spreads):
-            v = spread(v) if spread is not None else v
+        for v in self._spread(values):
             out = v if out is None else out + v  # broadcasts where a spread leaves an axis at 1
         return self._indexed(out)
 
@@ -126,11 +128,9 @@ class Concat:
 
     def full(self) -> torch.Tensor:
         """The concatenation itself (..., sum of widths)."""
-        shapes = [(spread(p) if spread is not None else p).shape[:-1] for p, spread in zip(self.parts, self.spreads)]
-        lead = torch.broadcast_shapes(*shapes)
-        cols = [(spread(p) if spread is not None else p).expand(*lead, p.shape[-1])
-                for p, spread in zip(self.parts, self.spreads)]
-        return self._indexed(torch.cat(cols, -1))
+        laid = self._spread(self.parts)
+        lead = torch.broadcast_shapes(*(v.shape[:-1] for v in laid))
+        return self._indexed(torch.cat([v.expand(*lead, v.shape[-1]) for v in laid], -1))
 
 
 def set_amp(module: nn.Module, on: bool):
