@@ -3,7 +3,7 @@
   mmdirector sweep agents=mmdirector,director,dreamerv2 envs=empty seeds=0,1,2 out=runs/sweep_empty \\
       preset=cpu train.steps=20000 parallel=2
   mmdirector sweep ... ray_address=HOST:6379 num_cpus=4 num_gpus=1    # the same grid as Ray tasks
-  mmdirector sweep ... only=empty_director_s1                          # one run alone (e.g. a failed one)
+  mmdirector sweep ... only=empty_director_assisted_s1                 # one run alone (e.g. a failed one)
 
 Every train option is `train.<option>` (train.steps, train.wm.deter, ...) and reaches each run's
 TrainOptions; the grid sets env, agent, recipe, seed, start_area, preset and the run folder. The sweep
