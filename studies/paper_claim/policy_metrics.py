@@ -10,6 +10,9 @@ import sys
 
 KEYS = [("train/manager/entropy", "manager entropy [nats]"), ("train/worker/entropy", "worker entropy [nats]"),
         ("train/worker/goal_reward", "worker goal reward"),
+        # the worker's critics' normalised shares of its advantage (studies/worker_goal_signal)
+        ("train/worker/goal_advantage_std", "worker goal advantage std"),
+        ("train/worker/task_advantage_std", "worker task advantage std"),
         # the spread of the manager's advantage (each critic's part normalised by its return scale):
         # how much the subgoal it draws changes the imagined return it is trained on
         ("train/manager/advantage_std", "manager advantage std"),
