@@ -61,7 +61,8 @@ def test_collect_keeps_each_runs_small_files_and_rebuilds_from_them_alone(tmp_pa
     (sel / "selection.json").write_text(json.dumps({"scores": {"vs_path_reachable": {"precision": 0.8, "recall": 0.5}}}))
     # the fake run has no checkpoint to match its selection.json against: take it as it is
     monkeypatch.setattr("mmdirector.experiments.selection.reusable",
-                        lambda run, opts: json.load(open(os.path.join(run, "analysis", "selection", "selection.json"))))
+                        lambda run, opts: (json.load(open(os.path.join(run, "analysis", "selection", "selection.json"))),
+                                           "checkpoint"))
     assert main(["reproduce", "collect=true", f"runs={runs}", f"results={out}"]) == 0
     monkeypatch.undo()
     kept = out / "runs" / "empty_mmdirector_paper_s0"

@@ -121,7 +121,7 @@ def selection_scores(runs: list, compute: bool) -> dict:
         if r.final is None:
             continue
         opts = AnalyzeOptions(run=r.folder)
-        found = reusable(r.folder, opts)
+        found, _ = reusable(r.folder, opts)
         if found is None and compute:
             found = analyze_run(r.folder, opts, os.path.join(r.folder, "analysis", "selection"))
         if found is not None:

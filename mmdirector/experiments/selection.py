@@ -491,28 +491,29 @@ def analyze_run(run: str, opts: AnalyzeOptions, out: str = "", progress: bool = 
     return result
 
 
-def reusable(run: str, opts: AnalyzeOptions) -> dict | None:
-    """The run's RUN/analysis/selection/selection.json where it was made with opts' paths and bins
-    from the run's present checkpoint (the same env steps and updates), else None. A folder without
-    a checkpoint (a finished run's small files, `report export=` or results/paper/runs/) is compared
-    with its final_eval.json: the checkpoint it was analysed from was the final one."""
+def reusable(run: str, opts: AnalyzeOptions) -> tuple:
+    """(RUN/analysis/selection/selection.json, what it was checked against) where it was made with
+    opts' paths and bins from the run's present checkpoint (the same env steps and updates), else
+    (None, None). A folder without a checkpoint (a finished run's small files, `report export=` or
+    results/paper/runs/) is compared with its final_eval.json: the checkpoint it was analysed from
+    was the final one."""
     from mmdirector.checkpoint import CheckpointError, load_checkpoint
     try:
         with open(os.path.join(run, "analysis", "selection", "selection.json")) as f:
             old = json.load(f)
         checkpoint = os.path.join(run, "checkpoint.pt")
         if os.path.exists(checkpoint):
-            counters = load_checkpoint(checkpoint)["counters"]
+            source, counters = "checkpoint", load_checkpoint(checkpoint)["counters"]
         else:
             with open(os.path.join(run, "final_eval.json")) as f:
-                counters = json.load(f)
+                source, counters = "final evaluation", json.load(f)
         have = (int(counters["env_steps"]), int(counters["updates"]))
     except (OSError, json.JSONDecodeError, CheckpointError, KeyError, TypeError, ValueError):
-        return None
+        return None, None
     want = _clean(config.to_dict(opts))
     same_paths = old.get("version") == VERSION and all(old.get("options", {}).get(k) == want[k] for k in PATH_OPTIONS)
     same_model = (old.get("env_steps"), old.get("updates")) == have
-    return old if same_paths and same_model else None
+    return (old, source) if same_paths and same_model else (None, None)
 
 
 def _critic(s: dict) -> list:
@@ -582,10 +583,10 @@ def analyze_command(opts: AnalyzeOptions) -> int:
         raise ConfigError("option 'out' is required with runs=: the folder of the combined figure and table")
     results = []
     for run in opts.runs:
-        old = None if opts.redo else reusable(run, opts)
+        old, source = (None, None) if opts.redo else reusable(run, opts)
         if old is not None:
             print(f"analyze selection: {run}: its analysis/selection/selection.json has these paths and this "
-                  f"{'checkpoint' if os.path.exists(os.path.join(run, 'checkpoint.pt')) else 'final evaluation'}; reused")
+                  f"{source}; reused")
         results.append(old if old is not None else analyze_run(run, opts, os.path.join(run, "analysis", "selection")))
     combine(results, opts.out)
     _print(results)
