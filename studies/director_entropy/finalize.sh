@@ -4,8 +4,7 @@
 # entropy handling (runs/sweep_paper_empty, runs/paper_mi), into studies/director_entropy/.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-M=${MMDIRECTOR:-.venv/bin/mmdirector}
-PY=${PYTHON:-.venv/bin/python}
+. studies/tools/finalize_common.sh
 HERE=studies/director_entropy
 A=runs/director_entropy_paper/empty_mmdirector_paper_s0
 B=runs/director_entropy_paper_mi/empty_mmdirector_paper_s0
@@ -18,18 +17,8 @@ for part in paper paper_mi; do
 done
 "$M" analyze selection runs=$A,$B out=$HERE/selection threads=1
 $PY studies/paper_claim/policy_metrics.py --out $HERE/policy_metrics.md $SPECS >/dev/null
-{ echo "# Failures of the final 50 episodes"; echo
-  echo "\`mmdirector analyze failures held=true traces=RUN/eval_traces/final_00030020.npz\` (studies/director_entropy/finalize.sh)"; echo
-  echo '```'
-  for spec in $SPECS; do
-    echo "${spec#*=}: $("$M" analyze failures held=true traces=$(ls ${spec%%=*}/eval_traces/final_*.npz | tail -1))"
-  done
-  echo '```'; } > $HERE/failures.md
+failures_md $HERE/failures.md studies/director_entropy/finalize.sh $SPECS
 { echo "# The arm actions of the final 50 episodes"; echo
   echo "\`python studies/director_entropy/arm_actions.py --demos runs/sweep_paper_empty/demos/empty $SPECS\`"; echo
   $PY $HERE/arm_actions.py --demos runs/sweep_paper_empty/demos/empty $SPECS; } > $HERE/arm_actions.md
-specs=$(echo $SPECS | tr ' ' ,)
-{ echo "# How near each base comes to the goal"; echo
-  echo "\`mmdirector analyze approach runs=$specs out=$HERE/approach.png\`"; echo
-  echo "![closest approach over training](approach.png)"; echo
-  "$M" analyze approach runs="$specs" out=$HERE/approach.png | grep -v '^wrote '; } > $HERE/approach.md
+approach_md $HERE $SPECS

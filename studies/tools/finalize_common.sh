@@ -141,3 +141,27 @@ variant() {
   first_arms "$f" "${traces[@]}" "${others[@]}"
   if [ ${#evals[@]} -gt 0 ]; then near_misses "$f" "${evals[@]}" "${default_evals[@]}"; fi
 }
+
+# failures_md FILE SCRIPT RUN=NAME...: FILE, the failures of each run's final 50 episodes (`mmdirector
+# analyze failures held=true` on its last final_*.npz), SCRIPT naming the finalize.sh that wrote it
+failures_md() {
+  local file=$1 script=$2 spec; shift 2
+  { echo "# Failures of the final 50 episodes"; echo
+    echo "\`mmdirector analyze failures held=true traces=RUN/eval_traces/final_*.npz\` ($script)"; echo
+    echo '```'
+    for spec in "$@"; do
+      echo "${spec#*=}: $("$M" analyze failures held=true traces=$(ls "${spec%%=*}"/eval_traces/final_*.npz | tail -1))"
+    done
+    echo '```'; } > "$file"
+}
+
+# approach_md FOLDER RUN=NAME...: FOLDER/approach.md and approach.png, how near each run's base comes to
+# the goal over training (`mmdirector analyze approach`)
+approach_md() {
+  local f=$1 specs; shift
+  specs=$(commas "$@")
+  { echo "# How near each base comes to the goal"; echo
+    echo "\`mmdirector analyze approach runs=$specs out=$f/approach.png\`"; echo
+    echo "![closest approach over training](approach.png)"; echo
+    "$M" analyze approach runs="$specs" out="$f/approach.png" | grep -v '^wrote '; } > "$f/approach.md"
+}
