@@ -8,6 +8,7 @@
 # default malloc (MMDIRECTOR_ALLOCATOR=system) beside the tuned one that `mmdirector` sets up
 # (mmdirector/cores.py keep_freed_memory), in ABBA order over REPEATS rounds (default 1). REF=<git ref>
 # also times that commit's code (checked out in a temporary worktree) beside the working tree's, ABBA too.
+# STARTS="256 128" also times each number of imagination starts per update (beh.starts), ABBA too.
 # OUT= names the report (default results/throughput_<cpu kind>.md).
 #
 #     bash benchmarks/throughput.sh DEMOS [STEPS] [THREADS]     # writes results/throughput_<cpu kind>.md (or $OUT)
@@ -45,23 +46,27 @@ PY
   echo "# Environment steps per hour, preset \`cpu\`, train_ratio 32"; echo
   envs=""; [ -n "${AMPS:-}" ] && envs+="AMPS=\"$AMPS\" "; [ -n "${ALLOCATORS:-}" ] && envs+="ALLOCATORS=\"$ALLOCATORS\" "
   [ -n "${REPEATS:-}" ] && envs+="REPEATS=$REPEATS "; [ -n "${REF:-}" ] && envs+="REF=$REF "; [ -n "${OUT:-}" ] && envs+="OUT=$OUT "
+  [ -n "${STARTS:-}" ] && envs+="STARTS=\"$STARTS\" "
   echo "\`${envs}bash benchmarks/throughput.sh DEMOS $STEPS $THREADS\`: CPU $model ($kind), $THREADS threads, one run at a"
   echo "time; a \`train\` of $STEPS RL steps after 20 pre-training updates, timed between its first and last metrics"
   echo "rows in RL (acting, environment and updates; evaluation excluded)."; echo
-  echo "| code | wm.amp | malloc | environment steps per hour | steps timed | seconds | peak resident MB |"; echo "|---|---|---|---|---|---|---|"
+  echo "| code | wm.amp | malloc | beh.starts | environment steps per hour | steps timed | seconds | peak resident MB |"; echo "|---|---|---|---|---|---|---|---|"
   amps=${AMPS:-false true}
   if [ "$kind" = no_avx512_bf16 ]; then  # bf16 there runs on reference kernels, several times slower: wm.amp=auto picks fp32
     amps=false
   fi
   for rep in $(seq "${REPEATS:-1}"); do
     for amp in $amps; do
-      allocs=${ALLOCATORS:-tuned}; cs=$codes
+      allocs=${ALLOCATORS:-tuned}; cs=$codes; starts=${STARTS:-preset}
       if [ $((rep % 2)) -eq 0 ]; then  # ABBA order
         allocs=$(echo "$allocs" | tr ' ' '\n' | tac | tr '\n' ' '); cs=$(echo "$cs" | tr ' ' '\n' | tac | tr '\n' ' ')
+        starts=$(echo "$starts" | tr ' ' '\n' | tac | tr '\n' ' ')
       fi
       for code in $cs; do
         for alloc in $allocs; do
-          run="$TMP/$code-$amp-$alloc-$rep"
+         for start in $starts; do
+          run="$TMP/$code-$amp-$alloc-$start-$rep"
+          extra=(); [ "$start" = preset ] || extra=(beh.starts="$start")
           mm_of "$code"
           if [ "$code" = ref ]; then  # the code that runs is REF's, not this tree's
             PYTHONPATH="$TMP/ref" "$PY" -P -c "import mmdirector, sys; sys.exit(not mmdirector.__file__.startswith('$TMP/ref/'))" \
@@ -69,14 +74,15 @@ PY
           fi
           MMDIRECTOR_ALLOCATOR=$alloc timed "$run.rss" "${mm[@]}" train env=empty preset=cpu demos="$DEMOS" \
             run="$run" pretrain_updates=20 steps="$STEPS" threads="$THREADS" wm.amp=$amp eval_every=1000000 \
-            final_eval_episodes=1 figures=false tensorboard=false > "$run.log" 2>&1
+            final_eval_episodes=1 figures=false tensorboard=false "${extra[@]}" > "$run.log" 2>&1
           read -r r n s <<< "$(rate "$run")"
-          echo "| $(code_name "$code") | $amp | $alloc | $r | $n | $s | $( [ -s "$run.rss" ] && echo $(( $(tail -1 "$run.rss") / 1024 )) || echo – ) |"
+          echo "| $(code_name "$code") | $amp | $alloc | $start | $r | $n | $s | $( [ -s "$run.rss" ] && echo $(( $(tail -1 "$run.rss") / 1024 )) || echo – ) |"
+         done
         done
       done
     done
   done
-  if [ "$amps" = false ]; then echo "| | true | | not measured: no oneDNN bf16 kernels on this CPU (wm.amp=auto trains in fp32 here) | | | |"; fi
+  if [ "$amps" = false ]; then echo "| | true | | | not measured: no oneDNN bf16 kernels on this CPU (wm.amp=auto trains in fp32 here) | | | |"; fi
 } > "$TMP/out.md"
 mv "$TMP/out.md" "$out"  # only a whole report replaces the committed one
 cat "$out"
