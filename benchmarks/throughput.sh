@@ -33,6 +33,7 @@ timed() {  # timed FILE CMD...: CMD, with its peak resident KB in FILE where GNU
   local file=$1; shift
   if [ -x /usr/bin/time ]; then /usr/bin/time -f %M -o "$file" "$@"; else "$@"; fi
 }
+reversed() { local out="" w; for w in "$@"; do out="$w${out:+ $out}"; done; echo "$out"; }  # its words, last first
 rate() {  # steps per hour between the first and last metrics rows of RL (step > 0, no evaluation rows)
   "$PY" - "$1/metrics.jsonl" <<'PY'
 import json, sys
@@ -59,27 +60,22 @@ PY
     for amp in $amps; do
       allocs=${ALLOCATORS:-tuned}; cs=$codes; starts=${STARTS:-preset}
       if [ $((rep % 2)) -eq 0 ]; then  # ABBA order
-        allocs=$(echo "$allocs" | tr ' ' '\n' | tac | tr '\n' ' '); cs=$(echo "$cs" | tr ' ' '\n' | tac | tr '\n' ' ')
-        starts=$(echo "$starts" | tr ' ' '\n' | tac | tr '\n' ' ')
+        allocs=$(reversed $allocs); cs=$(reversed $cs); starts=$(reversed $starts)
       fi
-      for code in $cs; do
-        for alloc in $allocs; do
-         for start in $starts; do
-          run="$TMP/$code-$amp-$alloc-$start-$rep"
-          extra=(); [ "$start" = preset ] || extra=(beh.starts="$start")
-          mm_of "$code"
-          if [ "$code" = ref ]; then  # the code that runs is REF's, not this tree's
-            PYTHONPATH="$TMP/ref" "$PY" -P -c "import mmdirector, sys; sys.exit(not mmdirector.__file__.startswith('$TMP/ref/'))" \
-              || { echo "throughput.sh: REF's worktree is not what python imports" >&2; exit 1; }
-          fi
-          MMDIRECTOR_ALLOCATOR=$alloc timed "$run.rss" "${mm[@]}" train env=empty preset=cpu demos="$DEMOS" \
-            run="$run" pretrain_updates=20 steps="$STEPS" threads="$THREADS" wm.amp=$amp eval_every=1000000 \
-            final_eval_episodes=1 figures=false tensorboard=false "${extra[@]}" > "$run.log" 2>&1
-          read -r r n s <<< "$(rate "$run")"
-          echo "| $(code_name "$code") | $amp | $alloc | $start | $r | $n | $s | $( [ -s "$run.rss" ] && echo $(( $(tail -1 "$run.rss") / 1024 )) || echo – ) |"
-         done
-        done
-      done
+      for code in $cs; do for alloc in $allocs; do for start in $starts; do
+        run="$TMP/$code-$amp-$alloc-$start-$rep"
+        extra=(); [ "$start" = preset ] || extra=(beh.starts="$start")
+        mm_of "$code"
+        if [ "$code" = ref ]; then  # the code that runs is REF's, not this tree's
+          PYTHONPATH="$TMP/ref" "$PY" -P -c "import mmdirector, sys; sys.exit(not mmdirector.__file__.startswith('$TMP/ref/'))" \
+            || { echo "throughput.sh: REF's worktree is not what python imports" >&2; exit 1; }
+        fi
+        MMDIRECTOR_ALLOCATOR=$alloc timed "$run.rss" "${mm[@]}" train env=empty preset=cpu demos="$DEMOS" \
+          run="$run" pretrain_updates=20 steps="$STEPS" threads="$THREADS" wm.amp=$amp eval_every=1000000 \
+          final_eval_episodes=1 figures=false tensorboard=false "${extra[@]}" > "$run.log" 2>&1
+        read -r r n s <<< "$(rate "$run")"
+        echo "| $(code_name "$code") | $amp | $alloc | $start | $r | $n | $s | $( [ -s "$run.rss" ] && echo $(( $(tail -1 "$run.rss") / 1024 )) || echo – ) |"
+      done; done; done
     done
   done
   if [ "$amps" = false ]; then echo "| | true | | | not measured: no oneDNN bf16 kernels on this CPU (wm.amp=auto trains in fp32 here) | | | |"; fi
