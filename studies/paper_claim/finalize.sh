@@ -6,7 +6,7 @@
 # unfinished runs' evaluation curves so far too), then table.md over them all.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-M=${MMDIRECTOR:-.venv/bin/mmdirector}
+source studies/tools/finalize_common.sh  # M, approach_md
 HERE=studies/paper_claim
 SWEEPS_GIVEN=${SWEEPS:-}   # a narrowed SWEEPS skips the approach figures (APPROACH=true makes them anyway)
 SWEEPS=${SWEEPS:-"runs/sweep_paper_empty runs/sweep_bf16 runs/paper_mi runs/paper_mi_s1 runs/tier3 runs/paper_obase"}
@@ -51,11 +51,6 @@ for env in $([ "${APPROACH:-$([ -n "${SWEEPS_GIVEN:-}" ] && echo false || echo t
     if ls $r/eval_traces/*.npz >/dev/null 2>&1; then specs="$specs${specs:+,}$r=$(basename $(dirname $r)):${name#${env}_}"; fi
   done
   [ -n "$specs" ] || continue
-  md=$HERE/approach/approach$([ $env = empty ] || echo _$env).md
-  png=${md%.md}.png
-  { echo "# How near each base comes to the goal ($env)"; echo
-    echo "\`mmdirector analyze approach runs=$specs out=$png\` (studies/paper_claim/finalize.sh)"; echo
-    echo "![closest approach over training]($(basename $png))"; echo
-    "$M" analyze approach runs="$specs" out=$png | grep -v '^wrote '; } > $md
+  STEM=approach$([ $env = empty ] || echo _$env) TITLE=" ($env)" approach_md $HERE/approach $(echo $specs | tr , ' ')
 done
 .venv/bin/python $HERE/table.py $HERE   # table.md: Table II beside the fixed-pose scores

@@ -156,12 +156,13 @@ failures_md() {
 }
 
 # approach_md FOLDER RUN=NAME...: FOLDER/approach.md and approach.png, how near each run's base comes to
-# the goal over training (`mmdirector analyze approach`)
+# the goal over training (`mmdirector analyze approach`). STEM=approach_x names the files otherwise and
+# TITLE=" (x)" ends the heading (both from the caller's environment, e.g. `STEM=... approach_md ...`).
 approach_md() {
-  local f=$1 specs; shift
+  local f=$1 specs stem=${STEM:-approach}; shift
   specs=$(commas "$@")
-  { echo "# How near each base comes to the goal"; echo
-    echo "\`mmdirector analyze approach runs=$specs out=$f/approach.png\`"; echo
-    echo "![closest approach over training](approach.png)"; echo
-    "$M" analyze approach runs="$specs" out="$f/approach.png" | grep -v '^wrote '; } > "$f/approach.md"
+  { echo "# How near each base comes to the goal${TITLE:-}"; echo
+    echo "\`mmdirector analyze approach runs=$specs out=$f/$stem.png\`"; echo
+    echo "![closest approach over training]($stem.png)"; echo
+    "$M" analyze approach runs="$specs" out="$f/$stem.png" | grep -v '^wrote '; } > "$f/$stem.md"
 }
