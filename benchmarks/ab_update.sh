@@ -2,7 +2,7 @@
 # One update before and after a change: benchmarks/precision.py (the cpu preset's whole update, fp32
 # and bf16) run alternately from a worktree of REF and from this checkout, ROUNDS times each, in the
 # order ABBA (odd rounds REF first, even rounds this checkout first), so that both see the same
-# machine state. Writes results/ab_update_<cpu kind>.md with every pair.
+# machine state. Writes results/ab_update_<cpu kind>.md (or OUT=) with every pair.
 #
 #     bash benchmarks/ab_update.sh REF [ROUNDS] [THREADS]
 set -euo pipefail
@@ -14,10 +14,10 @@ trap 'git worktree remove --force "$OLD" >/dev/null 2>&1 || true; rm -rf "$TMP"'
 git worktree add -f -q "$OLD" "$REF"
 . benchmarks/_cpu.sh; kind=$cpu_kind; model=$cpu_model
 row() { grep "whole update" "$1"/precision_cpu_*.md | awk -F'|' '{print $3 "|" $5 "|" $6}'; }
-out=results/ab_update_$kind.md
+out=${OUT:-results/ab_update_$kind.md}
 {
   echo "# The cpu preset's whole update: $(git rev-parse --short "$REF") against $(git rev-parse --short HEAD)"; echo
-  echo "\`bash benchmarks/ab_update.sh $REF $ROUNDS $THREADS\`: CPU $model ($kind), $THREADS threads; benchmarks/precision.py"
+  echo "\`${OUT:+OUT=$OUT }bash benchmarks/ab_update.sh $REF $ROUNDS $THREADS\`: CPU $model ($kind), $THREADS threads; benchmarks/precision.py"
   echo "(3 rounds, medians) from each checkout, alternating."; echo
   echo "| round | code | GFLOP | fp32 s | bf16 s |"; echo "|---|---|---|---|---|"
   old() { (cd "$OLD/benchmarks" && PYTHONPATH="$OLD" "$PY" precision.py --preset cpu --threads "$THREADS" --rounds 3 --out "$TMP/old$i" > /dev/null)

@@ -35,8 +35,10 @@ BEHAVIOR_PRESETS = {
     # worker, imitating through it, played the demos' arm action at 43 % of the arm steps; with
     # Director's shape 0.3 and 99 % (studies/sweep_empty30k_v2/README.md).
     "paper": {"units": 512, "layers": 4, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
-    # cpu: half of the 16 x 32 posterior states as imagination starts (halves imagination).
-    "cpu": {"units": 256, "layers": 2, "starts": 256, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
+    # cpu: a quarter of the 16 x 32 posterior states as imagination starts (Director: all). 128
+    # learned as well as 256 on Empty, seeds 0 and 1, paired 200-episode evaluations, for a third
+    # fewer FLOPs per update (studies/imag_starts/README.md).
+    "cpu": {"units": 256, "layers": 2, "starts": 128, "goal_units": 512, "goal_layers": 4, "goal_kl_target": 10.0},
     "tiny": {"units": 32, "layers": 1, "slow_every": 10},
 }
 
