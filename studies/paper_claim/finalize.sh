@@ -44,13 +44,13 @@ done
 # where some of the runs behind approach/ are gone from runs/ (another machine), as does SWEEPS=...
 mkdir -p $HERE/approach
 for env in $([ "${APPROACH:-$([ -n "${SWEEPS_GIVEN:-}" ] && echo false || echo true)}" = true ] && echo empty obstacle_base); do
-  specs=""
+  specs=()
   contrast=$([ $env = empty ] && echo runs/sweep_bf16/empty_mmdirector_assisted_s0 || true)
   for r in $(for SWEEP in $SWEEPS; do echo $SWEEP/${env}_*_paper_s*; done) $contrast; do
     name=$(basename $r)
-    if ls $r/eval_traces/*.npz >/dev/null 2>&1; then specs="$specs${specs:+,}$r=$(basename $(dirname $r)):${name#${env}_}"; fi
+    if ls $r/eval_traces/*.npz >/dev/null 2>&1; then specs+=("$r=$(basename $(dirname $r)):${name#${env}_}"); fi
   done
-  [ -n "$specs" ] || continue
-  STEM=approach$([ $env = empty ] || echo _$env) TITLE=" ($env)" approach_md $HERE/approach $(echo $specs | tr , ' ')
+  [ ${#specs[@]} -gt 0 ] || continue
+  STEM=approach$([ $env = empty ] || echo _$env) TITLE=" ($env)" approach_md $HERE/approach "${specs[@]}"
 done
-.venv/bin/python $HERE/table.py $HERE   # table.md: Table II beside the fixed-pose scores
+"$PY" $HERE/table.py $HERE   # table.md: Table II beside the fixed-pose scores

@@ -2,11 +2,12 @@
 # of a sweep's run folders and the comparisons on evaluation traces.
 M=${MMDIRECTOR:-.venv/bin/mmdirector}; PY=${PYTHON:-.venv/bin/python}
 
-# export_runs SWEEP_DIR DEST: the small files of the sweep's run folders (with every tagged
-# `mmdirector eval`) into DEST, replacing it
+# export_runs SWEEP_DIR DEST [REPORT]: the small files of the sweep's run folders (with every tagged
+# `mmdirector eval`) into DEST, replacing it; the same `mmdirector report` call's report into REPORT
+# (replacing it) where given
 export_runs() {
-  local tmp; tmp=$(mktemp -d)
-  "$M" report dir="$1" out="$tmp/report" export="$tmp/export" >/dev/null
+  local tmp rep; tmp=$(mktemp -d); rep=${3:-$tmp/report}
+  rm -rf "$rep" && "$M" report dir="$1" out="$rep" export="$tmp/export" >/dev/null
   rm -rf "$2" && cp -r "$tmp/export" "$2" && rm -rf "$tmp"
 }
 
@@ -16,8 +17,8 @@ pair() { "$PY" studies/tools/paired_success.py "$@" 2>&1 | grep -v "argv\[0\]"; 
 # paired TITLE A.npz B.npz: a "## TITLE" line and pair's comparison of A and B
 paired() { echo "## $1"; pair "$2" "$3"; }
 
-# export_if FILE SWEEP_DIR DEST: export_runs SWEEP_DIR DEST where FILE exists (the training machine)
-export_if() { if [ -f "$1" ]; then export_runs "$2" "$3"; fi; }
+# export_if FILE SWEEP_DIR DEST [REPORT]: export_runs SWEEP_DIR DEST [REPORT] where FILE exists (the training machine)
+export_if() { if [ -f "$1" ]; then export_runs "$2" "$3" "${4:-}"; fi; }
 
 # report_one FOLDER TMP NAME RUNS_DIR HAS_EVAL: reports of one folder of runs; without the 200-episode
 # evaluation yet (HAS_EVAL empty), FOLDER/report of the final evaluations only
